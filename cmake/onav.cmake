@@ -1,0 +1,60 @@
+# Helpers shared by every folder's CMakeLists.
+
+# Keeps the sources of a list that exist. A component whose files are still being written is
+# left out of the build instead of breaking it; CI's build of main names every file.
+macro(onav_existing list)
+  set(_kept)
+  foreach(_f IN LISTS ${list})
+    if(IS_ABSOLUTE ${_f} OR EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${_f})
+      list(APPEND _kept ${_f})
+    endif()
+  endforeach()
+  set(${list} ${_kept})
+endmacro()
+
+# onav_library(NAME SOURCES a.cpp b.cpp DEPS x y [PRIVATE_DEPS z])
+# One static library per component; includes are by full path from the repository root.
+function(onav_library name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;PRIVATE_DEPS" ${ARGN})
+  onav_existing(ARG_SOURCES)
+  if(NOT ARG_SOURCES)
+    return()
+  endif()
+  add_library(${name} STATIC ${ARG_SOURCES})
+  set_target_properties(${name} PROPERTIES ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+  target_include_directories(${name} PUBLIC ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/generated)
+  target_compile_options(${name} PRIVATE ${ONAV_WARNINGS})
+  target_link_libraries(${name} PUBLIC ${ARG_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
+endfunction()
+
+# onav_executable(NAME SOURCES ... DEPS ...)
+function(onav_executable name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  onav_existing(ARG_SOURCES)
+  if(NOT ARG_SOURCES)
+    return()
+  endif()
+  add_executable(${name} ${ARG_SOURCES})
+  target_compile_options(${name} PRIVATE ${ONAV_WARNINGS})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS})
+endfunction()
+
+# onav_test(NAME SOURCE file.cpp DEPS ... [LABELS ...] [TIMEOUT s])
+# A GoogleTest executable registered with CTest as one test per TEST().
+function(onav_test name)
+  cmake_parse_arguments(ARG "" "SOURCE;TIMEOUT" "DEPS;LABELS" ${ARGN})
+  if(NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${ARG_SOURCE})
+    return()
+  endif()
+  add_executable(${name} ${ARG_SOURCE})
+  target_compile_options(${name} PRIVATE ${ONAV_WARNINGS})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gtest_main)
+  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  if(NOT ARG_TIMEOUT)
+    set(ARG_TIMEOUT 300)
+  endif()
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+    PROPERTIES TIMEOUT ${ARG_TIMEOUT} LABELS "${ARG_LABELS}"
+    WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
+endfunction()
+include(GoogleTest)

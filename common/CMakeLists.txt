@@ -1,0 +1,1 @@
+onav_library(onav_common SOURCES check.cpp log.cpp DEPS Threads::Threads)

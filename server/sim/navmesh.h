@@ -1,0 +1,96 @@
+// Navigability (Recast/Detour): the navmesh built with the challenge's parameters, and the
+// queries the task needs: geodesic distance to the nearest of a set of points, shortest
+// paths, snapping, random navigable points and islands (connected components).
+//
+// NavMesh is immutable after build and may be shared between threads. Queries keep scratch
+// state, so each thread (each environment) owns its own NavQuery.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <random>
+#include <span>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "server/sim/navmesh_params.h"
+
+namespace onav::sim {
+
+// A shortest path on the navmesh.
+struct Path {
+  std::vector<Eigen::Vector3f> points;  // world frame, metres; start and end included
+  float length = 0;                     // metres; +inf when no path exists
+};
+
+class NavMesh {
+ public:
+  // Builds the navmesh over a triangle soup (world frame, y up; 3 indices per triangle).
+  // Throws onav::Error when the geometry is empty or Recast/Detour fail; a scene with no
+  // walkable surface gives a navmesh with no polygons (every query then finds nothing).
+  static std::unique_ptr<NavMesh> build(std::span<const Eigen::Vector3f> positions,
+                                        std::span<const uint32_t> indices,
+                                        const NavMeshParams& params = {});
+  ~NavMesh();
+  NavMesh(const NavMesh&) = delete;
+  NavMesh& operator=(const NavMesh&) = delete;
+
+  const NavMeshParams& params() const;
+  int polygon_count() const;
+  // Number of islands (connected components of polygons).
+  int island_count() const;
+  // Walkable area of an island, m^2.
+  float island_area(int island) const;
+  // The island with the largest area (-1 when there are no polygons).
+  int largest_island() const;
+  // The navmesh's triangles (for drawing maps and tests): world positions, 3 per triangle,
+  // and each triangle's island.
+  void triangles(std::vector<Eigen::Vector3f>* vertices, std::vector<int>* islands) const;
+
+  struct Impl;
+  const Impl& impl() const { return *impl_; }
+
+ private:
+  explicit NavMesh(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+// One thread's queries on a NavMesh (owns Detour's query scratch). The NavMesh must outlive it.
+class NavQuery {
+ public:
+  explicit NavQuery(const NavMesh& navmesh);
+  ~NavQuery();
+  NavQuery(const NavQuery&) = delete;
+  NavQuery& operator=(const NavQuery&) = delete;
+
+  // The nearest point on the navmesh within a box of +-`horizontal` m in x and z and
+  // +-`vertical` m in y around `p`; nullopt when there is none.
+  std::optional<Eigen::Vector3f> snap(const Eigen::Vector3f& p, float horizontal = 0.5f,
+                                      float vertical = 1.0f) const;
+  // Whether `p` lies on the navmesh: a polygon directly under or over it within `vertical` m
+  // (no horizontal tolerance beyond 1 mm).
+  bool is_navigable(const Eigen::Vector3f& p, float vertical = 0.5f) const;
+  // The island of the polygon nearest to `p` (within the snap box), or -1.
+  int island_of(const Eigen::Vector3f& p) const;
+
+  // The shortest path from `from` to `to`, both snapped first. length is +inf when either
+  // does not snap or they lie on different islands.
+  Path path(const Eigen::Vector3f& from, const Eigen::Vector3f& to) const;
+  // The geodesic distance from `from` to the nearest of `targets` (metres), +inf when none
+  // is reachable or `targets` is empty. Exact: targets are tried in order of Euclidean
+  // distance and the search stops once no remaining target can be nearer.
+  float geodesic_distance(const Eigen::Vector3f& from,
+                          std::span<const Eigen::Vector3f> targets) const;
+  // A uniformly random point of the navmesh (by area), restricted to `island` when >= 0.
+  // nullopt when the navmesh (or that island) is empty.
+  std::optional<Eigen::Vector3f> random_point(std::mt19937_64* rng, int island = -1) const;
+
+ private:
+  const NavMesh& navmesh_;
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace onav::sim

@@ -1,0 +1,159 @@
+#include "server/sim/scene.h"
+
+#include <algorithm>
+#include <cmath>
+#include <unordered_set>
+
+#include "common/check.h"
+#include "server/sim/categories.h"
+#include "server/sim/navmesh.h"
+
+namespace onav::sim {
+
+namespace {
+
+// ids below this get an O(1) category lookup; MP3D ids are <= 65535, HM3D's a few thousand
+constexpr InstanceId kDenseIdLimit = 1u << 20;
+
+std::string where(const std::string& source, const std::string& scene) {
+  return source.empty() ? "scene " + scene : source;
+}
+
+void validate(const SceneData& data, const std::string& source) {
+  const std::string at = where(source, data.name);
+  if (data.instances.size() != data.meshes.size()) {
+    throw Error(at + ": " + std::to_string(data.instances.size()) + " instances but " +
+                std::to_string(data.meshes.size()) + " meshes");
+  }
+  std::unordered_set<InstanceId> seen;
+  for (size_t i = 0; i < data.instances.size(); ++i) {
+    const Instance& inst = data.instances[i];
+    const Mesh& mesh = data.meshes[i];
+    const std::string what = at + ": instance " + std::to_string(inst.id) +
+                             (inst.name.empty() ? "" : " (" + inst.name + ")");
+    if (inst.id == kNoInstance) throw Error(what + " uses the reserved id kNoInstance");
+    if (!seen.insert(inst.id).second) throw Error(what + " appears twice");
+    if (inst.mpcat40 < 0 || inst.mpcat40 >= kNumMpcat40) {
+      throw Error(what + " has mpcat40 category " + std::to_string(inst.mpcat40) +
+                  ", outside 0.." + std::to_string(kNumMpcat40 - 1));
+    }
+    if (inst.level >= static_cast<int>(data.levels.size())) {
+      throw Error(what + " is on level " + std::to_string(inst.level) + " but the scene has " +
+                  std::to_string(data.levels.size()));
+    }
+    if (inst.room >= static_cast<int>(data.rooms.size())) {
+      throw Error(what + " is in room " + std::to_string(inst.room) + " but the scene has " +
+                  std::to_string(data.rooms.size()));
+    }
+    if (mesh.indices.size() % 3 != 0) {
+      throw Error(what + ": " + std::to_string(mesh.indices.size()) +
+                  " indices, not a multiple of 3");
+    }
+    const size_t n = mesh.positions.size();
+    if (!mesh.normals.empty() && mesh.normals.size() != n) {
+      throw Error(what + ": " + std::to_string(mesh.normals.size()) + " normals for " +
+                  std::to_string(n) + " vertices");
+    }
+    if (!mesh.colors.empty() && mesh.colors.size() != n) {
+      throw Error(what + ": " + std::to_string(mesh.colors.size()) + " colours for " +
+                  std::to_string(n) + " vertices");
+    }
+    for (size_t k = 0; k < mesh.indices.size(); ++k) {
+      if (mesh.indices[k] >= n) {
+        throw Error(what + ": mesh has " + std::to_string(n) + " vertices but index " +
+                    std::to_string(mesh.indices[k]) + " (at " + std::to_string(k) + ")");
+      }
+    }
+    for (size_t v = 0; v < n; ++v) {
+      if (!mesh.positions[v].allFinite()) {
+        throw Error(what + ": vertex " + std::to_string(v) + " is not finite");
+      }
+    }
+  }
+  for (size_t r = 0; r < data.rooms.size(); ++r) {
+    if (data.rooms[r].level < 0 || data.rooms[r].level >= static_cast<int>(data.levels.size())) {
+      throw Error(at + ": room " + std::to_string(r) + " is on level " +
+                  std::to_string(data.rooms[r].level) + " but the scene has " +
+                  std::to_string(data.levels.size()));
+    }
+  }
+}
+
+}  // namespace
+
+std::shared_ptr<const Scene> Scene::build(SceneData data, const NavMeshParams& params,
+                                          const std::string& source) {
+  validate(data, source);
+  std::shared_ptr<Scene> scene(new Scene());
+  scene->navmesh_params_ = params;
+
+  // bounds of every instance and of the scene; the triangle soup for physics and navmesh
+  size_t nvert = 0, nidx = 0;
+  for (const Mesh& m : data.meshes) {
+    nvert += m.positions.size();
+    nidx += m.indices.size();
+  }
+  scene->all_positions_.reserve(nvert);
+  scene->all_indices_.reserve(nidx);
+  for (size_t i = 0; i < data.meshes.size(); ++i) {
+    const Mesh& m = data.meshes[i];
+    Eigen::AlignedBox3f box;
+    for (const Eigen::Vector3f& p : m.positions) box.extend(p);
+    data.instances[i].bounds = box;
+    if (!box.isEmpty()) scene->bounds_.extend(box);
+    const auto base = static_cast<uint32_t>(scene->all_positions_.size());
+    scene->all_positions_.insert(scene->all_positions_.end(), m.positions.begin(),
+                                 m.positions.end());
+    for (uint32_t idx : m.indices) scene->all_indices_.push_back(base + idx);
+    scene->triangle_count_ += m.triangle_count();
+  }
+
+  // goal categories follow from mpcat40; dense id -> category table
+  InstanceId max_dense = 0;
+  for (Instance& inst : data.instances) {
+    inst.goal_category = goal_category_of_mpcat40(inst.mpcat40);
+    if (inst.id < kDenseIdLimit) max_dense = std::max(max_dense, inst.id + 1);
+  }
+  scene->mpcat40_by_id_.assign(max_dense, mpcat40::kVoid);
+  for (const Instance& inst : data.instances) {
+    if (inst.id < kDenseIdLimit) scene->mpcat40_by_id_[inst.id] = inst.mpcat40;
+  }
+
+  if (scene->all_indices_.empty()) {
+    throw Error(where(source, data.name) + ": the scene has no triangles");
+  }
+  scene->navmesh_ = NavMesh::build(scene->all_positions_, scene->all_indices_, params);
+  scene->data_ = std::move(data);
+  return scene;
+}
+
+Scene::~Scene() = default;
+
+const Instance* Scene::find(InstanceId id) const {
+  for (const Instance& inst : data_.instances) {
+    if (inst.id == id) return &inst;
+  }
+  return nullptr;
+}
+
+int Scene::mpcat40_of(InstanceId id) const {
+  if (id < mpcat40_by_id_.size()) return mpcat40_by_id_[id];
+  if (id == kNoInstance) return mpcat40::kVoid;
+  const Instance* inst = find(id);
+  return inst ? inst->mpcat40 : mpcat40::kVoid;
+}
+
+int Scene::level_at(float y) const {
+  int best = 0;
+  float best_floor = -std::numeric_limits<float>::infinity();
+  for (size_t l = 0; l < data_.levels.size(); ++l) {
+    const float f = data_.levels[l].floor_y;
+    if (f <= y + 0.5f && f > best_floor) {
+      best_floor = f;
+      best = static_cast<int>(l);
+    }
+  }
+  return best;
+}
+
+}  // namespace onav::sim

@@ -1,0 +1,127 @@
+// The immutable model of one indoor scene (DESIGN.md, "The model of the world"): indexed
+// meshes per object instance, the instance table, floor levels, rooms and the navmesh.
+// A Scene never changes after Scene::build; share it between threads and environments freely.
+#pragma once
+
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include "server/sim/navmesh_params.h"
+
+namespace onav::sim {
+
+class NavMesh;
+
+// An object instance's id: the dataset's object id for real scenes (MP3D, HM3D), a running
+// index for generated ones. Episode files name goal objects by it (`object_id`).
+using InstanceId = uint32_t;
+// What an id image holds where no geometry was hit.
+inline constexpr InstanceId kNoInstance = std::numeric_limits<InstanceId>::max();
+
+using Color3 = Eigen::Matrix<uint8_t, 3, 1>;  // sRGB, 0..255
+
+// An indexed triangle mesh in the world frame (y up, metres).
+struct Mesh {
+  std::vector<Eigen::Vector3f> positions;  // (nvert) world frame, metres
+  std::vector<Eigen::Vector3f> normals;    // (nvert) unit vectors, or empty
+  std::vector<Color3> colors;              // (nvert) albedo, or empty (then grey)
+  std::vector<uint32_t> indices;           // (3 * ntri) counter-clockwise seen from outside
+
+  size_t triangle_count() const { return indices.size() / 3; }
+};
+
+// One row of the instance table.
+struct Instance {
+  InstanceId id = 0;                  // see InstanceId
+  int mpcat40 = 0;                    // mpcat40 category (0 void .. 41 unlabeled)
+  int goal_category = -1;             // 0..20 when mpcat40 is a goal category, else -1
+  std::string name;                   // object name ("0_9_230" in MP3D, "chair_3" generated)
+  std::string raw_category;           // the source's own category label ("armchair")
+  Eigen::AlignedBox3f bounds;         // world frame, metres; of the instance's mesh
+  int level = -1;                     // index into Scene::levels(), -1 when unknown
+  int room = -1;                      // index into Scene::rooms(), -1 when unknown
+};
+
+// A storey: the height of its floor and of its ceiling (world y, metres).
+struct Level {
+  float floor_y = 0;
+  float ceiling_y = 0;
+  Eigen::AlignedBox3f bounds;         // world frame
+};
+
+// A room (a region in MP3D's terms).
+struct Room {
+  std::string type;                   // "bedroom", "bathroom", "kitchen", ...
+  int level = 0;                      // index into levels
+  Eigen::AlignedBox3f bounds;         // world frame
+};
+
+// Everything a loader or the generator produces; Scene::build validates it and adds the
+// navmesh. meshes[i] belongs to instances[i].
+struct SceneData {
+  std::string name;                   // scene id, e.g. "onav-house-0007" or "x8F5xyUWy9e"
+  std::vector<Instance> instances;
+  std::vector<Mesh> meshes;
+  std::vector<Level> levels;
+  std::vector<Room> rooms;
+  // Closed, consistently wound geometry (generated houses) may be drawn with back faces
+  // culled; scans (MP3D, HM3D) have open, mixed-winding surfaces and are drawn double-sided.
+  bool closed_geometry = false;
+};
+
+class Scene {
+ public:
+  // Validates `data` (ids unique and not kNoInstance, one mesh per instance, indices in
+  // range, finite positions, categories in range), fills every instance's bounds from its
+  // mesh and builds the navmesh over all of the geometry. `source` names the data in error
+  // messages (a file path). Throws onav::Error naming the source and the defect.
+  static std::shared_ptr<const Scene> build(SceneData data, const NavMeshParams& params = {},
+                                            const std::string& source = "");
+  ~Scene();
+  Scene(const Scene&) = delete;
+  Scene& operator=(const Scene&) = delete;
+
+  const std::string& name() const { return data_.name; }
+  const SceneData& data() const { return data_; }
+  std::span<const Instance> instances() const { return data_.instances; }
+  const Mesh& mesh(size_t index) const { return data_.meshes[index]; }
+  std::span<const Level> levels() const { return data_.levels; }
+  std::span<const Room> rooms() const { return data_.rooms; }
+  const Eigen::AlignedBox3f& bounds() const { return bounds_; }
+  size_t triangle_count() const { return triangle_count_; }
+
+  // The instance with this id, or nullptr.
+  const Instance* find(InstanceId id) const;
+  // The mpcat40 category of an id; 0 (void) for kNoInstance and unknown ids. O(1).
+  int mpcat40_of(InstanceId id) const;
+  // The level whose floor is the highest one at or below `y` + 0.5 m; 0 when there are none.
+  int level_at(float y) const;
+
+  // The scene's whole geometry as one triangle soup (for physics and the navmesh).
+  const std::vector<Eigen::Vector3f>& all_positions() const { return all_positions_; }
+  const std::vector<uint32_t>& all_indices() const { return all_indices_; }
+
+  const NavMesh& navmesh() const { return *navmesh_; }
+  const NavMeshParams& navmesh_params() const { return navmesh_params_; }
+
+ private:
+  Scene() = default;
+
+  SceneData data_;
+  Eigen::AlignedBox3f bounds_;
+  size_t triangle_count_ = 0;
+  std::vector<int> mpcat40_by_id_;             // dense, for ids < 1 << 20
+  std::vector<Eigen::Vector3f> all_positions_;
+  std::vector<uint32_t> all_indices_;
+  NavMeshParams navmesh_params_;
+  std::unique_ptr<const NavMesh> navmesh_;
+};
+
+}  // namespace onav::sim

@@ -1,0 +1,11 @@
+# tests/unit mirrors the source tree: navmesh_test.cpp tests server/sim/navmesh.cpp.
+onav_test(categories_test SOURCE categories_test.cpp DEPS onav_sim_core)
+onav_test(scene_test SOURCE scene_test.cpp DEPS onav_sim_core)
+onav_test(navmesh_test SOURCE navmesh_test.cpp DEPS onav_sim_core)
+onav_test(body_test SOURCE body_test.cpp DEPS onav_sim_body)
+onav_test(renderer_test SOURCE renderer_test.cpp DEPS onav_sim_render)
+onav_test(house_generator_test SOURCE house_generator_test.cpp DEPS onav_sim_procgen onav_sim_io)
+onav_test(scene_io_test SOURCE scene_io_test.cpp DEPS onav_sim_procgen onav_sim_io)
+onav_test(mp3d_test SOURCE mp3d_test.cpp DEPS onav_sim_io)
+onav_test(hm3d_test SOURCE hm3d_test.cpp DEPS onav_sim_io)
+onav_test(topdown_test SOURCE topdown_test.cpp DEPS onav_sim_viz onav_sim_procgen)
