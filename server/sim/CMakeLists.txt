@@ -29,7 +29,7 @@ onav_library(onav_sim_render SOURCES renderer.cpp egl_context.cpp
 onav_library(onav_sim_procgen SOURCES house_generator.cpp house_shapes.cpp DEPS onav_sim_core)
 
 # scene files: onav's own glb + sidecar, MP3D, HM3D; the scene cache
-onav_library(onav_sim_io SOURCES scene_io.cpp mp3d.cpp hm3d.cpp scene_loader.cpp
+onav_library(onav_sim_io SOURCES scene_io.cpp mp3d.cpp hm3d.cpp scene_loader.cpp ply.cpp
   DEPS onav_sim_core PRIVATE_DEPS assimp::assimp nlohmann_json::nlohmann_json)
 
 # top-down maps and previews (OpenCV)

@@ -1,0 +1,746 @@
+#include "server/sim/navmesh.h"
+
+#include <DetourCommon.h>
+#include <DetourNavMesh.h>
+#include <DetourNavMeshBuilder.h>
+#include <DetourNavMeshQuery.h>
+#include <Recast.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <numeric>
+#include <string>
+
+#include <Eigen/Geometry>
+
+#include "common/check.h"
+
+namespace onav::sim {
+
+namespace {
+
+static_assert(sizeof(Eigen::Vector3f) == 3 * sizeof(float), "positions are passed as float[3]");
+
+constexpr float kInf = std::numeric_limits<float>::infinity();
+// Detour's node pool is indexed by 16 bits: 65535 is the most a query can hold
+constexpr int kMaxNodes = 65535;
+// polygons in one path corridor (a corridor never holds more polygons than the search visits)
+constexpr int kMaxPathPolys = kMaxNodes;
+// the snap box for the ends of paths and for targets: 0.5 m horizontally, 1.0 m vertically
+constexpr float kSnapHorizontal = 0.5f;
+constexpr float kSnapVertical = 1.0f;
+// is_navigable's horizontal tolerance
+constexpr float kOnMeshTolerance = 1e-3f;
+// polygon flag of every walkable polygon (dtQueryFilter's default includes all flags)
+constexpr unsigned short kWalkableFlag = 1;
+
+// collects Recast's error messages so that exceptions can quote them
+class RecastLog : public rcContext {
+ public:
+  RecastLog() : rcContext(true) {}
+  std::string last_error() const { return last_error_.empty() ? "no detail" : last_error_; }
+
+ protected:
+  void doLog(const rcLogCategory category, const char* msg, const int len) override {
+    if (category == RC_LOG_ERROR) last_error_.assign(msg, static_cast<size_t>(len));
+  }
+
+ private:
+  std::string last_error_;
+};
+
+struct HeightfieldDeleter {
+  void operator()(rcHeightfield* p) const { rcFreeHeightField(p); }
+};
+struct CompactHeightfieldDeleter {
+  void operator()(rcCompactHeightfield* p) const { rcFreeCompactHeightfield(p); }
+};
+struct ContourSetDeleter {
+  void operator()(rcContourSet* p) const { rcFreeContourSet(p); }
+};
+struct PolyMeshDeleter {
+  void operator()(rcPolyMesh* p) const { rcFreePolyMesh(p); }
+};
+struct PolyMeshDetailDeleter {
+  void operator()(rcPolyMeshDetail* p) const { rcFreePolyMeshDetail(p); }
+};
+struct DetourDataDeleter {
+  void operator()(unsigned char* p) const { dtFree(p); }
+};
+struct NavMeshDeleter {
+  void operator()(dtNavMesh* p) const { dtFreeNavMesh(p); }
+};
+struct QueryDeleter {
+  void operator()(dtNavMeshQuery* p) const { dtFreeNavMeshQuery(p); }
+};
+
+// one tile's Detour data, built and waiting to be added to the navmesh
+struct TileData {
+  std::unique_ptr<unsigned char, DetourDataDeleter> data;
+  int size = 0;
+  int polys = 0;
+};
+
+// Recast's configuration from the challenge's parameters, converted from metres to cells
+// exactly as Recast's demo and habitat-sim do
+rcConfig recast_config(const NavMeshParams& p) {
+  rcConfig cfg;
+  std::memset(&cfg, 0, sizeof(cfg));
+  cfg.cs = p.cell_size;
+  cfg.ch = p.cell_height;
+  cfg.walkableSlopeAngle = p.agent_max_slope_deg;
+  cfg.walkableHeight = static_cast<int>(std::ceil(p.agent_height / cfg.ch));
+  cfg.walkableClimb = static_cast<int>(std::floor(p.agent_max_climb / cfg.ch));
+  cfg.walkableRadius = static_cast<int>(std::ceil(p.agent_radius / cfg.cs));
+  cfg.maxEdgeLen = static_cast<int>(p.edge_max_len / cfg.cs);
+  cfg.maxSimplificationError = p.edge_max_error;
+  cfg.minRegionArea = static_cast<int>(rcSqr(p.region_min_size));
+  cfg.mergeRegionArea = static_cast<int>(rcSqr(p.region_merge_size));
+  cfg.maxVertsPerPoly = p.verts_per_poly;
+  cfg.tileSize = p.tile_size;
+  cfg.borderSize = cfg.walkableRadius + 3;
+  cfg.width = cfg.tileSize + 2 * cfg.borderSize;
+  cfg.height = cfg.tileSize + 2 * cfg.borderSize;
+  cfg.detailSampleDist = p.detail_sample_dist < 0.9f ? 0 : cfg.cs * p.detail_sample_dist;
+  cfg.detailSampleMaxError = cfg.ch * p.detail_sample_max_error;
+  return cfg;
+}
+
+void validate(const NavMeshParams& p) {
+  auto fail = [](const std::string& what) { throw Error("navmesh parameters: " + what); };
+  if (!(p.cell_size > 0)) fail("cell_size must be > 0, got " + std::to_string(p.cell_size));
+  if (!(p.cell_height > 0)) fail("cell_height must be > 0, got " + std::to_string(p.cell_height));
+  if (!(p.agent_height > 0)) fail("agent_height must be > 0");
+  if (p.agent_radius < 0) fail("agent_radius must be >= 0");
+  if (p.agent_max_climb < 0) fail("agent_max_climb must be >= 0");
+  if (p.verts_per_poly < 3 || p.verts_per_poly > DT_VERTS_PER_POLYGON) {
+    fail("verts_per_poly must be in 3.." + std::to_string(DT_VERTS_PER_POLYGON) + ", got " +
+         std::to_string(p.verts_per_poly));
+  }
+  if (p.tile_size < 16 || p.tile_size > 4096) {
+    fail("tile_size must be in 16..4096 cells, got " + std::to_string(p.tile_size));
+  }
+}
+
+// the area of a convex polygon in 3-D (a fan from its first vertex), m^2
+double polygon_area(const float* verts, const unsigned short* idx, int n) {
+  const Eigen::Vector3d a = Eigen::Vector3f(&verts[idx[0] * 3]).cast<double>();
+  double area = 0;
+  for (int k = 1; k + 1 < n; ++k) {
+    const Eigen::Vector3d b = Eigen::Vector3f(&verts[idx[k] * 3]).cast<double>();
+    const Eigen::Vector3d c = Eigen::Vector3f(&verts[idx[k + 1] * 3]).cast<double>();
+    area += 0.5 * (b - a).cross(c - a).norm();
+  }
+  return area;
+}
+
+// a uniform double in [0, 1) from 53 random bits (the same on every standard library)
+double uniform01(std::mt19937_64* rng) {
+  return static_cast<double>((*rng)() >> 11) * 0x1.0p-53;
+}
+
+}  // namespace
+
+struct NavMesh::Impl {
+  NavMeshParams params;
+  std::unique_ptr<dtNavMesh, NavMeshDeleter> nav;
+  // global polygon index g of (tile index it, polygon ip) is tile_base[it] + ip
+  std::vector<int> tile_base;
+  std::vector<dtPolyRef> poly_ref;     // (npoly) Detour reference of each polygon
+  std::vector<int> poly_island;        // (npoly) island of each polygon
+  std::vector<double> poly_area;       // (npoly) m^2
+  std::vector<double> island_area;     // (nisland) m^2
+  int largest_island = -1;
+  // area-weighted sampling tables: cumulative areas over all polygons, and per island
+  std::vector<double> cumulative_area;                  // (npoly) m^2
+  std::vector<std::vector<int>> island_polys;           // (nisland) global polygon indices
+  std::vector<std::vector<double>> island_cumulative;   // (nisland) m^2
+
+  int global_index(dtPolyRef ref) const {
+    unsigned int salt = 0, it = 0, ip = 0;
+    nav->decodePolyId(ref, salt, it, ip);
+    return tile_base[it] + static_cast<int>(ip);
+  }
+  int island_of(dtPolyRef ref) const { return ref ? poly_island[global_index(ref)] : -1; }
+};
+
+namespace {
+
+// rasterizes and builds one tile; the empty optional when it holds no walkable polygon
+std::optional<TileData> build_tile(const rcConfig& base, const NavMeshParams& params,
+                                   const float* bmin, const float* bmax, int tx, int ty,
+                                   const float* verts, int nverts, const std::vector<int>& tris,
+                                   const std::vector<unsigned char>& areas, RecastLog* log) {
+  auto fail = [&](const char* step) -> std::optional<TileData> {
+    throw Error("navmesh: Recast failed to " + std::string(step) + " in tile (" +
+                std::to_string(tx) + ", " + std::to_string(ty) + "): " + log->last_error());
+  };
+  rcConfig cfg = base;
+  const float tcs = static_cast<float>(cfg.tileSize) * cfg.cs;
+  const float border = static_cast<float>(cfg.borderSize) * cfg.cs;
+  cfg.bmin[0] = bmin[0] + static_cast<float>(tx) * tcs - border;
+  cfg.bmin[1] = bmin[1];
+  cfg.bmin[2] = bmin[2] + static_cast<float>(ty) * tcs - border;
+  cfg.bmax[0] = bmin[0] + static_cast<float>(tx + 1) * tcs + border;
+  cfg.bmax[1] = bmax[1];
+  cfg.bmax[2] = bmin[2] + static_cast<float>(ty + 1) * tcs + border;
+
+  // rasterize the tile's triangles (with their walkable marks) into a heightfield
+  std::unique_ptr<rcHeightfield, HeightfieldDeleter> solid(rcAllocHeightfield());
+  if (!solid) fail("allocate a heightfield");
+  if (!rcCreateHeightfield(log, *solid, cfg.width, cfg.height, cfg.bmin, cfg.bmax, cfg.cs,
+                           cfg.ch)) {
+    return fail("create the heightfield");
+  }
+  const int ntris = static_cast<int>(tris.size() / 3);
+  if (!rcRasterizeTriangles(log, verts, nverts, tris.data(), areas.data(), ntris, *solid,
+                            cfg.walkableClimb)) {
+    return fail("rasterize triangles");
+  }
+
+  // filter as habitat-sim does: low hanging obstacles, ledges, spans too low to stand in
+  rcFilterLowHangingWalkableObstacles(log, cfg.walkableClimb, *solid);
+  rcFilterLedgeSpans(log, cfg.walkableHeight, cfg.walkableClimb, *solid);
+  rcFilterWalkableLowHeightSpans(log, cfg.walkableHeight, *solid);
+
+  // compact heightfield, eroded by the agent's radius
+  std::unique_ptr<rcCompactHeightfield, CompactHeightfieldDeleter> chf(
+      rcAllocCompactHeightfield());
+  if (!chf) return fail("allocate a compact heightfield");
+  if (!rcBuildCompactHeightfield(log, cfg.walkableHeight, cfg.walkableClimb, *solid, *chf)) {
+    return fail("build the compact heightfield");
+  }
+  solid.reset();
+  if (!rcErodeWalkableArea(log, cfg.walkableRadius, *chf)) return fail("erode the walkable area");
+
+  // watershed regions, contours, polygons and the height detail
+  if (!rcBuildDistanceField(log, *chf)) return fail("build the distance field");
+  if (!rcBuildRegions(log, *chf, cfg.borderSize, cfg.minRegionArea, cfg.mergeRegionArea)) {
+    return fail("build regions");
+  }
+  std::unique_ptr<rcContourSet, ContourSetDeleter> cset(rcAllocContourSet());
+  if (!cset) return fail("allocate a contour set");
+  if (!rcBuildContours(log, *chf, cfg.maxSimplificationError, cfg.maxEdgeLen, *cset)) {
+    return fail("build contours");
+  }
+  if (cset->nconts == 0) return std::nullopt;
+  std::unique_ptr<rcPolyMesh, PolyMeshDeleter> pmesh(rcAllocPolyMesh());
+  if (!pmesh) return fail("allocate a polygon mesh");
+  if (!rcBuildPolyMesh(log, *cset, cfg.maxVertsPerPoly, *pmesh)) return fail("build polygons");
+  if (pmesh->npolys == 0) return std::nullopt;
+  if (pmesh->nverts >= 0xffff) {
+    throw Error("navmesh: tile (" + std::to_string(tx) + ", " + std::to_string(ty) + ") has " +
+                std::to_string(pmesh->nverts) +
+                " vertices, more than Detour's 65535: use a smaller tile_size");
+  }
+  std::unique_ptr<rcPolyMeshDetail, PolyMeshDetailDeleter> dmesh(rcAllocPolyMeshDetail());
+  if (!dmesh) return fail("allocate a detail mesh");
+  if (!rcBuildPolyMeshDetail(log, *pmesh, *chf, cfg.detailSampleDist, cfg.detailSampleMaxError,
+                             *dmesh)) {
+    return fail("build the detail mesh");
+  }
+
+  // every walkable polygon passes the default query filter
+  for (int i = 0; i < pmesh->npolys; ++i) {
+    pmesh->flags[i] = pmesh->areas[i] == RC_WALKABLE_AREA ? kWalkableFlag : 0;
+  }
+
+  // Detour's tile data
+  dtNavMeshCreateParams create;
+  std::memset(&create, 0, sizeof(create));
+  create.verts = pmesh->verts;
+  create.vertCount = pmesh->nverts;
+  create.polys = pmesh->polys;
+  create.polyAreas = pmesh->areas;
+  create.polyFlags = pmesh->flags;
+  create.polyCount = pmesh->npolys;
+  create.nvp = pmesh->nvp;
+  create.detailMeshes = dmesh->meshes;
+  create.detailVerts = dmesh->verts;
+  create.detailVertsCount = dmesh->nverts;
+  create.detailTris = dmesh->tris;
+  create.detailTriCount = dmesh->ntris;
+  create.walkableHeight = params.agent_height;
+  create.walkableRadius = params.agent_radius;
+  create.walkableClimb = params.agent_max_climb;
+  create.tileX = tx;
+  create.tileY = ty;
+  create.tileLayer = 0;
+  rcVcopy(create.bmin, pmesh->bmin);
+  rcVcopy(create.bmax, pmesh->bmax);
+  create.cs = cfg.cs;
+  create.ch = cfg.ch;
+  create.buildBvTree = true;
+  unsigned char* data = nullptr;
+  int size = 0;
+  if (!dtCreateNavMeshData(&create, &data, &size)) {
+    throw Error("navmesh: Detour could not create the data of tile (" + std::to_string(tx) +
+                ", " + std::to_string(ty) + ")");
+  }
+  TileData tile;
+  tile.data.reset(data);
+  tile.size = size;
+  tile.polys = pmesh->npolys;
+  return tile;
+}
+
+// triangles per tile in compressed rows: tile b holds tris[start[b] .. start[b + 1])
+struct TileBins {
+  std::vector<int> start;  // (ntiles + 1)
+  std::vector<int> tris;   // triangle indices
+};
+
+// bins each triangle into every tile whose bounds, widened by `border`, its xz bounds overlap
+TileBins bin_triangles(const float* verts, const std::vector<int>& tris, const float* bmin,
+                       float tcs, float border, int tw, int th) {
+  const int ntris = static_cast<int>(tris.size() / 3);
+  auto range = [&](int t, int axis, int n, int* lo, int* hi) {
+    float mn = kInf, mx = -kInf;
+    for (int k = 0; k < 3; ++k) {
+      const float c = verts[tris[static_cast<size_t>(3 * t + k)] * 3 + axis];
+      mn = std::min(mn, c);
+      mx = std::max(mx, c);
+    }
+    *lo = std::clamp(static_cast<int>(std::floor((mn - bmin[axis] - border) / tcs)), 0, n - 1);
+    *hi = std::clamp(static_cast<int>(std::floor((mx - bmin[axis] + border) / tcs)), 0, n - 1);
+  };
+  TileBins bins;
+  bins.start.assign(static_cast<size_t>(tw * th) + 1, 0);
+  // count, then fill
+  for (int pass = 0; pass < 2; ++pass) {
+    std::vector<int> fill;
+    if (pass == 1) {
+      std::partial_sum(bins.start.begin(), bins.start.end(), bins.start.begin());
+      bins.tris.resize(static_cast<size_t>(bins.start.back()));
+      fill.assign(bins.start.begin(), bins.start.end() - 1);
+    }
+    for (int t = 0; t < ntris; ++t) {
+      int x0, x1, z0, z1;
+      range(t, 0, tw, &x0, &x1);
+      range(t, 2, th, &z0, &z1);
+      for (int z = z0; z <= z1; ++z) {
+        for (int x = x0; x <= x1; ++x) {
+          const auto b = static_cast<size_t>(z * tw + x);
+          if (pass == 0) {
+            ++bins.start[b + 1];
+          } else {
+            bins.tris[static_cast<size_t>(fill[b]++)] = t;
+          }
+        }
+      }
+    }
+  }
+  return bins;
+}
+
+int find_root(std::vector<int>* parent, int i) {
+  std::vector<int>& p = *parent;
+  while (p[static_cast<size_t>(i)] != i) {
+    p[static_cast<size_t>(i)] = p[static_cast<size_t>(p[static_cast<size_t>(i)])];
+    i = p[static_cast<size_t>(i)];
+  }
+  return i;
+}
+
+// islands, polygon areas and the sampling tables of a built navmesh
+void index_polygons(NavMesh::Impl* m) {
+  const dtNavMesh& nav = *m->nav;
+  m->tile_base.assign(static_cast<size_t>(nav.getMaxTiles()), 0);
+  int npoly = 0;
+  for (int i = 0; i < nav.getMaxTiles(); ++i) {
+    const dtMeshTile* tile = nav.getTile(i);
+    m->tile_base[static_cast<size_t>(i)] = npoly;
+    if (!tile || !tile->header) continue;
+    npoly += tile->header->polyCount;
+  }
+  m->poly_ref.resize(static_cast<size_t>(npoly));
+  m->poly_area.resize(static_cast<size_t>(npoly));
+  std::vector<int> parent(static_cast<size_t>(npoly));
+  std::iota(parent.begin(), parent.end(), 0);
+
+  // polygon references, areas and the union of polygons joined by links
+  for (int i = 0; i < nav.getMaxTiles(); ++i) {
+    const dtMeshTile* tile = nav.getTile(i);
+    if (!tile || !tile->header) continue;
+    const dtPolyRef base = nav.getPolyRefBase(tile);
+    for (int ip = 0; ip < tile->header->polyCount; ++ip) {
+      const dtPoly& poly = tile->polys[ip];
+      const int g = m->tile_base[static_cast<size_t>(i)] + ip;
+      m->poly_ref[static_cast<size_t>(g)] = base | static_cast<dtPolyRef>(ip);
+      m->poly_area[static_cast<size_t>(g)] =
+          poly.getType() == DT_POLYTYPE_GROUND ? polygon_area(tile->verts, poly.verts, poly.vertCount)
+                                               : 0.0;
+      for (unsigned int k = poly.firstLink; k != DT_NULL_LINK; k = tile->links[k].next) {
+        const dtPolyRef other = tile->links[k].ref;
+        if (!other) continue;
+        const int a = find_root(&parent, g), b = find_root(&parent, m->global_index(other));
+        if (a != b) parent[static_cast<size_t>(std::max(a, b))] = std::min(a, b);
+      }
+    }
+  }
+
+  // islands numbered in the order of their first polygon
+  std::vector<int> island_of_root(static_cast<size_t>(npoly), -1);
+  m->poly_island.resize(static_cast<size_t>(npoly));
+  int nisland = 0;
+  for (int g = 0; g < npoly; ++g) {
+    int& island = island_of_root[static_cast<size_t>(find_root(&parent, g))];
+    if (island < 0) island = nisland++;
+    m->poly_island[static_cast<size_t>(g)] = island;
+  }
+
+  // per-island areas and the cumulative tables for sampling
+  m->island_area.assign(static_cast<size_t>(nisland), 0.0);
+  m->island_polys.assign(static_cast<size_t>(nisland), {});
+  m->island_cumulative.assign(static_cast<size_t>(nisland), {});
+  m->cumulative_area.resize(static_cast<size_t>(npoly));
+  double total = 0;
+  for (int g = 0; g < npoly; ++g) {
+    const double a = m->poly_area[static_cast<size_t>(g)];
+    const auto island = static_cast<size_t>(m->poly_island[static_cast<size_t>(g)]);
+    total += a;
+    m->cumulative_area[static_cast<size_t>(g)] = total;
+    m->island_area[island] += a;
+    m->island_polys[island].push_back(g);
+    m->island_cumulative[island].push_back(m->island_area[island]);
+  }
+  m->largest_island = -1;
+  for (int i = 0; i < nisland; ++i) {
+    if (m->largest_island < 0 ||
+        m->island_area[static_cast<size_t>(i)] >
+            m->island_area[static_cast<size_t>(m->largest_island)]) {
+      m->largest_island = i;
+    }
+  }
+}
+
+}  // namespace
+
+std::unique_ptr<NavMesh> NavMesh::build(std::span<const Eigen::Vector3f> positions,
+                                        std::span<const uint32_t> indices,
+                                        const NavMeshParams& params) {
+  validate(params);
+  if (positions.empty() || indices.empty()) {
+    throw Error("navmesh: empty geometry (" + std::to_string(positions.size()) + " vertices, " +
+                std::to_string(indices.size() / 3) + " triangles)");
+  }
+  if (indices.size() % 3 != 0) {
+    throw Error("navmesh: " + std::to_string(indices.size()) + " indices, not a multiple of 3");
+  }
+  if (positions.size() > static_cast<size_t>(std::numeric_limits<int>::max()) ||
+      indices.size() > static_cast<size_t>(std::numeric_limits<int>::max())) {
+    throw Error("navmesh: geometry too large for Recast (" + std::to_string(positions.size()) +
+                " vertices)");
+  }
+  const int nverts = static_cast<int>(positions.size());
+  const int ntris = static_cast<int>(indices.size() / 3);
+  const float* verts = positions.data()->data();
+
+  // bounds, Recast's int indices, walkable marks by slope
+  float bmin[3], bmax[3];
+  rcCalcBounds(verts, nverts, bmin, bmax);
+  std::vector<int> tris(indices.size());
+  for (size_t k = 0; k < indices.size(); ++k) {
+    if (indices[k] >= positions.size()) {
+      throw Error("navmesh: " + std::to_string(positions.size()) + " vertices but index " +
+                  std::to_string(indices[k]) + " (at " + std::to_string(k) + ")");
+    }
+    tris[k] = static_cast<int>(indices[k]);
+  }
+  for (int v = 0; v < nverts; ++v) {
+    if (!positions[static_cast<size_t>(v)].allFinite()) {
+      throw Error("navmesh: vertex " + std::to_string(v) + " is not finite");
+    }
+  }
+  RecastLog log;
+  std::vector<unsigned char> areas(static_cast<size_t>(ntris), 0);
+  rcMarkWalkableTriangles(&log, params.agent_max_slope_deg, verts, nverts, tris.data(), ntris,
+                          areas.data());
+
+  // the tile grid
+  const rcConfig cfg = recast_config(params);
+  int gw = 0, gh = 0;
+  rcCalcGridSize(bmin, bmax, cfg.cs, &gw, &gh);
+  const int tw = std::max(1, (gw + cfg.tileSize - 1) / cfg.tileSize);
+  const int th = std::max(1, (gh + cfg.tileSize - 1) / cfg.tileSize);
+  constexpr int kMaxTiles = 1 << 14;
+  if (static_cast<long long>(tw) * th > kMaxTiles) {
+    throw Error("navmesh: the scene needs " + std::to_string(tw) + " x " + std::to_string(th) +
+                " tiles, more than " + std::to_string(kMaxTiles) + ": use a larger tile_size");
+  }
+
+  // bin the triangles into the tiles their xz bounds (with the tile border) overlap
+  const float tcs = static_cast<float>(cfg.tileSize) * cfg.cs;
+  const float border = static_cast<float>(cfg.borderSize) * cfg.cs;
+  const TileBins bins = bin_triangles(verts, tris, bmin, tcs, border, tw, th);
+
+  // build every tile from its bin
+  std::vector<TileData> tiles;
+  std::vector<int> tile_tris;
+  std::vector<unsigned char> tile_areas;
+  int max_polys = 1;
+  for (int z = 0; z < th; ++z) {
+    for (int x = 0; x < tw; ++x) {
+      const auto b = static_cast<size_t>(z * tw + x);
+      tile_tris.clear();
+      tile_areas.clear();
+      for (int k = bins.start[b]; k < bins.start[b + 1]; ++k) {
+        const auto t = static_cast<size_t>(bins.tris[static_cast<size_t>(k)]);
+        tile_tris.insert(tile_tris.end(), &tris[3 * t], &tris[3 * t] + 3);
+        tile_areas.push_back(areas[t]);
+      }
+      if (tile_areas.empty()) continue;
+      std::optional<TileData> tile = build_tile(cfg, params, bmin, bmax, x, z, verts, nverts,
+                                                tile_tris, tile_areas, &log);
+      if (!tile) continue;
+      max_polys = std::max(max_polys, tile->polys);
+      tiles.push_back(std::move(*tile));
+    }
+  }
+
+  // the Detour navmesh over all tiles (32-bit references: tile and polygon bits share 22)
+  std::unique_ptr<dtNavMesh, NavMeshDeleter> nav(dtAllocNavMesh());
+  if (!nav) throw Error("navmesh: Detour could not allocate the navmesh");
+  dtNavMeshParams np;
+  std::memset(&np, 0, sizeof(np));
+  rcVcopy(np.orig, bmin);
+  np.tileWidth = tcs;
+  np.tileHeight = tcs;
+  np.maxTiles = tw * th;
+  np.maxPolys = max_polys;
+  if (dtStatusFailed(nav->init(&np))) {
+    throw Error("navmesh: Detour cannot index " + std::to_string(tw * th) + " tiles of up to " +
+                std::to_string(max_polys) + " polygons with 32-bit references: change tile_size");
+  }
+  for (TileData& tile : tiles) {
+    const dtStatus status = nav->addTile(tile.data.get(), tile.size, DT_TILE_FREE_DATA, 0, nullptr);
+    if (dtStatusFailed(status)) {
+      throw Error("navmesh: Detour could not add a tile (status " + std::to_string(status) + ")");
+    }
+    (void)tile.data.release();  // the navmesh frees it now
+  }
+
+  auto impl = std::make_unique<Impl>();
+  impl->params = params;
+  impl->nav = std::move(nav);
+  index_polygons(impl.get());
+  return std::unique_ptr<NavMesh>(new NavMesh(std::move(impl)));
+}
+
+NavMesh::NavMesh(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+NavMesh::~NavMesh() = default;
+
+const NavMeshParams& NavMesh::params() const { return impl_->params; }
+int NavMesh::polygon_count() const { return static_cast<int>(impl_->poly_ref.size()); }
+int NavMesh::island_count() const { return static_cast<int>(impl_->island_area.size()); }
+
+float NavMesh::island_area(int island) const {
+  ONAV_CHECK(island >= 0 && island < island_count());
+  return static_cast<float>(impl_->island_area[static_cast<size_t>(island)]);
+}
+
+int NavMesh::largest_island() const { return impl_->largest_island; }
+
+void NavMesh::triangles(std::vector<Eigen::Vector3f>* vertices, std::vector<int>* islands) const {
+  vertices->clear();
+  islands->clear();
+  const dtNavMesh& nav = *impl_->nav;
+  for (int i = 0; i < nav.getMaxTiles(); ++i) {
+    const dtMeshTile* tile = nav.getTile(i);
+    if (!tile || !tile->header) continue;
+    for (int ip = 0; ip < tile->header->polyCount; ++ip) {
+      const dtPoly& poly = tile->polys[ip];
+      if (poly.getType() != DT_POLYTYPE_GROUND) continue;
+      const int island = impl_->poly_island[static_cast<size_t>(
+          impl_->tile_base[static_cast<size_t>(i)] + ip)];
+      // detail triangles index the polygon's own vertices first, then its detail vertices
+      const dtPolyDetail& pd = tile->detailMeshes[ip];
+      for (int j = 0; j < pd.triCount; ++j) {
+        const unsigned char* t = &tile->detailTris[(pd.triBase + static_cast<unsigned int>(j)) * 4];
+        for (int k = 0; k < 3; ++k) {
+          const float* v = t[k] < poly.vertCount
+                               ? &tile->verts[poly.verts[t[k]] * 3]
+                               : &tile->detailVerts[(pd.vertBase + t[k] - poly.vertCount) * 3];
+          vertices->emplace_back(v[0], v[1], v[2]);
+        }
+        islands->push_back(island);
+      }
+    }
+  }
+}
+
+struct NavQuery::Impl {
+  std::unique_ptr<dtNavMeshQuery, QueryDeleter> query;
+  dtQueryFilter filter;
+  std::vector<dtPolyRef> corridor;  // (kMaxPathPolys) findPath's output
+  std::vector<float> straight;      // (3 * (kMaxPathPolys + 2)) findStraightPath's output
+  // geodesic_distance's targets: Euclidean distance from the start, snapped point, polygon
+  struct Target {
+    float euclid;
+    Eigen::Vector3f point;
+    dtPolyRef ref;
+  };
+  std::vector<Target> targets;
+
+  // the nearest polygon within the box, and the nearest point on it; 0 when none
+  dtPolyRef nearest(const Eigen::Vector3f& p, float horizontal, float vertical,
+                    Eigen::Vector3f* point) const {
+    const float half[3] = {horizontal, vertical, horizontal};
+    dtPolyRef ref = 0;
+    float out[3];
+    if (dtStatusFailed(query->findNearestPoly(p.data(), half, &filter, &ref, out)) || !ref) {
+      return 0;
+    }
+    *point = Eigen::Vector3f(out[0], out[1], out[2]);
+    return ref;
+  }
+
+  // the length of the shortest path between two points on polygons a and b (+inf when b is
+  // not reached); its corners go to `points` when given
+  float path_length(dtPolyRef a, const Eigen::Vector3f& pa, dtPolyRef b,
+                    const Eigen::Vector3f& pb, std::vector<Eigen::Vector3f>* points) {
+    int n = 0;
+    const dtStatus status = query->findPath(a, b, pa.data(), pb.data(), &filter, corridor.data(),
+                                            &n, kMaxPathPolys);
+    if (dtStatusFailed(status) || dtStatusDetail(status, DT_PARTIAL_RESULT) || n == 0 ||
+        corridor[static_cast<size_t>(n - 1)] != b) {
+      return kInf;
+    }
+    int ns = 0;
+    const dtStatus sstatus =
+        query->findStraightPath(pa.data(), pb.data(), corridor.data(), n, straight.data(),
+                                nullptr, nullptr, &ns, kMaxPathPolys + 2);
+    if (dtStatusFailed(sstatus) || ns == 0) return kInf;
+    // sum the corners' 3-D segments
+    float length = 0;
+    for (int i = 0; i + 1 < ns; ++i) {
+      const Eigen::Vector3f p(&straight[static_cast<size_t>(3 * i)]);
+      const Eigen::Vector3f q(&straight[static_cast<size_t>(3 * (i + 1))]);
+      length += (q - p).norm();
+    }
+    if (points) {
+      points->clear();
+      for (int i = 0; i < ns; ++i) points->emplace_back(&straight[static_cast<size_t>(3 * i)]);
+    }
+    return length;
+  }
+};
+
+NavQuery::NavQuery(const NavMesh& navmesh) : navmesh_(navmesh), impl_(std::make_unique<Impl>()) {
+  impl_->query.reset(dtAllocNavMeshQuery());
+  ONAV_CHECK(impl_->query);
+  ONAV_CHECK(!dtStatusFailed(impl_->query->init(navmesh_.impl().nav.get(), kMaxNodes)));
+  impl_->corridor.resize(kMaxPathPolys);
+  impl_->straight.resize(3 * (kMaxPathPolys + 2));
+}
+
+NavQuery::~NavQuery() = default;
+
+std::optional<Eigen::Vector3f> NavQuery::snap(const Eigen::Vector3f& p, float horizontal,
+                                              float vertical) const {
+  Eigen::Vector3f out;
+  if (!impl_->nearest(p, horizontal, vertical, &out)) return std::nullopt;
+  return out;
+}
+
+bool NavQuery::is_navigable(const Eigen::Vector3f& p, float vertical) const {
+  // the nearest point in a box 1 mm wide: over a polygon it is p at the polygon's height
+  Eigen::Vector3f out;
+  if (!impl_->nearest(p, kOnMeshTolerance, vertical, &out)) return false;
+  const float dx = out.x() - p.x(), dz = out.z() - p.z();
+  return dx * dx + dz * dz <= kOnMeshTolerance * kOnMeshTolerance &&
+         std::abs(out.y() - p.y()) <= vertical;
+}
+
+int NavQuery::island_of(const Eigen::Vector3f& p) const {
+  Eigen::Vector3f out;
+  return navmesh_.impl().island_of(impl_->nearest(p, kSnapHorizontal, kSnapVertical, &out));
+}
+
+Path NavQuery::path(const Eigen::Vector3f& from, const Eigen::Vector3f& to) const {
+  Path path;
+  path.length = kInf;
+  // snap both ends; different islands cannot be joined
+  Eigen::Vector3f a, b;
+  const dtPolyRef ra = impl_->nearest(from, kSnapHorizontal, kSnapVertical, &a);
+  const dtPolyRef rb = impl_->nearest(to, kSnapHorizontal, kSnapVertical, &b);
+  if (!ra || !rb) return path;
+  const NavMesh::Impl& m = navmesh_.impl();
+  if (m.island_of(ra) != m.island_of(rb)) return path;
+  path.length = impl_->path_length(ra, a, rb, b, &path.points);
+  if (!std::isfinite(path.length)) path.points.clear();
+  return path;
+}
+
+float NavQuery::geodesic_distance(const Eigen::Vector3f& from,
+                                  std::span<const Eigen::Vector3f> targets) const {
+  Eigen::Vector3f a;
+  const dtPolyRef ra = impl_->nearest(from, kSnapHorizontal, kSnapVertical, &a);
+  if (!ra || targets.empty()) return kInf;
+  const NavMesh::Impl& m = navmesh_.impl();
+  const int island = m.island_of(ra);
+
+  // snap the targets; keep those on the start's island, nearest (Euclidean) first
+  std::vector<Impl::Target>& cand = impl_->targets;
+  cand.clear();
+  for (const Eigen::Vector3f& t : targets) {
+    Impl::Target c;
+    c.ref = impl_->nearest(t, kSnapHorizontal, kSnapVertical, &c.point);
+    if (!c.ref || m.island_of(c.ref) != island) continue;
+    c.euclid = (c.point - a).norm();
+    cand.push_back(c);
+  }
+  std::sort(cand.begin(), cand.end(),
+            [](const Impl::Target& x, const Impl::Target& y) { return x.euclid < y.euclid; });
+
+  // a path is never shorter than the straight line: stop once no target can beat the best
+  float best = kInf;
+  for (const Impl::Target& c : cand) {
+    if (c.euclid >= best) break;
+    best = std::min(best, impl_->path_length(ra, a, c.ref, c.point, nullptr));
+  }
+  return best;
+}
+
+std::optional<Eigen::Vector3f> NavQuery::random_point(std::mt19937_64* rng, int island) const {
+  const NavMesh::Impl& m = navmesh_.impl();
+  ONAV_CHECK(island < static_cast<int>(m.island_area.size()));
+  const std::vector<double>& cum = island >= 0 ? m.island_cumulative[static_cast<size_t>(island)]
+                                               : m.cumulative_area;
+  if (cum.empty() || !(cum.back() > 0)) return std::nullopt;
+
+  // a polygon by area, then a uniform point in it
+  const double u = uniform01(rng) * cum.back();
+  const auto k = static_cast<size_t>(
+      std::min<std::ptrdiff_t>(std::upper_bound(cum.begin(), cum.end(), u) - cum.begin(),
+                               static_cast<std::ptrdiff_t>(cum.size()) - 1));
+  const int g = island >= 0 ? m.island_polys[static_cast<size_t>(island)][k] : static_cast<int>(k);
+  const dtPolyRef ref = m.poly_ref[static_cast<size_t>(g)];
+  const dtMeshTile* tile = nullptr;
+  const dtPoly* poly = nullptr;
+  m.nav->getTileAndPolyByRefUnsafe(ref, &tile, &poly);
+  float verts[3 * DT_VERTS_PER_POLYGON];
+  for (int j = 0; j < poly->vertCount; ++j) {
+    dtVcopy(&verts[3 * j], &tile->verts[poly->verts[j] * 3]);
+  }
+  const auto s = static_cast<float>(uniform01(rng));
+  const auto t = static_cast<float>(uniform01(rng));
+  float scratch[DT_VERTS_PER_POLYGON];
+  float pt[3];
+  dtRandomPointInConvexPoly(verts, poly->vertCount, scratch, s, t, pt);
+
+  // the height of the detail mesh there
+  float h = 0;
+  if (dtStatusSucceed(impl_->query->getPolyHeight(ref, pt, &h))) {
+    pt[1] = h;
+  } else {
+    float closest[3];
+    impl_->query->closestPointOnPoly(ref, pt, closest, nullptr);
+    dtVcopy(pt, closest);
+  }
+  return Eigen::Vector3f(pt[0], pt[1], pt[2]);
+}
+
+}  // namespace onav::sim

@@ -1,0 +1,817 @@
+#include "server/sim/renderer.h"
+
+#include <GLES3/gl3.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <limits>
+#include <numbers>
+#include <string_view>
+#include <unordered_map>
+
+#include "common/check.h"
+#include "server/sim/egl_context.h"
+
+namespace onav::sim {
+
+namespace {
+
+// vertex attribute locations, shared by both programs
+constexpr GLuint kPositionLoc = 0, kNormalLoc = 1, kColorLoc = 2, kIdLoc = 3;
+
+// grey for meshes without colours (Mesh::colors empty)
+constexpr uint8_t kDefaultGrey = 160;
+
+// one vertex of the indexed scene: 24 bytes
+struct Vertex {
+  float position[3];   // world frame, metres
+  int8_t normal[4];    // unit normal as signed normalized bytes, w unused
+  uint8_t color[4];    // sRGB albedo, a unused
+  uint32_t id;         // the instance's id
+};
+static_assert(sizeof(Vertex) == 24);
+
+// one vertex of the bare baseline's triangle soup: 16 bytes
+struct BareVertex {
+  float position[3];
+  uint8_t color[4];
+};
+static_assert(sizeof(BareVertex) == 16);
+
+// the shading both programs share: albedo * (ambient + headlight + sky), roughly in linear
+// light (sRGB approximated by a square), double-sided
+constexpr const char* kShade = R"(
+precision highp float;
+precision highp int;
+uniform vec3 u_sky;  // world up in the eye frame
+vec3 shade(vec3 srgb, vec3 normal, vec3 eye) {
+  float len = length(normal);
+  vec3 n = len > 1e-6 ? normal / len : -normalize(eye);
+  n = faceforward(n, eye, n);
+  const vec3 headlight = vec3(0.267, 0.356, 0.895);  // behind, above and right of the camera
+  float head = max(dot(n, headlight), 0.0);
+  float sky = 0.5 + 0.5 * dot(n, u_sky);
+  vec3 linear = srgb * srgb * (0.15 + 0.6 * head + 0.35 * sky);
+  return sqrt(clamp(linear, 0.0, 1.0));
+}
+)";
+
+// lit per vertex: exact for flat normals (n . p_eye, hence the facing side, is constant over
+// a planar triangle) and cheaper than per fragment, which is what llvmpipe pays for
+constexpr const char* kVertexShader = R"(
+layout(location = 0) in vec3 a_position;
+layout(location = 1) in vec3 a_normal;
+layout(location = 2) in vec3 a_color;
+layout(location = 3) in uint a_id;
+uniform mat4 u_view;        // eye from world
+uniform mat4 u_projection;  // clip from eye, y negated so that rows come out top first
+out vec3 v_rgb;
+out float v_z;
+flat out uint v_id;
+void main() {
+  vec4 eye = u_view * vec4(a_position, 1.0);
+  v_rgb = shade(a_color, mat3(u_view) * a_normal, eye.xyz);
+  v_z = -eye.z;
+  v_id = a_id;
+  gl_Position = u_projection * eye;
+}
+)";
+
+constexpr const char* kFragmentShader = R"(
+precision highp float;
+precision highp int;
+in vec3 v_rgb;
+in float v_z;
+flat in uint v_id;
+layout(location = 0) out vec4 o_color;
+#ifdef DEPTH_AS_BITS
+layout(location = 1) out uint o_depth;
+#else
+layout(location = 1) out float o_depth;
+#endif
+layout(location = 2) out uint o_id;
+void main() {
+  o_color = vec4(v_rgb, 1.0);
+#ifdef DEPTH_AS_BITS
+  o_depth = floatBitsToUint(v_z);
+#else
+  o_depth = v_z;
+#endif
+  o_id = v_id;
+}
+)";
+
+constexpr const char* kBareVertexShader = R"(
+layout(location = 0) in vec3 a_position;
+layout(location = 2) in vec3 a_color;
+uniform mat4 u_view;
+uniform mat4 u_projection;
+out vec3 v_eye;
+out vec3 v_color;
+void main() {
+  vec4 eye = u_view * vec4(a_position, 1.0);
+  v_eye = eye.xyz;
+  v_color = a_color;
+  gl_Position = u_projection * eye;
+}
+)";
+
+// the baseline has no normals: the face normal comes from screen-space derivatives
+constexpr const char* kBareFragmentShader = R"(
+in vec3 v_eye;
+in vec3 v_color;
+layout(location = 0) out vec4 o_color;
+void main() {
+  o_color = vec4(shade(v_color, cross(dFdx(v_eye), dFdy(v_eye)), v_eye), 1.0);
+}
+)";
+
+std::string hex(unsigned value) {
+  char buf[16];
+  std::snprintf(buf, sizeof buf, "0x%04X", value);
+  return buf;
+}
+
+void check_gl(const char* what) {
+  const GLenum error = glGetError();
+  if (error != GL_NO_ERROR) {
+    throw Error(std::string("renderer: GL error ") + hex(error) + " " + what);
+  }
+}
+
+GLuint compile(GLenum type, const std::string& source, const char* what) {
+  const GLuint shader = glCreateShader(type);
+  const char* text = source.c_str();
+  glShaderSource(shader, 1, &text, nullptr);
+  glCompileShader(shader);
+  GLint ok = GL_FALSE;
+  glGetShaderiv(shader, GL_COMPILE_STATUS, &ok);
+  if (ok != GL_TRUE) {
+    char log[2048] = {};
+    glGetShaderInfoLog(shader, sizeof log, nullptr, log);
+    glDeleteShader(shader);
+    throw Error(std::string("renderer: compiling the ") + what + " shader failed: " + log);
+  }
+  return shader;
+}
+
+GLuint link(const std::string& vertex, const std::string& fragment, const char* what) {
+  const GLuint vs = compile(GL_VERTEX_SHADER, vertex, what);
+  GLuint fs = 0;
+  try {
+    fs = compile(GL_FRAGMENT_SHADER, fragment, what);
+  } catch (...) {
+    glDeleteShader(vs);
+    throw;
+  }
+  const GLuint program = glCreateProgram();
+  glAttachShader(program, vs);
+  glAttachShader(program, fs);
+  glLinkProgram(program);
+  glDeleteShader(vs);
+  glDeleteShader(fs);
+  GLint ok = GL_FALSE;
+  glGetProgramiv(program, GL_LINK_STATUS, &ok);
+  if (ok != GL_TRUE) {
+    char log[2048] = {};
+    glGetProgramInfoLog(program, sizeof log, nullptr, log);
+    glDeleteProgram(program);
+    throw Error(std::string("renderer: linking the ") + what + " program failed: " + log);
+  }
+  return program;
+}
+
+void validate(const CameraSpec& c, GLint max_size) {
+  if (c.width <= 0 || c.height <= 0 || c.width > max_size || c.height > max_size) {
+    throw Error("renderer: camera size " + std::to_string(c.width) + "x" +
+                std::to_string(c.height) + " outside 1.." + std::to_string(max_size));
+  }
+  if (!(c.hfov > 0 && c.hfov < std::numbers::pi_v<float>)) {
+    throw Error("renderer: camera hfov " + std::to_string(c.hfov) + " rad outside (0, pi)");
+  }
+  if (!(c.near_plane > 0 && c.far_plane > c.near_plane && std::isfinite(c.far_plane))) {
+    throw Error("renderer: camera clip planes near " + std::to_string(c.near_plane) + " far " +
+                std::to_string(c.far_plane) + " (need 0 < near < far)");
+  }
+}
+
+// clip from eye for a pinhole camera, with y negated: GL's first row (bottom) is the image's
+// top row, so glReadPixels returns rows top to bottom; that mirrors winding (glFrontFace CW)
+Eigen::Matrix4f projection(const CameraSpec& c) {
+  const float tx = std::tan(c.hfov / 2);
+  const float ty = tx * static_cast<float>(c.height) / static_cast<float>(c.width);
+  const float n = c.near_plane, f = c.far_plane;
+  Eigen::Matrix4f p = Eigen::Matrix4f::Zero();
+  p(0, 0) = 1 / tx;
+  p(1, 1) = -1 / ty;
+  p(2, 2) = (f + n) / (n - f);
+  p(2, 3) = 2 * f * n / (n - f);
+  p(3, 2) = -1;
+  return p;
+}
+
+// the six frustum planes (a, b, c, d), inside where a x + b y + c z + d >= 0 (Gribb-Hartmann)
+struct Frustum {
+  Eigen::Vector4f planes[6];
+  Eigen::Vector3f abs_normals[6];
+
+  explicit Frustum(const Eigen::Matrix4f& clip_from_world) {
+    const Eigen::Matrix4f& m = clip_from_world;
+    for (int i = 0; i < 3; ++i) {
+      planes[2 * i] = (m.row(3) + m.row(i)).transpose();
+      planes[2 * i + 1] = (m.row(3) - m.row(i)).transpose();
+    }
+    for (int k = 0; k < 6; ++k) abs_normals[k] = planes[k].head<3>().cwiseAbs();
+  }
+  // whether the box (centre, half extents) lies wholly outside one plane
+  bool outside(const Eigen::Vector3f& center, const Eigen::Vector3f& half) const {
+    for (int k = 0; k < 6; ++k) {
+      if (planes[k].head<3>().dot(center) + planes[k].w() + abs_normals[k].dot(half) < 0) {
+        return true;
+      }
+    }
+    return false;
+  }
+};
+
+bool has_gl_extension(std::string_view name) {
+  GLint count = 0;
+  glGetIntegerv(GL_NUM_EXTENSIONS, &count);
+  for (GLint i = 0; i < count; ++i) {
+    const auto* ext =
+        reinterpret_cast<const char*>(glGetStringi(GL_EXTENSIONS, static_cast<GLuint>(i)));
+    if (ext != nullptr && name == ext) return true;
+  }
+  return false;
+}
+
+// how one colour attachment is read back: the single-channel format when the implementation
+// allows it, else the always-allowed four-channel one
+struct ReadFormat {
+  GLenum format = GL_RGBA;
+  GLenum type = GL_UNSIGNED_BYTE;
+  bool single_channel = false;
+};
+
+ReadFormat query_read_format(GLenum attachment, GLenum red, GLenum rgba, GLenum type) {
+  glReadBuffer(attachment);
+  GLint format = 0, impl_type = 0;
+  glGetIntegerv(GL_IMPLEMENTATION_COLOR_READ_FORMAT, &format);
+  glGetIntegerv(GL_IMPLEMENTATION_COLOR_READ_TYPE, &impl_type);
+  if (static_cast<GLenum>(format) == red && static_cast<GLenum>(impl_type) == type) {
+    return {red, type, true};
+  }
+  return {rgba, type, false};
+}
+
+// the GL objects of one uploaded scene
+struct SceneGpu {
+  // what the scene looked like at upload: a different scene at a recycled address differs
+  const Eigen::Vector3f* positions = nullptr;
+  size_t triangles = 0;
+  size_t instances = 0;
+
+  GLuint vao = 0, vbo = 0, ibo = 0;
+  // the instances with triangles, in IBO order
+  struct Range {
+    uint32_t first = 0;   // first index
+    uint32_t count = 0;   // number of indices
+    Eigen::Vector3f center, half;  // world bounds
+  };
+  std::vector<Range> ranges;
+
+  // the bare baseline's triangle soup, built on first use
+  GLuint bare_vao = 0, bare_vbo = 0;
+  GLsizei bare_vertices = 0;
+
+  bool matches(const Scene& scene) const {
+    return positions == scene.all_positions().data() && triangles == scene.triangle_count() &&
+           instances == scene.instances().size();
+  }
+  void release() {
+    glDeleteVertexArrays(1, &vao);
+    glDeleteBuffers(1, &vbo);
+    glDeleteBuffers(1, &ibo);
+    glDeleteVertexArrays(1, &bare_vao);
+    glDeleteBuffers(1, &bare_vbo);
+    vao = vbo = ibo = bare_vao = bare_vbo = 0;
+  }
+};
+
+}  // namespace
+
+struct Renderer::Impl {
+  RendererOptions options;
+  EglContext egl;
+  std::string description;
+  RenderStats stats;
+  GLint max_size = 0;
+
+  // depth goes to R32F where float targets are renderable (GLES 3.2, EXT_color_buffer_float),
+  // else as the float's bits into R32UI
+  bool depth_as_bits = false;
+
+  GLuint program = 0, bare_program = 0;
+  GLint u_view = -1, u_projection = -1, u_sky = -1;
+  GLint u_bare_view = -1, u_bare_projection = -1, u_bare_sky = -1;
+
+  // render()'s framebuffer: colour, depth output, ids and the z-buffer
+  GLuint fbo = 0;
+  GLuint rb_color = 0, rb_depth = 0, rb_ids = 0, rb_z = 0;
+  int fbo_width = 0, fbo_height = 0;
+  ReadFormat depth_read, ids_read;
+  unsigned draw_mask = ~0u;  // outputs bound as draw buffers now
+
+  // render_bare()'s framebuffer
+  GLuint bare_fbo = 0, bare_rb_color = 0, bare_rb_z = 0;
+  int bare_width = 0, bare_height = 0;
+
+  // state shadowed to skip redundant calls
+  GLuint current_program = 0;
+  int cull = -1;  // -1 unknown, 0 off, 1 on
+  int viewport_w = -1, viewport_h = -1;
+
+  // readback staging, sized with the camera
+  std::vector<uint8_t> rgba;
+  std::vector<uint32_t> wide;  // four channels of 32 bits, for RGBA fallback reads
+
+  std::unordered_map<const Scene*, SceneGpu> scenes;
+
+  Impl(RendererOptions o, const Log& log)
+      : options(o), egl(o.cuda_device, o.force_surfaceless, log) {
+    const auto* renderer = reinterpret_cast<const char*>(glGetString(GL_RENDERER));
+    const auto* version = reinterpret_cast<const char*>(glGetString(GL_VERSION));
+    description = egl.platform() + ": " + (renderer ? renderer : "?") + ", " +
+                  (version ? version : "?");
+    glGetIntegerv(GL_MAX_RENDERBUFFER_SIZE, &max_size);
+    depth_as_bits = !((egl.gl_major() == 3 && egl.gl_minor() >= 2) || egl.gl_major() > 3 ||
+                      has_gl_extension("GL_EXT_color_buffer_float"));
+
+    // programs
+    const std::string header = std::string("#version 300 es\n") +
+                               (depth_as_bits ? "#define DEPTH_AS_BITS\n" : "");
+    program = link(header + kShade + kVertexShader, header + kFragmentShader, "scene");
+    u_view = glGetUniformLocation(program, "u_view");
+    u_projection = glGetUniformLocation(program, "u_projection");
+    u_sky = glGetUniformLocation(program, "u_sky");
+    bare_program = link(header + kBareVertexShader, header + kShade + kBareFragmentShader, "bare");
+    u_bare_view = glGetUniformLocation(bare_program, "u_view");
+    u_bare_projection = glGetUniformLocation(bare_program, "u_projection");
+    u_bare_sky = glGetUniformLocation(bare_program, "u_sky");
+
+    // fixed state: z-test, and front faces clockwise in window space (y is negated)
+    glEnable(GL_DEPTH_TEST);
+    glDepthFunc(GL_LESS);
+    glFrontFace(GL_CW);
+    glCullFace(GL_BACK);
+    glDisable(GL_DITHER);
+    glPixelStorei(GL_PACK_ALIGNMENT, 1);
+
+    // framebuffers (storage comes with the first camera size)
+    glGenFramebuffers(1, &fbo);
+    glGenRenderbuffers(1, &rb_color);
+    glGenRenderbuffers(1, &rb_depth);
+    glGenRenderbuffers(1, &rb_ids);
+    glGenRenderbuffers(1, &rb_z);
+    glGenFramebuffers(1, &bare_fbo);
+    glGenRenderbuffers(1, &bare_rb_color);
+    glGenRenderbuffers(1, &bare_rb_z);
+    check_gl("creating the renderer's GL objects");
+
+    log.info("renderer: " + description +
+             (depth_as_bits ? " (depth as R32UI bits: no float render targets)" : ""));
+  }
+
+  ~Impl() {
+    // without the context there is nothing to delete: destroying it frees its objects
+    try {
+      egl.make_current();
+    } catch (const Error&) {
+      return;
+    }
+    for (auto& [scene, gpu] : scenes) gpu.release();
+    glDeleteProgram(program);
+    glDeleteProgram(bare_program);
+    glDeleteFramebuffers(1, &fbo);
+    glDeleteFramebuffers(1, &bare_fbo);
+    const GLuint rbs[] = {rb_color, rb_depth, rb_ids, rb_z, bare_rb_color, bare_rb_z};
+    glDeleteRenderbuffers(6, rbs);
+  }
+
+  void storage(GLuint rb, GLenum format, int w, int h) {
+    glBindRenderbuffer(GL_RENDERBUFFER, rb);
+    glRenderbufferStorage(GL_RENDERBUFFER, format, w, h);
+  }
+
+  static void check_complete(const char* which) {
+    const GLenum status = glCheckFramebufferStatus(GL_FRAMEBUFFER);
+    if (status != GL_FRAMEBUFFER_COMPLETE) {
+      throw Error(std::string("renderer: the ") + which + " framebuffer is incomplete (status " +
+                  hex(status) + ")");
+    }
+  }
+
+  // binds render()'s framebuffer, (re)allocating its attachments when the size changed
+  void bind_targets(int w, int h) {
+    glBindFramebuffer(GL_FRAMEBUFFER, fbo);
+    if (w == fbo_width && h == fbo_height) return;
+    storage(rb_color, GL_RGBA8, w, h);
+    storage(rb_depth, depth_as_bits ? GL_R32UI : GL_R32F, w, h);
+    storage(rb_ids, GL_R32UI, w, h);
+    storage(rb_z, GL_DEPTH_COMPONENT32F, w, h);
+    if (fbo_width == 0) {
+      glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, rb_color);
+      glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT1, GL_RENDERBUFFER, rb_depth);
+      glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT2, GL_RENDERBUFFER, rb_ids);
+      glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, rb_z);
+    }
+    check_complete("scene");
+    depth_read = depth_as_bits
+                     ? query_read_format(GL_COLOR_ATTACHMENT1, GL_RED_INTEGER, GL_RGBA_INTEGER,
+                                         GL_UNSIGNED_INT)
+                     : query_read_format(GL_COLOR_ATTACHMENT1, GL_RED, GL_RGBA, GL_FLOAT);
+    ids_read = query_read_format(GL_COLOR_ATTACHMENT2, GL_RED_INTEGER, GL_RGBA_INTEGER,
+                                 GL_UNSIGNED_INT);
+    check_gl("sizing the scene framebuffer");
+    fbo_width = w;
+    fbo_height = h;
+    const size_t pixels = static_cast<size_t>(w) * static_cast<size_t>(h);
+    rgba.resize(pixels * 4);
+    if (!depth_read.single_channel || !ids_read.single_channel) wide.resize(pixels * 4);
+  }
+
+  void bind_bare_targets(int w, int h) {
+    glBindFramebuffer(GL_FRAMEBUFFER, bare_fbo);
+    if (w == bare_width && h == bare_height) return;
+    storage(bare_rb_color, GL_RGBA8, w, h);
+    storage(bare_rb_z, GL_DEPTH_COMPONENT32F, w, h);
+    if (bare_width == 0) {
+      glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER,
+                                bare_rb_color);
+      glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, bare_rb_z);
+    }
+    check_complete("bare");
+    check_gl("sizing the bare framebuffer");
+    bare_width = w;
+    bare_height = h;
+  }
+
+  void use(GLuint p) {
+    if (current_program != p) glUseProgram(p);
+    current_program = p;
+  }
+  void set_cull(bool on) {
+    if (cull == static_cast<int>(on)) return;
+    if (on) {
+      glEnable(GL_CULL_FACE);
+    } else {
+      glDisable(GL_CULL_FACE);
+    }
+    cull = on;
+  }
+  void viewport(int w, int h) {
+    if (w == viewport_w && h == viewport_h) return;
+    glViewport(0, 0, w, h);
+    viewport_w = w;
+    viewport_h = h;
+  }
+
+  SceneGpu& gpu_of(const Scene& scene) {
+    auto it = scenes.find(&scene);
+    if (it != scenes.end()) {
+      if (it->second.matches(scene)) return it->second;
+      // a new scene at a freed one's address
+      it->second.release();
+      scenes.erase(it);
+    }
+    return upload(scene);
+  }
+
+  SceneGpu& upload(const Scene& scene) {
+    SceneGpu gpu;
+    gpu.positions = scene.all_positions().data();
+    gpu.triangles = scene.triangle_count();
+    gpu.instances = scene.instances().size();
+
+    // vertices and indices of every instance, one after the other
+    const SceneData& data = scene.data();
+    size_t nvert = 0, nidx = 0;
+    for (const Mesh& m : data.meshes) {
+      nvert += m.positions.size();
+      nidx += m.indices.size();
+    }
+    if (nvert > std::numeric_limits<uint32_t>::max()) {
+      throw Error("renderer: scene " + scene.name() + " has " + std::to_string(nvert) +
+                  " vertices, more than 32-bit indices reach");
+    }
+    std::vector<Vertex> vertices;
+    std::vector<uint32_t> indices;
+    vertices.reserve(nvert);
+    indices.reserve(nidx);
+    std::vector<Eigen::Vector3f> computed;
+    for (size_t i = 0; i < data.meshes.size(); ++i) {
+      const Mesh& m = data.meshes[i];
+      const InstanceId id = data.instances[i].id;
+      const auto base = static_cast<uint32_t>(vertices.size());
+
+      // normals: the mesh's, or area-weighted face normals summed at each vertex
+      const std::vector<Eigen::Vector3f>* normals = &m.normals;
+      if (m.normals.empty()) {
+        computed.assign(m.positions.size(), Eigen::Vector3f::Zero());
+        for (size_t t = 0; t + 2 < m.indices.size(); t += 3) {
+          const uint32_t a = m.indices[t], b = m.indices[t + 1], c = m.indices[t + 2];
+          const Eigen::Vector3f n =
+              (m.positions[b] - m.positions[a]).cross(m.positions[c] - m.positions[a]);
+          computed[a] += n;
+          computed[b] += n;
+          computed[c] += n;
+        }
+        normals = &computed;
+      }
+      for (size_t v = 0; v < m.positions.size(); ++v) {
+        Vertex out{};
+        const Eigen::Vector3f& p = m.positions[v];
+        std::copy(p.data(), p.data() + 3, out.position);
+        const Eigen::Vector3f n = (*normals)[v];
+        const float len = n.norm();
+        if (len > 1e-12f && std::isfinite(len)) {
+          for (int k = 0; k < 3; ++k) {
+            out.normal[k] = static_cast<int8_t>(std::lround(n[k] / len * 127.0f));
+          }
+        }
+        for (int k = 0; k < 3; ++k) out.color[k] = m.colors.empty() ? kDefaultGrey : m.colors[v][k];
+        out.color[3] = 255;
+        out.id = id;
+        vertices.push_back(out);
+      }
+      if (m.indices.empty()) continue;
+      SceneGpu::Range range;
+      range.first = static_cast<uint32_t>(indices.size());
+      range.count = static_cast<uint32_t>(m.indices.size());
+      const Eigen::AlignedBox3f& box = data.instances[i].bounds;
+      range.center = box.center();
+      range.half = box.sizes() / 2;
+      gpu.ranges.push_back(range);
+      for (uint32_t idx : m.indices) indices.push_back(base + idx);
+    }
+
+    // one VBO, one IBO, one VAO
+    glGenVertexArrays(1, &gpu.vao);
+    glGenBuffers(1, &gpu.vbo);
+    glGenBuffers(1, &gpu.ibo);
+    glBindVertexArray(gpu.vao);
+    glBindBuffer(GL_ARRAY_BUFFER, gpu.vbo);
+    glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(vertices.size() * sizeof(Vertex)),
+                 vertices.data(), GL_STATIC_DRAW);
+    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, gpu.ibo);
+    glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(indices.size() * 4),
+                 indices.data(), GL_STATIC_DRAW);
+    const auto stride = static_cast<GLsizei>(sizeof(Vertex));
+    glEnableVertexAttribArray(kPositionLoc);
+    glVertexAttribPointer(kPositionLoc, 3, GL_FLOAT, GL_FALSE, stride,
+                          reinterpret_cast<const void*>(offsetof(Vertex, position)));
+    glEnableVertexAttribArray(kNormalLoc);
+    glVertexAttribPointer(kNormalLoc, 3, GL_BYTE, GL_TRUE, stride,
+                          reinterpret_cast<const void*>(offsetof(Vertex, normal)));
+    glEnableVertexAttribArray(kColorLoc);
+    glVertexAttribPointer(kColorLoc, 3, GL_UNSIGNED_BYTE, GL_TRUE, stride,
+                          reinterpret_cast<const void*>(offsetof(Vertex, color)));
+    glEnableVertexAttribArray(kIdLoc);
+    glVertexAttribIPointer(kIdLoc, 1, GL_UNSIGNED_INT, stride,
+                           reinterpret_cast<const void*>(offsetof(Vertex, id)));
+    glBindVertexArray(0);
+    check_gl(("uploading scene " + scene.name()).c_str());
+    return scenes.emplace(&scene, std::move(gpu)).first->second;
+  }
+
+  // the baseline's soup: three vertices per triangle, positions and colours
+  void upload_bare(const Scene& scene, SceneGpu* gpu) {
+    const SceneData& data = scene.data();
+    std::vector<BareVertex> soup;
+    soup.reserve(scene.triangle_count() * 3);
+    for (const Mesh& m : data.meshes) {
+      for (uint32_t idx : m.indices) {
+        BareVertex v{};
+        std::copy(m.positions[idx].data(), m.positions[idx].data() + 3, v.position);
+        for (int k = 0; k < 3; ++k) v.color[k] = m.colors.empty() ? kDefaultGrey : m.colors[idx][k];
+        v.color[3] = 255;
+        soup.push_back(v);
+      }
+    }
+    glGenVertexArrays(1, &gpu->bare_vao);
+    glGenBuffers(1, &gpu->bare_vbo);
+    glBindVertexArray(gpu->bare_vao);
+    glBindBuffer(GL_ARRAY_BUFFER, gpu->bare_vbo);
+    glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(soup.size() * sizeof(BareVertex)),
+                 soup.data(), GL_STATIC_DRAW);
+    const auto stride = static_cast<GLsizei>(sizeof(BareVertex));
+    glEnableVertexAttribArray(kPositionLoc);
+    glVertexAttribPointer(kPositionLoc, 3, GL_FLOAT, GL_FALSE, stride,
+                          reinterpret_cast<const void*>(offsetof(BareVertex, position)));
+    glEnableVertexAttribArray(kColorLoc);
+    glVertexAttribPointer(kColorLoc, 3, GL_UNSIGNED_BYTE, GL_TRUE, stride,
+                          reinterpret_cast<const void*>(offsetof(BareVertex, color)));
+    glBindVertexArray(0);
+    check_gl(("uploading the bare soup of scene " + scene.name()).c_str());
+    gpu->bare_vertices = static_cast<GLsizei>(soup.size());
+  }
+
+  // view, projection and sky uniforms of the current program
+  void set_camera(GLint view_loc, GLint projection_loc, GLint sky_loc,
+                  const Eigen::Matrix4f& view, const Eigen::Matrix4f& proj) {
+    glUniformMatrix4fv(view_loc, 1, GL_FALSE, view.data());
+    glUniformMatrix4fv(projection_loc, 1, GL_FALSE, proj.data());
+    const Eigen::Vector3f sky = view.block<3, 1>(0, 1);
+    glUniform3f(sky_loc, sky.x(), sky.y(), sky.z());
+  }
+
+  // binds the outputs asked for as draw buffers (the others are not written)
+  void set_draw_buffers(unsigned outputs) {
+    outputs &= kAllOutputs;
+    if (outputs == draw_mask) return;
+    auto pick = [outputs](unsigned output, GLenum attachment) {
+      return (outputs & output) ? attachment : GLenum{GL_NONE};
+    };
+    const GLenum buffers[3] = {pick(kRgb, GL_COLOR_ATTACHMENT0), pick(kDepth, GL_COLOR_ATTACHMENT1),
+                               pick(kInstanceIds, GL_COLOR_ATTACHMENT2)};
+    glDrawBuffers(3, buffers);
+    draw_mask = outputs;
+  }
+
+  // reads one single-channel 32-bit attachment into `out` (w x h), through `wide` when only
+  // four-channel reads are allowed
+  void read_32(GLenum attachment, const ReadFormat& fmt, int w, int h, void* out) {
+    glReadBuffer(attachment);
+    if (fmt.single_channel) {
+      glReadPixels(0, 0, w, h, fmt.format, fmt.type, out);
+      return;
+    }
+    glReadPixels(0, 0, w, h, fmt.format, fmt.type, wide.data());
+    auto* dst = static_cast<uint8_t*>(out);
+    const size_t pixels = static_cast<size_t>(w) * static_cast<size_t>(h);
+    for (size_t i = 0; i < pixels; ++i) std::memcpy(dst + 4 * i, &wide[4 * i], 4);
+  }
+
+  void render(const Scene& scene, const Eigen::Isometry3f& world_from_camera,
+              const CameraSpec& camera, unsigned outputs, Frame* out) {
+    ONAV_CHECK(out != nullptr);
+    validate(camera, max_size);
+    egl.make_current();
+    SceneGpu& gpu = gpu_of(scene);
+    const int w = camera.width, h = camera.height;
+    const size_t pixels = static_cast<size_t>(w) * static_cast<size_t>(h);
+
+    // camera
+    const Eigen::Matrix4f view = world_from_camera.inverse().matrix();
+    const Eigen::Matrix4f proj = projection(camera);
+
+    // targets and state
+    bind_targets(w, h);
+    viewport(w, h);
+    set_draw_buffers(outputs);
+    use(program);
+    set_cull(scene.data().closed_geometry);
+    set_camera(u_view, u_projection, u_sky, view, proj);
+    const GLfloat clear_color[4] = {0, 0, 0, 0};
+    const GLfloat clear_depth[4] = {0, 0, 0, 0};
+    const GLuint clear_bits[4] = {0, 0, 0, 0};
+    const GLuint clear_ids[4] = {kNoInstance, kNoInstance, kNoInstance, kNoInstance};
+    const GLfloat far_z = 1.0f;
+    if (outputs & kRgb) glClearBufferfv(GL_COLOR, 0, clear_color);
+    if (outputs & kDepth) {
+      if (depth_as_bits) {
+        glClearBufferuiv(GL_COLOR, 1, clear_bits);
+      } else {
+        glClearBufferfv(GL_COLOR, 1, clear_depth);
+      }
+    }
+    if (outputs & kInstanceIds) glClearBufferuiv(GL_COLOR, 2, clear_ids);
+    glClearBufferfv(GL_DEPTH, 0, &far_z);
+
+    // visible instances, adjacent ones merged into one draw
+    stats = {};
+    glBindVertexArray(gpu.vao);
+    const Frustum frustum(proj * view);
+    uint32_t run_first = 0, run_count = 0;
+    auto flush = [&] {
+      if (run_count == 0) return;
+      glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(run_count), GL_UNSIGNED_INT,
+                     reinterpret_cast<const void*>(static_cast<uintptr_t>(run_first) * 4));
+      run_count = 0;
+    };
+    for (const SceneGpu::Range& r : gpu.ranges) {
+      if (options.frustum_culling && frustum.outside(r.center, r.half)) {
+        ++stats.instances_culled;
+        continue;
+      }
+      ++stats.instances_drawn;
+      stats.triangles_drawn += r.count / 3;
+      if (run_count > 0 && run_first + run_count == r.first) {
+        run_count += r.count;
+      } else {
+        flush();
+        run_first = r.first;
+        run_count = r.count;
+      }
+    }
+    flush();
+    glBindVertexArray(0);
+
+    // read back what was asked for; the first read waits for the frame
+    out->width = w;
+    out->height = h;
+    if (outputs & kRgb) {
+      glReadBuffer(GL_COLOR_ATTACHMENT0);
+      glReadPixels(0, 0, w, h, GL_RGBA, GL_UNSIGNED_BYTE, rgba.data());
+      out->rgb.resize(pixels * 3);
+      uint8_t* dst = out->rgb.data();
+      const uint8_t* src = rgba.data();
+      for (size_t i = 0; i < pixels; ++i, dst += 3, src += 4) {
+        dst[0] = src[0];
+        dst[1] = src[1];
+        dst[2] = src[2];
+      }
+    } else {
+      out->rgb.clear();
+    }
+    if (outputs & kDepth) {
+      out->depth.resize(pixels);
+      read_32(GL_COLOR_ATTACHMENT1, depth_read, w, h, out->depth.data());
+    } else {
+      out->depth.clear();
+    }
+    if (outputs & kInstanceIds) {
+      out->ids.resize(pixels);
+      read_32(GL_COLOR_ATTACHMENT2, ids_read, w, h, out->ids.data());
+    } else {
+      out->ids.clear();
+    }
+    check_gl("rendering a frame");
+  }
+
+  void render_bare(const Scene& scene, const Eigen::Isometry3f& world_from_camera,
+                   const CameraSpec& camera, std::vector<uint8_t>* out) {
+    ONAV_CHECK(out != nullptr);
+    validate(camera, max_size);
+    egl.make_current();
+    SceneGpu& gpu = gpu_of(scene);
+    if (gpu.bare_vao == 0) upload_bare(scene, &gpu);
+    const int w = camera.width, h = camera.height;
+
+    // one draw of every triangle, double-sided, into one target
+    bind_bare_targets(w, h);
+    viewport(w, h);
+    use(bare_program);
+    set_cull(false);
+    set_camera(u_bare_view, u_bare_projection, u_bare_sky, world_from_camera.inverse().matrix(),
+               projection(camera));
+    const GLfloat clear_color[4] = {0, 0, 0, 0};
+    const GLfloat far_z = 1.0f;
+    glClearBufferfv(GL_COLOR, 0, clear_color);
+    glClearBufferfv(GL_DEPTH, 0, &far_z);
+    glBindVertexArray(gpu.bare_vao);
+    glDrawArrays(GL_TRIANGLES, 0, gpu.bare_vertices);
+    glBindVertexArray(0);
+
+    out->resize(static_cast<size_t>(w) * static_cast<size_t>(h) * 4);
+    glReadBuffer(GL_COLOR_ATTACHMENT0);
+    glReadPixels(0, 0, w, h, GL_RGBA, GL_UNSIGNED_BYTE, out->data());
+    check_gl("rendering a bare frame");
+  }
+};
+
+Renderer::Renderer(RendererOptions options, const Log& log)
+    : impl_(std::make_unique<Impl>(options, log)) {}
+
+Renderer::~Renderer() = default;
+
+const std::string& Renderer::description() const { return impl_->description; }
+
+void Renderer::upload(const Scene& scene) {
+  impl_->egl.make_current();
+  impl_->gpu_of(scene);
+}
+
+void Renderer::forget(const Scene& scene) {
+  auto it = impl_->scenes.find(&scene);
+  if (it == impl_->scenes.end()) return;
+  impl_->egl.make_current();
+  it->second.release();
+  impl_->scenes.erase(it);
+}
+
+void Renderer::render(const Scene& scene, const Eigen::Isometry3f& world_from_camera,
+                      const CameraSpec& camera, unsigned outputs, Frame* out) {
+  impl_->render(scene, world_from_camera, camera, outputs, out);
+}
+
+void Renderer::render_bare(const Scene& scene, const Eigen::Isometry3f& world_from_camera,
+                           const CameraSpec& camera, std::vector<uint8_t>* rgba) {
+  impl_->render_bare(scene, world_from_camera, camera, rgba);
+}
+
+const RenderStats& Renderer::last_stats() const { return impl_->stats; }
+
+}  // namespace onav::sim

@@ -1,0 +1,33 @@
+// onav-bench's shared pieces: results are JSON lines
+// {"suite":"sim","name":"render_240x320_fps","value":812.4,"unit":"fps"} on stdout, one per
+// measurement; progress and context go to stderr.
+#pragma once
+
+#include <chrono>
+#include <functional>
+#include <string>
+
+namespace onav::bench {
+
+struct Options {
+  bool quick = false;   // finish in well under a minute
+  uint64_t seed = 1;
+};
+
+// Prints one result line (and flushes, so a killed run keeps what it measured).
+void emit(const std::string& suite, const std::string& name, double value, const std::string& unit,
+          const std::string& note = "");
+
+// Calls `body` repeatedly for at least `min_seconds` (and at least `min_calls` times) and
+// returns calls per second.
+double rate(const std::function<void()>& body, double min_seconds, int min_calls = 3);
+
+using Clock = std::chrono::steady_clock;
+inline double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+// The suites.
+int run_sim(const Options& options);
+
+}  // namespace onav::bench

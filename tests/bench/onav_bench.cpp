@@ -1,0 +1,55 @@
+// onav-bench SUITE [--quick] [--seed N]: the components' benchmarks, as JSON lines.
+#include <cstdio>
+#include <map>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "common/check.h"
+#include "tests/bench/bench.h"
+
+namespace onav::bench {
+
+void emit(const std::string& suite, const std::string& name, double value, const std::string& unit,
+          const std::string& note) {
+  nlohmann::json j = {{"suite", suite}, {"name", name}, {"value", value}, {"unit", unit}};
+  if (!note.empty()) j["note"] = note;
+  std::printf("%s\n", j.dump().c_str());
+  std::fflush(stdout);
+}
+
+double rate(const std::function<void()>& body, double min_seconds, int min_calls) {
+  body();  // warm up
+  int calls = 0;
+  const Clock::time_point t0 = Clock::now();
+  while (calls < min_calls || seconds_since(t0) < min_seconds) {
+    body();
+    ++calls;
+  }
+  return calls / seconds_since(t0);
+}
+
+}  // namespace onav::bench
+
+int main(int argc, char** argv) {
+  CLI::App app{"onav-bench: benchmarks of onav's components, printed as JSON lines"};
+  app.require_subcommand(1);
+  onav::bench::Options options;
+  std::map<std::string, int (*)(const onav::bench::Options&)> suites = {
+      {"sim", onav::bench::run_sim}};
+  for (const auto& [name, run] : suites) {
+    CLI::App* sub = app.add_subcommand(name, "the " + name + " suite");
+    sub->add_flag("--quick", options.quick, "a short run (under a minute)");
+    sub->add_option("--seed", options.seed, "the seed of the generated scene and poses");
+  }
+  CLI11_PARSE(app, argc, argv);
+  try {
+    for (const auto& [name, run] : suites) {
+      if (app.got_subcommand(name)) return run(options);
+    }
+  } catch (const onav::Error& e) {
+    std::fprintf(stderr, "onav-bench: %s\n", e.what());
+    return 1;
+  }
+  return 2;
+}

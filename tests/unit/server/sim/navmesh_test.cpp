@@ -1,0 +1,347 @@
+// Tests of server/sim/navmesh.cpp on real Recast/Detour builds of hand-made scenes.
+//
+// How Recast shapes these navmeshes (challenge parameters: 5 cm cells, 20 cm layers, radius
+// 0.18 m, max climb 0.2 m): the scene is voxelized in 5 cm columns from its minimum corner.
+// Where a floor ends, its outermost column is dropped as a ledge (rcFilterLedgeSpans: the drop
+// beside it is deeper than the max climb), and erosion by the agent's radius removes
+// ceil(0.18 / 0.05) = 4 more columns: the navmesh ends 5 columns = 0.25 m inside floor edges
+// that lie on column borders. Heights are quantized up to the next 20 cm layer, so a floor at
+// y = 0 that is the scene's lowest geometry gets its navmesh at y = 0.2.
+#include "server/sim/navmesh.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <random>
+#include <vector>
+
+#include "common/check.h"
+#include "server/sim/scene.h"
+#include "server/sim/shapes.h"
+
+namespace onav::sim {
+namespace {
+
+const Color3 kGrey(128, 128, 128);
+constexpr float kInf = std::numeric_limits<float>::infinity();
+// the navmesh's height over a floor at y = 0 (the next 20 cm layer, see the top)
+constexpr float kNavY = 0.2f;
+
+// a scene of one instance per mesh
+std::shared_ptr<const Scene> make_scene(std::vector<Mesh> meshes, NavMeshParams params = {}) {
+  SceneData data;
+  data.name = "navmesh-test";
+  for (size_t i = 0; i < meshes.size(); ++i) {
+    Instance inst;
+    inst.id = static_cast<InstanceId>(i);
+    inst.name = "part_" + std::to_string(i);
+    data.instances.push_back(inst);
+  }
+  data.meshes = std::move(meshes);
+  return Scene::build(std::move(data), params);
+}
+
+Mesh floor_mesh(float x0, float z0, float x1, float z1, float y = 0) {
+  Mesh m;
+  add_horizontal_quad(x0, z0, x1, z1, y, true, kGrey, &m);
+  return m;
+}
+
+// bounds of the navmesh triangles of one island (or of all with island < 0)
+Eigen::AlignedBox3f island_bounds(const NavMesh& navmesh, int island) {
+  std::vector<Eigen::Vector3f> vertices;
+  std::vector<int> islands;
+  navmesh.triangles(&vertices, &islands);
+  Eigen::AlignedBox3f box;
+  for (size_t t = 0; t < islands.size(); ++t) {
+    if (island >= 0 && islands[t] != island) continue;
+    for (size_t k = 0; k < 3; ++k) box.extend(vertices[3 * t + k]);
+  }
+  return box;
+}
+
+// the L corridor: leg 1 x in [0, 2], z in [0, 8]; leg 2 x in [0, 10], z in [8, 10]
+std::shared_ptr<const Scene> l_corridor() {
+  Mesh m;
+  add_horizontal_quad(0, 0, 2, 8, 0, true, kGrey, &m);
+  add_horizontal_quad(0, 8, 10, 10, 0, true, kGrey, &m);
+  return make_scene({m});
+}
+
+// two 4 x 4 m floors 2 m apart
+std::shared_ptr<const Scene> two_floors() {
+  return make_scene({floor_mesh(0, 0, 4, 4), floor_mesh(6, 0, 10, 4)});
+}
+
+TEST(NavMeshTest, EmptyGeometryThrows) {
+  EXPECT_THROW(NavMesh::build({}, {}), Error);
+  const std::vector<Eigen::Vector3f> positions = {{0, 0, 0}, {1, 0, 0}, {0, 0, 1}};
+  EXPECT_THROW(NavMesh::build(positions, {}), Error);
+  // an index past the vertices and bad parameters are reported, not crashed on
+  const std::vector<uint32_t> bad = {0, 1, 7};
+  EXPECT_THROW(NavMesh::build(positions, bad), Error);
+  NavMeshParams params;
+  params.verts_per_poly = 7;
+  const std::vector<uint32_t> tri = {0, 2, 1};
+  EXPECT_THROW(NavMesh::build(positions, tri, params), Error);
+}
+
+TEST(NavMeshTest, NoWalkableSurfaceGivesNoPolygons) {
+  // a lone vertical wall: nothing to stand on
+  Mesh wall;
+  const uint32_t base = 0;
+  wall.positions = {{0, 0, 0}, {4, 0, 0}, {4, 2, 0}, {0, 2, 0}};
+  wall.indices = {base, base + 1, base + 2, base, base + 2, base + 3};
+  const auto scene = make_scene({wall});
+  const NavMesh& navmesh = scene->navmesh();
+  EXPECT_EQ(navmesh.polygon_count(), 0);
+  EXPECT_EQ(navmesh.island_count(), 0);
+  EXPECT_EQ(navmesh.largest_island(), -1);
+  std::vector<Eigen::Vector3f> vertices;
+  std::vector<int> islands;
+  navmesh.triangles(&vertices, &islands);
+  EXPECT_TRUE(vertices.empty());
+
+  // every query finds nothing
+  NavQuery query(navmesh);
+  std::mt19937_64 rng(1);
+  EXPECT_FALSE(query.snap({1, 0, 0}).has_value());
+  EXPECT_FALSE(query.is_navigable({1, 0, 0}));
+  EXPECT_EQ(query.island_of({1, 0, 0}), -1);
+  EXPECT_EQ(query.path({1, 0, 0}, {3, 0, 0}).length, kInf);
+  const std::vector<Eigen::Vector3f> targets = {{3, 0, 0}};
+  EXPECT_EQ(query.geodesic_distance({1, 0, 0}, targets), kInf);
+  EXPECT_FALSE(query.random_point(&rng).has_value());
+}
+
+TEST(NavMeshTest, FloorIsErodedByLedgeAndRadius) {
+  // 4 x 4 m floor: navmesh [0.25, 3.75]^2 (see the top of the file), area 3.5^2
+  const auto scene = make_scene({floor_mesh(0, 0, 4, 4)});
+  const NavMesh& navmesh = scene->navmesh();
+  ASSERT_EQ(navmesh.island_count(), 1);
+  EXPECT_EQ(navmesh.largest_island(), 0);
+  const Eigen::AlignedBox3f box = island_bounds(navmesh, 0);
+  EXPECT_NEAR(box.min().x(), 0.25f, 1e-4f);
+  EXPECT_NEAR(box.min().z(), 0.25f, 1e-4f);
+  EXPECT_NEAR(box.max().x(), 3.75f, 1e-4f);
+  EXPECT_NEAR(box.max().z(), 3.75f, 1e-4f);
+  EXPECT_NEAR(box.min().y(), kNavY, 1e-4f);
+  EXPECT_NEAR(box.max().y(), kNavY, 1e-4f);
+  EXPECT_NEAR(navmesh.island_area(0), 3.5f * 3.5f, 1e-3f);
+  EXPECT_FLOAT_EQ(navmesh.params().agent_radius, 0.18f);
+}
+
+TEST(NavMeshTest, LCorridorGeodesicMatchesHandComputed) {
+  // The inner corner of the L is C = (2, 8). Erosion keeps the navmesh 0.25 m from every floor
+  // edge (1 ledge column + 4 columns of radius, see the top), so around C the shortest path
+  // wraps a quarter disc of radius e = 0.25 centred on C: a tangent from A to that circle, an
+  // arc, and a tangent to B. The path from A (foot of leg 1) to B (leg 2) turns by 40 deg.
+  const auto scene = l_corridor();
+  NavQuery query(scene->navmesh());
+  const Eigen::Vector2d a(0.3, 0.3), b(3.7, 9.7), c(2, 8);
+  const double e = 0.25;
+  const Eigen::Vector2d ca = a - c, cb = b - c;
+  // the arc runs on the walkable side of C: the long way round from CA to CB, less the two
+  // angles between each tangent point and its end
+  const double between = std::acos(ca.dot(cb) / (ca.norm() * cb.norm()));
+  const double wrap = 2 * std::numbers::pi - between - std::acos(e / ca.norm()) -
+                      std::acos(e / cb.norm());
+  ASSERT_GT(wrap, 0);
+  const double expected = std::sqrt(ca.squaredNorm() - e * e) +
+                          std::sqrt(cb.squaredNorm() - e * e) + e * wrap;
+  // Recast does not erode a perfect arc: its distance field is a 2-3 chamfer on 5 cm cells and
+  // contours are simplified within 1.3 cells (6.5 cm), so its corner lies within about
+  // delta = 7.5 cm of the arc. Moving the point a path bends around by delta changes the length
+  // by at most 2 sin(turn / 2) delta (first order), 5.1 cm for this 40 deg turn.
+  const double tolerance = 2 * std::sin(wrap / 2) * 0.075;
+
+  const Eigen::Vector3f from(0.3f, 0, 0.3f), to(3.7f, 0, 9.7f);
+  const Path path = query.path(from, to);
+  EXPECT_NEAR(path.length, expected, tolerance);
+  EXPECT_GT(path.length, (to - from).norm() + 0.1f);  // it did go round the corner
+  ASSERT_GE(path.points.size(), 3u);
+  EXPECT_NEAR(path.points.front().x(), from.x(), 1e-4f);
+  EXPECT_NEAR(path.points.back().z(), to.z(), 1e-4f);
+  for (const Eigen::Vector3f& p : path.points) EXPECT_TRUE(query.is_navigable(p)) << p.transpose();
+  // geodesic_distance to the single point agrees with the path
+  const std::vector<Eigen::Vector3f> targets = {to};
+  EXPECT_FLOAT_EQ(query.geodesic_distance(from, targets), path.length);
+}
+
+TEST(NavMeshTest, DisconnectedFloorsAreSeparateIslands) {
+  const auto scene = two_floors();
+  const NavMesh& navmesh = scene->navmesh();
+  ASSERT_EQ(navmesh.island_count(), 2);
+  EXPECT_NEAR(navmesh.island_area(0), 12.25f, 1e-3f);
+  EXPECT_NEAR(navmesh.island_area(1), 12.25f, 1e-3f);
+  EXPECT_GE(navmesh.largest_island(), 0);
+
+  NavQuery query(navmesh);
+  const Eigen::Vector3f p(2, 0, 2), q(8, 0, 2);
+  const int ip = query.island_of(p), iq = query.island_of(q);
+  EXPECT_GE(ip, 0);
+  EXPECT_GE(iq, 0);
+  EXPECT_NE(ip, iq);
+  const Path path = query.path(p, q);
+  EXPECT_EQ(path.length, kInf);
+  EXPECT_TRUE(path.points.empty());
+  const std::vector<Eigen::Vector3f> targets = {q};
+  EXPECT_EQ(query.geodesic_distance(p, targets), kInf);
+  // on the same floor it is the straight line
+  EXPECT_NEAR(query.path(p, {3, 0, 3}).length, std::sqrt(2.0f), 1e-4f);
+}
+
+TEST(NavMeshTest, GeodesicToSetIsMinOverSingleTargets) {
+  // targets in both legs of the L, one on a separate floor, one off every navmesh
+  Mesh m;
+  add_horizontal_quad(0, 0, 2, 8, 0, true, kGrey, &m);
+  add_horizontal_quad(0, 8, 10, 10, 0, true, kGrey, &m);
+  add_horizontal_quad(20, 0, 24, 4, 0, true, kGrey, &m);
+  const auto scene = make_scene({m});
+  NavQuery query(scene->navmesh());
+  const Eigen::Vector3f from(1, 0, 1);
+  const std::vector<Eigen::Vector3f> targets = {
+      {9, 0, 9}, {1, 0, 7}, {5, 0, 9.5f}, {22, 0, 2}, {50, 0, 50}, {1.2f, 0, 8.6f}};
+  float best = kInf;
+  for (const Eigen::Vector3f& t : targets) {
+    best = std::min(best, query.geodesic_distance(from, std::span(&t, 1)));
+  }
+  EXPECT_NEAR(best, 6.0f, 1e-4f);  // (1, 7) is straight up leg 1
+  EXPECT_FLOAT_EQ(query.geodesic_distance(from, targets), best);
+  // only the unreachable ones: +inf; none: +inf
+  const std::vector<Eigen::Vector3f> unreachable = {{22, 0, 2}, {50, 0, 50}};
+  EXPECT_EQ(query.geodesic_distance(from, unreachable), kInf);
+  EXPECT_EQ(query.geodesic_distance(from, {}), kInf);
+  // targets slightly off the navmesh (inside the eroded margin, or at floor height) are
+  // snapped, not reported unreachable
+  const std::vector<Eigen::Vector3f> margin = {{0.1f, 0, 5}};
+  EXPECT_NEAR(query.geodesic_distance(from, margin), (Eigen::Vector2f(0.25f, 5) -
+                                                      Eigen::Vector2f(1, 1)).norm(), 1e-3f);
+}
+
+TEST(NavMeshTest, SnapAndIsNavigable) {
+  const auto scene = make_scene({floor_mesh(0, 0, 4, 4)});
+  NavQuery query(scene->navmesh());
+
+  // on the mesh: snap keeps x and z and takes the navmesh height
+  const std::optional<Eigen::Vector3f> on = query.snap({2, 0, 1.5f});
+  ASSERT_TRUE(on.has_value());
+  EXPECT_NEAR(on->x(), 2.0f, 1e-5f);
+  EXPECT_NEAR(on->z(), 1.5f, 1e-5f);
+  EXPECT_NEAR(on->y(), kNavY, 1e-4f);
+  EXPECT_TRUE(query.is_navigable({2, 0, 1.5f}));
+  EXPECT_TRUE(query.is_navigable({2, 0.6f, 1.5f}));   // 0.4 m above the navmesh
+  EXPECT_FALSE(query.is_navigable({2, 0.8f, 1.5f}));  // 0.6 m above it
+  EXPECT_TRUE(query.is_navigable({2, 0.8f, 1.5f}, 1.0f));
+
+  // in the eroded margin: not navigable; snap goes to the nearest edge point
+  EXPECT_FALSE(query.is_navigable({0.1f, 0, 2}));
+  EXPECT_FALSE(query.is_navigable({0.248f, 0, 2}));  // 2 mm off: past the 1 mm tolerance
+  EXPECT_TRUE(query.is_navigable({0.2495f, 0, 2}));  // 0.5 mm off: within it
+  const std::optional<Eigen::Vector3f> edge = query.snap({0.1f, 0, 2});
+  ASSERT_TRUE(edge.has_value());
+  EXPECT_NEAR(edge->x(), 0.25f, 1e-4f);
+  EXPECT_NEAR(edge->z(), 2.0f, 1e-4f);
+  EXPECT_TRUE(query.is_navigable(*edge));
+
+  // far away: nothing within the box; a larger box finds it
+  EXPECT_FALSE(query.snap({-1, 0, 2}).has_value());
+  EXPECT_FALSE(query.is_navigable({-1, 0, 2}));
+  EXPECT_EQ(query.island_of({-1, 0, 2}), -1);
+  const std::optional<Eigen::Vector3f> far = query.snap({-1, 0, 2}, 1.5f, 1.0f);
+  ASSERT_TRUE(far.has_value());
+  EXPECT_NEAR(far->x(), 0.25f, 1e-4f);
+  EXPECT_FALSE(query.snap({2, 3, 2}).has_value());  // 2.8 m above
+}
+
+TEST(NavMeshTest, RandomPointsLieOnTheRequestedIslandAndAreSeeded) {
+  const auto scene = two_floors();
+  const NavMesh& navmesh = scene->navmesh();
+  NavQuery query(navmesh);
+  ASSERT_EQ(navmesh.island_count(), 2);
+
+  // restricted to each island: on the navmesh, on that island, inside its bounds
+  for (int island = 0; island < 2; ++island) {
+    const Eigen::AlignedBox3f box = island_bounds(navmesh, island);
+    std::mt19937_64 rng(42);
+    for (int i = 0; i < 500; ++i) {
+      const std::optional<Eigen::Vector3f> p = query.random_point(&rng, island);
+      ASSERT_TRUE(p.has_value());
+      EXPECT_TRUE(query.is_navigable(*p)) << p->transpose();
+      EXPECT_EQ(query.island_of(*p), island);
+      EXPECT_TRUE(box.exteriorDistance(*p) < 1e-4f) << p->transpose();
+    }
+  }
+
+  // over all: area-weighted, so two equal floors share the points about evenly
+  std::mt19937_64 rng(7);
+  int on_first = 0;
+  const int n = 2000;
+  for (int i = 0; i < n; ++i) {
+    const std::optional<Eigen::Vector3f> p = query.random_point(&rng);
+    ASSERT_TRUE(p.has_value());
+    if (query.island_of(*p) == 0) ++on_first;
+  }
+  EXPECT_NEAR(static_cast<double>(on_first) / n, 0.5, 0.05);  // 4.5 sigma
+
+  // the same seed gives the same points, another seed others
+  std::mt19937_64 r1(123), r2(123), r3(124);
+  for (int i = 0; i < 20; ++i) {
+    const Eigen::Vector3f a = *query.random_point(&r1, 1);
+    const Eigen::Vector3f b = *query.random_point(&r2, 1);
+    const Eigen::Vector3f c = *query.random_point(&r3, 1);
+    EXPECT_EQ(a, b);
+    EXPECT_NE(a, c);
+  }
+}
+
+TEST(NavMeshTest, LargeFloorBuildsInTilesAndPathsCrossThem) {
+  // 40 x 40 m = 800 x 800 cells: with 256-cell tiles (12.8 m) that is 4 x 4 tiles
+  const auto scene = make_scene({floor_mesh(0, 0, 40, 40)});
+  const NavMesh& navmesh = scene->navmesh();
+  ASSERT_EQ(navmesh.island_count(), 1);
+  EXPECT_NEAR(navmesh.island_area(0), 39.5f * 39.5f, 0.05f);
+
+  // polygons end on the tile borders x = 12.8, 25.6, 38.4; one big tile has fewer polygons
+  std::vector<Eigen::Vector3f> vertices;
+  std::vector<int> islands;
+  navmesh.triangles(&vertices, &islands);
+  for (float border : {12.8f, 25.6f, 38.4f}) {
+    const bool found = std::any_of(vertices.begin(), vertices.end(), [&](const Eigen::Vector3f& v) {
+      return std::abs(v.x() - border) < 1e-3f;
+    });
+    EXPECT_TRUE(found) << "no vertex on the tile border x = " << border;
+  }
+  NavMeshParams one_tile;
+  one_tile.tile_size = 1024;
+  const auto single = make_scene({floor_mesh(0, 0, 40, 40)}, one_tile);
+  EXPECT_LT(single->navmesh().polygon_count(), navmesh.polygon_count());
+
+  // a straight path across 3 x 3 tile borders is the straight line. Detour's A* picks the
+  // corridor by polygon edge midpoints, so it may pass a tile corner beside the line (here
+  // (12.8, 12.8), 2.4 cm off it) and add that corner as a point: the length is unchanged
+  // to well within 1 mm
+  NavQuery query(navmesh);
+  const Eigen::Vector3f from(1, 0, 1.5f), to(39, 0, 38);
+  const Path path = query.path(from, to);
+  EXPECT_NEAR(path.length, (to - from).norm(), 1e-3f);
+  const Eigen::Vector2f a(from.x(), from.z()), u = Eigen::Vector2f(to.x() - from.x(),
+                                                                   to.z() - from.z()).normalized();
+  for (const Eigen::Vector3f& p : path.points) {
+    const Eigen::Vector2f d = Eigen::Vector2f(p.x(), p.z()) - a;
+    EXPECT_LT(std::abs(d.x() * u.y() - d.y() * u.x()), 0.05f) << p.transpose();
+  }
+  const std::vector<Eigen::Vector3f> targets = {to};
+  EXPECT_NEAR(query.geodesic_distance(from, targets), (to - from).norm(), 1e-3f);
+  std::mt19937_64 rng(5);
+  for (int i = 0; i < 100; ++i) {
+    const Eigen::Vector3f p = *query.random_point(&rng);
+    EXPECT_TRUE(query.is_navigable(p));
+  }
+}
+
+}  // namespace
+}  // namespace onav::sim
