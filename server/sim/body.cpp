@@ -168,7 +168,8 @@ struct Sweep {
   Eigen::Vector3f end;       // the last valid floor point
   bool blocked = false;      // stopped before the full distance
   Sample cause = Sample::kValid;
-  Eigen::Vector3f blocked_at = Eigen::Vector3f::Zero();  // first invalid point found (floor y of the last valid)
+  // the first invalid point found, at the height of the last valid one
+  Eigen::Vector3f blocked_at = Eigen::Vector3f::Zero();
 };
 
 }  // namespace
@@ -184,11 +185,13 @@ MoveResult Body::move_forward(const AgentPose& pose, float distance, bool slidin
     return result;
   };
 
-  // the floor under a point (its y from the navmesh) and whether the body may stand there
+  // the floor under a point (the scene's surface where the navmesh is) and whether the body
+  // may stand there: one snap in a 1 mm box, is_navigable's test
   auto check = [&](const Eigen::Vector3f& p, Eigen::Vector3f* floor) {
-    if (!nav.is_navigable(p, kFloorSearch)) return Sample::kOffMesh;
     const std::optional<Eigen::Vector3f> on = nav.snap(p, kOnMesh, kFloorSearch);
     if (!on) return Sample::kOffMesh;
+    const float dx = on->x() - p.x(), dz = on->z() - p.z();
+    if (dx * dx + dz * dz > kOnMesh * kOnMesh) return Sample::kOffMesh;
     *floor = Eigen::Vector3f(p.x(), on->y(), p.z());
     return impl_->collide(*floor) > 0 ? Sample::kOverlap : Sample::kValid;
   };
@@ -258,8 +261,9 @@ MoveResult Body::move_forward(const AgentPose& pose, float distance, bool slidin
       const int n = impl_->collide(s.blocked_at);
       for (int i = 0; i < n; ++i) {
         const dContactGeom& c = impl_->contacts[static_cast<size_t>(i)];
-        normal += static_cast<float>(c.depth) *
-                  Eigen::Vector3f(static_cast<float>(c.normal[0]), 0, static_cast<float>(c.normal[2]));
+        const Eigen::Vector3f n_xz(static_cast<float>(c.normal[0]), 0,
+                                   static_cast<float>(c.normal[2]));
+        normal += static_cast<float>(c.depth) * n_xz;
       }
     } else {
       const Eigen::Vector3f out = s.blocked_at + dir * kBoundaryProbe;
@@ -276,11 +280,14 @@ MoveResult Body::move_forward(const AgentPose& pose, float distance, bool slidin
       const Eigen::Vector3f rest = dir * std::max(0.0f, distance - travelled);
       const Eigen::Vector3f slide = rest - rest.dot(normal) * normal;
       const float slide_len = slide.norm();
-      if (slide_len > kMinSlide) s = sweep(s.end, slide / slide_len, slide_len);
+      if (slide_len > kMinSlide) {
+        const Eigen::Vector3f slide_from = s.end;
+        s = sweep(slide_from, slide / slide_len, slide_len);
+      }
     }
   }
 
-  // the end, its height snapped to the navmesh
+  // the end, its height snapped to the scene's surface under the navmesh
   Eigen::Vector3f end = s.end;
   if (const std::optional<Eigen::Vector3f> snapped = nav.snap(end, kOnMesh, kFloorSearch)) {
     end.y() = snapped->y();

@@ -13,9 +13,9 @@
 #include <utility>
 #include <vector>
 
-#include <assimp/Importer.hpp>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
+#include <assimp/Importer.hpp>
 
 #include "common/check.h"
 #include "server/sim/categories.h"
@@ -40,6 +40,7 @@ struct RawCategory {
   std::string_view name;
   int mpcat40;
 };
+// clang-format off
 constexpr RawCategory kRawCategories[] = {
     // structure
     {"wall", mpcat40::kWall}, {"baseboard", mpcat40::kWall}, {"wallpaper", mpcat40::kWall},
@@ -150,13 +151,14 @@ constexpr RawCategory kRawCategories[] = {
     {"void", mpcat40::kVoid}, {"remove", mpcat40::kVoid},
     {"unlabeled", mpcat40::kUnlabeled}, {"unknown", mpcat40::kUnlabeled},
     {"no label", mpcat40::kUnlabeled}};
+// clang-format on
 
 std::string normalise(std::string_view raw) {
   std::string out;
   for (char c : raw) {
-    const char ch = (c == '_' || c == '-' || c == '\t') ? ' '
-                                                        : static_cast<char>(std::tolower(
-                                                              static_cast<unsigned char>(c)));
+    const char ch = (c == '_' || c == '-' || c == '\t')
+                        ? ' '
+                        : static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
     if (ch == ' ' && (out.empty() || out.back() == ' ')) continue;
     out.push_back(ch);
   }
@@ -193,7 +195,7 @@ uint32_t pack(const Color3& c) {
 
 struct Annotation {
   InstanceId id = 0;
-  uint32_t color = 0;   // 0xRRGGBB
+  uint32_t color = 0;    // 0xRRGGBB
   std::string category;  // raw, without quotes
   int region = -1;       // -1: none
   std::string name;      // "<category>_<k>", k counting the lines of that category
@@ -273,7 +275,8 @@ std::vector<Annotation> read_annotations(const fs::path& path) {
     const bool hex = f_color.size() == 6 && std::all_of(f_color.begin(), f_color.end(), [](char c) {
                        return std::isxdigit(static_cast<unsigned char>(c)) != 0;
                      });
-    if (!hex) throw Error(at + "colour '" + std::string(f_color) + "' is not 6 hex digits (RRGGBB)");
+    if (!hex)
+      throw Error(at + "colour '" + std::string(f_color) + "' is not 6 hex digits (RRGGBB)");
     std::from_chars(f_color.data(), f_color.data() + 6, a.color, 16);
     a.category = std::string((*fields)[2]);
     r = std::from_chars(f_region.data(), f_region.data() + f_region.size(), a.region);
@@ -303,8 +306,8 @@ std::vector<Annotation> read_annotations(const fs::path& path) {
 // the .semantic.glb file
 
 struct SemanticGlb {
-  detail::TriangleSoup soup;      // world frame; no colours; slots not yet assigned
-  std::vector<uint32_t> colors;   // (ntri) each triangle's annotation colour, 0xRRGGBB
+  detail::TriangleSoup soup;     // world frame; no colours; slots not yet assigned
+  std::vector<uint32_t> colors;  // (ntri) each triangle's annotation colour, 0xRRGGBB
 };
 
 SemanticGlb read_semantic_glb(const fs::path& path) {
@@ -313,7 +316,8 @@ SemanticGlb read_semantic_glb(const fs::path& path) {
 
   // no vertex joining (nothing merges vertices of different colours), colours kept
   Assimp::Importer importer;
-  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
+  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE,
+                              aiPrimitiveType_POINT | aiPrimitiveType_LINE);
   const aiScene* scene = importer.ReadFile(
       file, aiProcess_Triangulate | aiProcess_SortByPType | aiProcess_ValidateDataStructure);
   if (!scene || !scene->mRootNode || (scene->mFlags & AI_SCENE_FLAGS_INCOMPLETE)) {
@@ -416,8 +420,9 @@ SceneData load_hm3d(const fs::path& path) {
   // the path the episode names must be there; the semantic files beside it are read
   const std::string id = scene_id_of(path);
   if (id.empty()) {
-    throw Error(path.string() +
-                ": not an HM3D scene path (expected <id>.basis.glb, <id>.glb or <id>.semantic.glb)");
+    throw Error(
+        path.string() +
+        ": not an HM3D scene path (expected <id>.basis.glb, <id>.glb or <id>.semantic.glb)");
   }
   if (!detail::is_file(path)) throw Error(path.string() + ": no such file");
   const fs::path dir = path.parent_path();

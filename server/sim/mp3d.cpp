@@ -31,22 +31,21 @@ struct RegionLabel {
   char code;
   std::string_view name;
 };
+// clang-format off
 constexpr RegionLabel kRegionLabels[] = {
-    {'a', "bathroom"},       {'b', "bedroom"},
-    {'c', "closet"},         {'d', "dining room"},
-    {'e', "entryway/foyer/lobby"}, {'f', "familyroom/lounge"},
-    {'g', "garage"},         {'h', "hallway"},
-    {'i', "library"},        {'j', "laundryroom/mudroom"},
-    {'k', "kitchen"},        {'l', "living room"},
-    {'m', "meetingroom/conferenceroom"}, {'n', "lounge"},
-    {'o', "office"},         {'p', "porch/terrace/deck"},
-    {'r', "rec/game"},       {'s', "stairs"},
-    {'t', "toilet"},         {'u', "utilityroom/toolroom"},
-    {'v', "tv"},             {'w', "workout/gym/exercise"},
-    {'x', "outdoor"},        {'y', "balcony"},
-    {'z', "other room"},     {'B', "bar"},
-    {'C', "classroom"},      {'D', "dining booth"},
-    {'S', "spa/sauna"},      {'Z', "junk"}};
+    {'a', "bathroom"},     {'b', "bedroom"},        {'c', "closet"},
+    {'d', "dining room"},  {'e', "entryway/foyer/lobby"},
+    {'f', "familyroom/lounge"},                     {'g', "garage"},
+    {'h', "hallway"},      {'i', "library"},        {'j', "laundryroom/mudroom"},
+    {'k', "kitchen"},      {'l', "living room"},    {'m', "meetingroom/conferenceroom"},
+    {'n', "lounge"},       {'o', "office"},         {'p', "porch/terrace/deck"},
+    {'r', "rec/game"},     {'s', "stairs"},         {'t', "toilet"},
+    {'u', "utilityroom/toolroom"},                  {'v', "tv"},
+    {'w', "workout/gym/exercise"},                  {'x', "outdoor"},
+    {'y', "balcony"},      {'z', "other room"},     {'B', "bar"},
+    {'C', "classroom"},    {'D', "dining booth"},   {'S', "spa/sauna"},
+    {'Z', "junk"}};
+// clang-format on
 
 // The field counts of the records onav reads (record letter included), as the MP3D writer
 // (mpview's MPHouse::WriteAsciiFile) writes them. H, P, S, V, I and E records are skipped.
@@ -132,7 +131,9 @@ class HouseLine {
     return v;
   }
 
-  Eigen::Vector3f to_vec3(size_t i) const { return {to_float(i), to_float(i + 1), to_float(i + 2)}; }
+  Eigen::Vector3f to_vec3(size_t i) const {
+    return {to_float(i), to_float(i + 1), to_float(i + 2)};
+  }
 
  private:
   const std::string& file_;
@@ -292,8 +293,8 @@ House read_house(const fs::path& path) {
 // the _semantic.ply file
 
 struct SemanticPly {
-  detail::TriangleSoup soup;          // y-up; slots not yet assigned
-  std::vector<int64_t> object_ids;    // (ntri) the face's object_id
+  detail::TriangleSoup soup;        // y-up; slots not yet assigned
+  std::vector<int64_t> object_ids;  // (ntri) the face's object_id
 };
 
 SemanticPly read_semantic_ply(const fs::path& path) {
@@ -308,18 +309,17 @@ SemanticPly read_semantic_ply(const fs::path& path) {
   std::vector<float> x, y, z, nx, ny, nz, red, green, blue;
   std::vector<int64_t> corners, object_ids;
   std::vector<uint32_t> face_sizes;
-  const bool has_normals = vertex->find("nx") >= 0 && vertex->find("ny") >= 0 &&
-                           vertex->find("nz") >= 0;
-  const bool has_colors = vertex->find("red") >= 0 && vertex->find("green") >= 0 &&
-                          vertex->find("blue") >= 0;
+  const bool has_normals =
+      vertex->find("nx") >= 0 && vertex->find("ny") >= 0 && vertex->find("nz") >= 0;
+  const bool has_colors =
+      vertex->find("red") >= 0 && vertex->find("green") >= 0 && vertex->find("blue") >= 0;
   const std::string_view indices_name =
       face->find("vertex_indices") >= 0 ? "vertex_indices" : "vertex_index";
-  std::vector<ply::Request> requests = {
-      {"vertex", "x", &x},
-      {"vertex", "y", &y},
-      {"vertex", "z", &z},
-      {"face", indices_name, nullptr, &corners, &face_sizes},
-      {"face", "object_id", nullptr, &object_ids}};
+  std::vector<ply::Request> requests = {{"vertex", "x", &x},
+                                        {"vertex", "y", &y},
+                                        {"vertex", "z", &z},
+                                        {"face", indices_name, nullptr, &corners, &face_sizes},
+                                        {"face", "object_id", nullptr, &object_ids}};
   if (has_normals) {
     requests.push_back({"vertex", "nx", &nx});
     requests.push_back({"vertex", "ny", &ny});
@@ -356,15 +356,16 @@ SemanticPly read_semantic_ply(const fs::path& path) {
     for (size_t v = 0; v < nvert; ++v) {
       Eigen::Vector3f n = to_y_up({nx[v], ny[v], nz[v]});
       const float len = n.norm();
-      soup.normals[v] = len > 0 && std::isfinite(len) ? Eigen::Vector3f(n / len)
-                                                      : Eigen::Vector3f::Zero();
+      soup.normals[v] =
+          len > 0 && std::isfinite(len) ? Eigen::Vector3f(n / len) : Eigen::Vector3f::Zero();
     }
   }
   if (has_colors) {
     const auto type_of = [&](std::string_view name) {
       return vertex->properties[static_cast<size_t>(vertex->find(name))].type;
     };
-    const bool unit = type_of("red") == ply::Type::kFloat32 || type_of("red") == ply::Type::kFloat64;
+    const bool unit =
+        type_of("red") == ply::Type::kFloat32 || type_of("red") == ply::Type::kFloat64;
     soup.colors.resize(nvert);
     for (size_t v = 0; v < nvert; ++v) {
       soup.colors[v] = Color3(detail::to_channel(red[v], unit), detail::to_channel(green[v], unit),
@@ -386,8 +387,7 @@ SemanticPly read_semantic_ply(const fs::path& path) {
       const int64_t v = corners[offset + k];
       if (v < 0 || static_cast<uint64_t>(v) >= nvert) {
         throw Error(file + ": face " + std::to_string(f) + " has vertex index " +
-                    std::to_string(v) + " but the file has " + std::to_string(nvert) +
-                    " vertices");
+                    std::to_string(v) + " but the file has " + std::to_string(nvert) + " vertices");
       }
     }
     for (uint32_t k = 1; k + 1 < n; ++k) {

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <numbers>
 #include <numeric>
 #include <string>
 
@@ -33,6 +34,13 @@ constexpr float kSnapHorizontal = 0.5f;
 constexpr float kSnapVertical = 1.0f;
 // is_navigable's horizontal tolerance
 constexpr float kOnMeshTolerance = 1e-3f;
+// how far the navmesh may sit below the scene's surface (the top of surface_height's window)
+constexpr float kBelowSurface = 0.05f;
+// the surface grid's cell edge, grown when a scene would need more than kMaxSurfaceCells
+constexpr float kSurfaceCell = 0.5f;  // metres
+constexpr long long kMaxSurfaceCells = 1 << 22;
+// barycentric tolerance: points on a shared edge belong to both triangles
+constexpr double kInsideTolerance = 1e-6;
 // polygon flag of every walkable polygon (dtQueryFilter's default includes all flags)
 constexpr unsigned short kWalkableFlag = 1;
 
@@ -141,6 +149,123 @@ double uniform01(std::mt19937_64* rng) {
   return static_cast<double>((*rng)() >> 11) * 0x1.0p-53;
 }
 
+// The scene's walkable triangles (either winding) in a uniform grid over x/z, to put points
+// back onto the surface that Recast quantised: its heights are rounded up to the next
+// cell_height layer, so Detour's points lie above the real floor.
+struct SurfaceGrid {
+  // one walkable triangle: corners in x/z, heights, and its height range
+  struct Tri {
+    float x[3], z[3], y[3];
+    float ymin, ymax;
+  };
+  float x0 = 0, z0 = 0;     // the grid's minimum corner, metres
+  float inv_cell = 1;       // 1 / cell edge, 1/m
+  int nx = 0, nz = 0;       // cells along x and z
+  std::vector<int> start;   // (nx * nz + 1) cell c holds cell_tris[start[c] .. start[c + 1])
+  std::vector<int> cell_tris;
+  std::vector<Tri> tris;
+
+  // the highest surface over (x, z) with a height in [lo, hi]; `fallback` when there is none
+  float height(float x, float z, float lo, float hi, float fallback) const {
+    if (nx == 0) return fallback;
+    const int cx = static_cast<int>(std::floor((x - x0) * inv_cell));
+    const int cz = static_cast<int>(std::floor((z - z0) * inv_cell));
+    if (cx < 0 || cz < 0 || cx >= nx || cz >= nz) return fallback;
+    const auto c = static_cast<size_t>(cz * nx + cx);
+    float best = -kInf;
+    for (int k = start[c]; k < start[c + 1]; ++k) {
+      const Tri& t = tris[static_cast<size_t>(cell_tris[static_cast<size_t>(k)])];
+      if (t.ymax < lo || t.ymin > hi || t.ymax <= best) continue;
+      // barycentric coordinates in x/z (the triangle is not vertical: it is walkable)
+      const double ax = t.x[0], az = t.z[0];
+      const double e1x = t.x[1] - ax, e1z = t.z[1] - az, e2x = t.x[2] - ax, e2z = t.z[2] - az;
+      const double px = x - ax, pz = z - az;
+      const double det = e1x * e2z - e2x * e1z;
+      const double w1 = (px * e2z - e2x * pz) / det;
+      const double w2 = (e1x * pz - px * e1z) / det;
+      if (w1 < -kInsideTolerance || w2 < -kInsideTolerance || w1 + w2 > 1 + kInsideTolerance) {
+        continue;
+      }
+      // relative to the first corner, so that a flat triangle gives its height exactly
+      const auto y = static_cast<float>(t.y[0] + w1 * (static_cast<double>(t.y[1]) - t.y[0]) +
+                                        w2 * (static_cast<double>(t.y[2]) - t.y[0]));
+      if (y >= lo && y <= hi && y > best) best = y;
+    }
+    return best > -kInf ? best : fallback;
+  }
+};
+
+// the walkable triangles of a soup (normal's |y| >= cos(max slope)) binned into a SurfaceGrid
+SurfaceGrid build_surface_grid(std::span<const Eigen::Vector3f> positions,
+                               std::span<const uint32_t> indices, float max_slope_deg) {
+  SurfaceGrid g;
+  const float min_normal_y = std::cos(max_slope_deg / 180.0f * std::numbers::pi_v<float>);
+  Eigen::AlignedBox2f bounds;
+  for (size_t t = 0; t + 2 < indices.size(); t += 3) {
+    const Eigen::Vector3f& a = positions[indices[t]];
+    const Eigen::Vector3f& b = positions[indices[t + 1]];
+    const Eigen::Vector3f& c = positions[indices[t + 2]];
+    const Eigen::Vector3f n = (b - a).cross(c - a);
+    const float len = n.norm();
+    if (!(len > 0) || std::abs(n.y()) < min_normal_y * len) continue;
+    SurfaceGrid::Tri tri;
+    for (int k = 0; k < 3; ++k) {
+      const Eigen::Vector3f& v = positions[indices[t + static_cast<size_t>(k)]];
+      tri.x[k] = v.x();
+      tri.y[k] = v.y();
+      tri.z[k] = v.z();
+      bounds.extend(Eigen::Vector2f(v.x(), v.z()));
+    }
+    tri.ymin = std::min({tri.y[0], tri.y[1], tri.y[2]});
+    tri.ymax = std::max({tri.y[0], tri.y[1], tri.y[2]});
+    g.tris.push_back(tri);
+  }
+  if (g.tris.empty()) return g;
+
+  // the grid: kSurfaceCell cells, coarser for very large scenes
+  float cell = kSurfaceCell;
+  const Eigen::Vector2f size = bounds.sizes();
+  auto cells = [&](float extent) { return static_cast<long long>(extent / cell) + 1; };
+  while (cells(size.x()) * cells(size.y()) > kMaxSurfaceCells) cell *= 2;
+  g.x0 = bounds.min().x();
+  g.z0 = bounds.min().y();
+  g.inv_cell = 1 / cell;
+  g.nx = static_cast<int>(cells(size.x()));
+  g.nz = static_cast<int>(cells(size.y()));
+
+  // each triangle into every cell its x/z bounds overlap: count, then fill
+  auto range = [&](const float* c, float origin, int n, int* lo, int* hi) {
+    const float mn = std::min({c[0], c[1], c[2]}), mx = std::max({c[0], c[1], c[2]});
+    *lo = std::clamp(static_cast<int>(std::floor((mn - origin) * g.inv_cell)), 0, n - 1);
+    *hi = std::clamp(static_cast<int>(std::floor((mx - origin) * g.inv_cell)), 0, n - 1);
+  };
+  g.start.assign(static_cast<size_t>(g.nx) * static_cast<size_t>(g.nz) + 1, 0);
+  std::vector<int> fill;
+  for (int pass = 0; pass < 2; ++pass) {
+    if (pass == 1) {
+      std::partial_sum(g.start.begin(), g.start.end(), g.start.begin());
+      g.cell_tris.resize(static_cast<size_t>(g.start.back()));
+      fill.assign(g.start.begin(), g.start.end() - 1);
+    }
+    for (size_t t = 0; t < g.tris.size(); ++t) {
+      int x0, x1, z0, z1;
+      range(g.tris[t].x, g.x0, g.nx, &x0, &x1);
+      range(g.tris[t].z, g.z0, g.nz, &z0, &z1);
+      for (int z = z0; z <= z1; ++z) {
+        for (int x = x0; x <= x1; ++x) {
+          const auto c = static_cast<size_t>(z * g.nx + x);
+          if (pass == 0) {
+            ++g.start[c + 1];
+          } else {
+            g.cell_tris[static_cast<size_t>(fill[c]++)] = static_cast<int>(t);
+          }
+        }
+      }
+    }
+  }
+  return g;
+}
+
 }  // namespace
 
 struct NavMesh::Impl {
@@ -164,6 +289,21 @@ struct NavMesh::Impl {
     return tile_base[it] + static_cast<int>(ip);
   }
   int island_of(dtPolyRef ref) const { return ref ? poly_island[global_index(ref)] : -1; }
+
+  // the scene's walkable surface, and how far above it the navmesh may sit: a cell_height
+  // layer of quantisation, the detail mesh's sample error, and a margin
+  SurfaceGrid surface;
+  float surface_bias = 0;  // metres
+
+  // the height of the scene's surface at (x, z) under a navmesh point at height y_nav: the
+  // highest walkable triangle there within [y_nav - surface_bias, y_nav + kBelowSurface];
+  // y_nav where there is none
+  float surface_height(float x, float z, float y_nav) const {
+    return surface.height(x, z, y_nav - surface_bias, y_nav + kBelowSurface, y_nav);
+  }
+  Eigen::Vector3f on_surface(const Eigen::Vector3f& p) const {
+    return Eigen::Vector3f(p.x(), surface_height(p.x(), p.z(), p.y()), p.z());
+  }
 };
 
 namespace {
@@ -189,7 +329,7 @@ std::optional<TileData> build_tile(const rcConfig& base, const NavMeshParams& pa
 
   // rasterize the tile's triangles (with their walkable marks) into a heightfield
   std::unique_ptr<rcHeightfield, HeightfieldDeleter> solid(rcAllocHeightfield());
-  if (!solid) fail("allocate a heightfield");
+  if (!solid) return fail("allocate a heightfield");
   if (!rcCreateHeightfield(log, *solid, cfg.width, cfg.height, cfg.bmin, cfg.bmax, cfg.cs,
                            cfg.ch)) {
     return fail("create the heightfield");
@@ -370,8 +510,9 @@ void index_polygons(NavMesh::Impl* m) {
       const int g = m->tile_base[static_cast<size_t>(i)] + ip;
       m->poly_ref[static_cast<size_t>(g)] = base | static_cast<dtPolyRef>(ip);
       m->poly_area[static_cast<size_t>(g)] =
-          poly.getType() == DT_POLYTYPE_GROUND ? polygon_area(tile->verts, poly.verts, poly.vertCount)
-                                               : 0.0;
+          poly.getType() == DT_POLYTYPE_GROUND
+              ? polygon_area(tile->verts, poly.verts, poly.vertCount)
+              : 0.0;
       for (unsigned int k = poly.firstLink; k != DT_NULL_LINK; k = tile->links[k].next) {
         const dtPolyRef other = tile->links[k].ref;
         if (!other) continue;
@@ -438,9 +579,7 @@ std::unique_ptr<NavMesh> NavMesh::build(std::span<const Eigen::Vector3f> positio
   const int ntris = static_cast<int>(indices.size() / 3);
   const float* verts = positions.data()->data();
 
-  // bounds, Recast's int indices, walkable marks by slope
-  float bmin[3], bmax[3];
-  rcCalcBounds(verts, nverts, bmin, bmax);
+  // Recast's int indices (checked against the vertices), finite vertices, bounds
   std::vector<int> tris(indices.size());
   for (size_t k = 0; k < indices.size(); ++k) {
     if (indices[k] >= positions.size()) {
@@ -454,6 +593,10 @@ std::unique_ptr<NavMesh> NavMesh::build(std::span<const Eigen::Vector3f> positio
       throw Error("navmesh: vertex " + std::to_string(v) + " is not finite");
     }
   }
+  float bmin[3], bmax[3];
+  rcCalcBounds(verts, nverts, bmin, bmax);
+
+  // walkable marks by slope
   RecastLog log;
   std::vector<unsigned char> areas(static_cast<size_t>(ntris), 0);
   rcMarkWalkableTriangles(&log, params.agent_max_slope_deg, verts, nverts, tris.data(), ntris,
@@ -526,6 +669,8 @@ std::unique_ptr<NavMesh> NavMesh::build(std::span<const Eigen::Vector3f> positio
   impl->params = params;
   impl->nav = std::move(nav);
   index_polygons(impl.get());
+  impl->surface = build_surface_grid(positions, indices, params.agent_max_slope_deg);
+  impl->surface_bias = params.cell_height * (1 + params.detail_sample_max_error) + 0.05f;
   return std::unique_ptr<NavMesh>(new NavMesh(std::move(impl)));
 }
 
@@ -572,11 +717,13 @@ void NavMesh::triangles(std::vector<Eigen::Vector3f>* vertices, std::vector<int>
 }
 
 struct NavQuery::Impl {
+  const NavMesh::Impl* mesh = nullptr;
   std::unique_ptr<dtNavMeshQuery, QueryDeleter> query;
   dtQueryFilter filter;
   std::vector<dtPolyRef> corridor;  // (kMaxPathPolys) findPath's output
-  std::vector<float> straight;      // (3 * (kMaxPathPolys + 2)) findStraightPath's output
-  // geodesic_distance's targets: Euclidean distance from the start, snapped point, polygon
+  std::vector<float> straight;      // findStraightPath's output, grown to fit the corridor
+  // geodesic_distance's targets: Euclidean distance from the start, snapped point (on the
+  // navmesh), polygon
   struct Target {
     float euclid;
     Eigen::Vector3f point;
@@ -584,21 +731,34 @@ struct NavQuery::Impl {
   };
   std::vector<Target> targets;
 
-  // the nearest polygon within the box, and the nearest point on it; 0 when none
+  // The nearest polygon to `p` (a point on the scene's surface) within +-horizontal in x/z
+  // and +-vertical in y, and the nearest point on it: `nav_point` as Detour has it,
+  // `surface_point` put back onto the surface. 0 when there is none or when the surface
+  // point lies more than `vertical` from p.
   dtPolyRef nearest(const Eigen::Vector3f& p, float horizontal, float vertical,
-                    Eigen::Vector3f* point) const {
-    const float half[3] = {horizontal, vertical, horizontal};
+                    Eigen::Vector3f* nav_point, Eigen::Vector3f* surface_point) const {
+    // Detour's box covers the navmesh over the surface points within +-vertical: it sits up
+    // to surface_bias above the surface (kBelowSurface below), and the BV tree bounds a
+    // polygon by its detail vertices, which Recast lifts by one more cell_height
+    const float lo = p.y() - vertical - kBelowSurface;
+    const float hi = p.y() + vertical + mesh->surface_bias + mesh->params.cell_height;
+    // the centre where the navmesh over p typically lies, for Detour's choice between polygons
+    const float centre_y = p.y() + 0.5f * (mesh->surface_bias - kBelowSurface);
+    const float centre[3] = {p.x(), centre_y, p.z()};
+    const float half[3] = {horizontal, std::max(centre_y - lo, hi - centre_y), horizontal};
     dtPolyRef ref = 0;
     float out[3];
-    if (dtStatusFailed(query->findNearestPoly(p.data(), half, &filter, &ref, out)) || !ref) {
+    if (dtStatusFailed(query->findNearestPoly(centre, half, &filter, &ref, out)) || !ref) {
       return 0;
     }
-    *point = Eigen::Vector3f(out[0], out[1], out[2]);
+    *nav_point = Eigen::Vector3f(out[0], out[1], out[2]);
+    *surface_point = mesh->on_surface(*nav_point);
+    if (!(std::abs(surface_point->y() - p.y()) <= vertical)) return 0;
     return ref;
   }
 
-  // the length of the shortest path between two points on polygons a and b (+inf when b is
-  // not reached); its corners go to `points` when given
+  // the length of the shortest path between two navmesh points on polygons a and b (+inf
+  // when b is not reached); its corners, on the scene's surface, go to `points` when given
   float path_length(dtPolyRef a, const Eigen::Vector3f& pa, dtPolyRef b,
                     const Eigen::Vector3f& pb, std::vector<Eigen::Vector3f>* points) {
     int n = 0;
@@ -608,12 +768,19 @@ struct NavQuery::Impl {
         corridor[static_cast<size_t>(n - 1)] != b) {
       return kInf;
     }
+    // a straight path has at most one corner per portal plus its ends: n + 1 points
+    const int max_straight = 2 * (n + 2);
+    if (straight.size() < static_cast<size_t>(3 * max_straight)) {
+      straight.resize(static_cast<size_t>(3 * max_straight));
+    }
     int ns = 0;
     const dtStatus sstatus =
         query->findStraightPath(pa.data(), pb.data(), corridor.data(), n, straight.data(),
-                                nullptr, nullptr, &ns, kMaxPathPolys + 2);
-    if (dtStatusFailed(sstatus) || ns == 0) return kInf;
-    // sum the corners' 3-D segments
+                                nullptr, nullptr, &ns, max_straight);
+    if (dtStatusFailed(sstatus) || dtStatusDetail(sstatus, DT_BUFFER_TOO_SMALL) || ns == 0) {
+      return kInf;
+    }
+    // sum the corners' 3-D segments (on the navmesh)
     float length = 0;
     for (int i = 0; i + 1 < ns; ++i) {
       const Eigen::Vector3f p(&straight[static_cast<size_t>(3 * i)]);
@@ -622,50 +789,53 @@ struct NavQuery::Impl {
     }
     if (points) {
       points->clear();
-      for (int i = 0; i < ns; ++i) points->emplace_back(&straight[static_cast<size_t>(3 * i)]);
+      for (int i = 0; i < ns; ++i) {
+        points->push_back(mesh->on_surface(Eigen::Vector3f(&straight[static_cast<size_t>(3 * i)])));
+      }
     }
     return length;
   }
 };
 
 NavQuery::NavQuery(const NavMesh& navmesh) : navmesh_(navmesh), impl_(std::make_unique<Impl>()) {
+  impl_->mesh = &navmesh_.impl();
   impl_->query.reset(dtAllocNavMeshQuery());
   ONAV_CHECK(impl_->query);
   ONAV_CHECK(!dtStatusFailed(impl_->query->init(navmesh_.impl().nav.get(), kMaxNodes)));
   impl_->corridor.resize(kMaxPathPolys);
-  impl_->straight.resize(3 * (kMaxPathPolys + 2));
+  impl_->straight.resize(3 * 256);
 }
 
 NavQuery::~NavQuery() = default;
 
 std::optional<Eigen::Vector3f> NavQuery::snap(const Eigen::Vector3f& p, float horizontal,
                                               float vertical) const {
-  Eigen::Vector3f out;
-  if (!impl_->nearest(p, horizontal, vertical, &out)) return std::nullopt;
+  Eigen::Vector3f on_nav, out;
+  if (!impl_->nearest(p, horizontal, vertical, &on_nav, &out)) return std::nullopt;
   return out;
 }
 
 bool NavQuery::is_navigable(const Eigen::Vector3f& p, float vertical) const {
-  // the nearest point in a box 1 mm wide: over a polygon it is p at the polygon's height
-  Eigen::Vector3f out;
-  if (!impl_->nearest(p, kOnMeshTolerance, vertical, &out)) return false;
+  // the nearest point in a box 1 mm wide: over a polygon it is p at the surface's height
+  Eigen::Vector3f on_nav, out;
+  if (!impl_->nearest(p, kOnMeshTolerance, vertical, &on_nav, &out)) return false;
   const float dx = out.x() - p.x(), dz = out.z() - p.z();
-  return dx * dx + dz * dz <= kOnMeshTolerance * kOnMeshTolerance &&
-         std::abs(out.y() - p.y()) <= vertical;
+  return dx * dx + dz * dz <= kOnMeshTolerance * kOnMeshTolerance;
 }
 
 int NavQuery::island_of(const Eigen::Vector3f& p) const {
-  Eigen::Vector3f out;
-  return navmesh_.impl().island_of(impl_->nearest(p, kSnapHorizontal, kSnapVertical, &out));
+  Eigen::Vector3f on_nav, out;
+  return navmesh_.impl().island_of(
+      impl_->nearest(p, kSnapHorizontal, kSnapVertical, &on_nav, &out));
 }
 
 Path NavQuery::path(const Eigen::Vector3f& from, const Eigen::Vector3f& to) const {
   Path path;
   path.length = kInf;
   // snap both ends; different islands cannot be joined
-  Eigen::Vector3f a, b;
-  const dtPolyRef ra = impl_->nearest(from, kSnapHorizontal, kSnapVertical, &a);
-  const dtPolyRef rb = impl_->nearest(to, kSnapHorizontal, kSnapVertical, &b);
+  Eigen::Vector3f a, b, surface;
+  const dtPolyRef ra = impl_->nearest(from, kSnapHorizontal, kSnapVertical, &a, &surface);
+  const dtPolyRef rb = impl_->nearest(to, kSnapHorizontal, kSnapVertical, &b, &surface);
   if (!ra || !rb) return path;
   const NavMesh::Impl& m = navmesh_.impl();
   if (m.island_of(ra) != m.island_of(rb)) return path;
@@ -676,8 +846,8 @@ Path NavQuery::path(const Eigen::Vector3f& from, const Eigen::Vector3f& to) cons
 
 float NavQuery::geodesic_distance(const Eigen::Vector3f& from,
                                   std::span<const Eigen::Vector3f> targets) const {
-  Eigen::Vector3f a;
-  const dtPolyRef ra = impl_->nearest(from, kSnapHorizontal, kSnapVertical, &a);
+  Eigen::Vector3f a, surface;
+  const dtPolyRef ra = impl_->nearest(from, kSnapHorizontal, kSnapVertical, &a, &surface);
   if (!ra || targets.empty()) return kInf;
   const NavMesh::Impl& m = navmesh_.impl();
   const int island = m.island_of(ra);
@@ -687,7 +857,7 @@ float NavQuery::geodesic_distance(const Eigen::Vector3f& from,
   cand.clear();
   for (const Eigen::Vector3f& t : targets) {
     Impl::Target c;
-    c.ref = impl_->nearest(t, kSnapHorizontal, kSnapVertical, &c.point);
+    c.ref = impl_->nearest(t, kSnapHorizontal, kSnapVertical, &c.point, &surface);
     if (!c.ref || m.island_of(c.ref) != island) continue;
     c.euclid = (c.point - a).norm();
     cand.push_back(c);
@@ -731,7 +901,7 @@ std::optional<Eigen::Vector3f> NavQuery::random_point(std::mt19937_64* rng, int 
   float pt[3];
   dtRandomPointInConvexPoly(verts, poly->vertCount, scratch, s, t, pt);
 
-  // the height of the detail mesh there
+  // the height of the detail mesh there, then of the scene's surface under it
   float h = 0;
   if (dtStatusSucceed(impl_->query->getPolyHeight(ref, pt, &h))) {
     pt[1] = h;
@@ -740,7 +910,7 @@ std::optional<Eigen::Vector3f> NavQuery::random_point(std::mt19937_64* rng, int 
     impl_->query->closestPointOnPoly(ref, pt, closest, nullptr);
     dtVcopy(pt, closest);
   }
-  return Eigen::Vector3f(pt[0], pt[1], pt[2]);
+  return m.on_surface(Eigen::Vector3f(pt[0], pt[1], pt[2]));
 }
 
 }  // namespace onav::sim

@@ -2,8 +2,8 @@
 
 #include <algorithm>
 #include <bit>
-#include <cmath>
 #include <charconv>
+#include <cmath>
 #include <cstring>
 #include <fstream>
 #include <iterator>
@@ -27,23 +27,27 @@ struct TypeName {
 
 // both spellings PLY allows
 constexpr TypeName kTypeNames[] = {
-    {"char", Type::kInt8},     {"int8", Type::kInt8},       {"uchar", Type::kUint8},
-    {"uint8", Type::kUint8},   {"short", Type::kInt16},     {"int16", Type::kInt16},
-    {"ushort", Type::kUint16}, {"uint16", Type::kUint16},   {"int", Type::kInt32},
-    {"int32", Type::kInt32},   {"uint", Type::kUint32},     {"uint32", Type::kUint32},
-    {"float", Type::kFloat32}, {"float32", Type::kFloat32}, {"double", Type::kFloat64},
+    {"char", Type::kInt8},      {"int8", Type::kInt8},       {"uchar", Type::kUint8},
+    {"uint8", Type::kUint8},    {"short", Type::kInt16},     {"int16", Type::kInt16},
+    {"ushort", Type::kUint16},  {"uint16", Type::kUint16},   {"int", Type::kInt32},
+    {"int32", Type::kInt32},    {"uint", Type::kUint32},     {"uint32", Type::kUint32},
+    {"float", Type::kFloat32},  {"float32", Type::kFloat32}, {"double", Type::kFloat64},
     {"float64", Type::kFloat64}};
 
 size_t size_of(Type t) {
   switch (t) {
     case Type::kInt8:
-    case Type::kUint8: return 1;
+    case Type::kUint8:
+      return 1;
     case Type::kInt16:
-    case Type::kUint16: return 2;
+    case Type::kUint16:
+      return 2;
     case Type::kInt32:
     case Type::kUint32:
-    case Type::kFloat32: return 4;
-    case Type::kFloat64: return 8;
+    case Type::kFloat32:
+      return 4;
+    case Type::kFloat64:
+      return 8;
   }
   return 0;
 }
@@ -72,28 +76,43 @@ T load(const char* p) {
 
 double value_as_double(Type t, const char* p) {
   switch (t) {
-    case Type::kInt8: return load<int8_t>(p);
-    case Type::kUint8: return load<uint8_t>(p);
-    case Type::kInt16: return load<int16_t>(p);
-    case Type::kUint16: return load<uint16_t>(p);
-    case Type::kInt32: return load<int32_t>(p);
-    case Type::kUint32: return load<uint32_t>(p);
-    case Type::kFloat32: return load<float>(p);
-    case Type::kFloat64: return load<double>(p);
+    case Type::kInt8:
+      return load<int8_t>(p);
+    case Type::kUint8:
+      return load<uint8_t>(p);
+    case Type::kInt16:
+      return load<int16_t>(p);
+    case Type::kUint16:
+      return load<uint16_t>(p);
+    case Type::kInt32:
+      return load<int32_t>(p);
+    case Type::kUint32:
+      return load<uint32_t>(p);
+    case Type::kFloat32:
+      return load<float>(p);
+    case Type::kFloat64:
+      return load<double>(p);
   }
   return 0;
 }
 
 int64_t value_as_int(Type t, const char* p) {
   switch (t) {
-    case Type::kInt8: return load<int8_t>(p);
-    case Type::kUint8: return load<uint8_t>(p);
-    case Type::kInt16: return load<int16_t>(p);
-    case Type::kUint16: return load<uint16_t>(p);
-    case Type::kInt32: return load<int32_t>(p);
-    case Type::kUint32: return load<uint32_t>(p);
+    case Type::kInt8:
+      return load<int8_t>(p);
+    case Type::kUint8:
+      return load<uint8_t>(p);
+    case Type::kInt16:
+      return load<int16_t>(p);
+    case Type::kUint16:
+      return load<uint16_t>(p);
+    case Type::kInt32:
+      return load<int32_t>(p);
+    case Type::kUint32:
+      return load<uint32_t>(p);
     case Type::kFloat32:
-    case Type::kFloat64: break;  // refused before reading
+    case Type::kFloat64:
+      break;  // refused before reading
   }
   ONAV_CHECK_MSG(false, "float PLY property read as an integer");
   return 0;
@@ -240,8 +259,8 @@ void Reader::read(std::span<const Request> requests) const {
     if (!e) throw Error(file + ": no element '" + std::string(r.element) + "'");
     const int p = e->find(r.property);
     if (p < 0) {
-      throw Error(file + ": element '" + e->name + "' has no property '" +
-                  std::string(r.property) + "'");
+      throw Error(file + ": element '" + e->name + "' has no property '" + std::string(r.property) +
+                  "'");
     }
     const Property& prop = e->properties[static_cast<size_t>(p)];
     if (r.ints && is_float(prop.type)) {
@@ -273,9 +292,8 @@ void Reader::read(std::span<const Request> requests) const {
     };
     const bool has_list = std::any_of(e.properties.begin(), e.properties.end(),
                                       [](const Property& p) { return p.is_list; });
-    const bool wanted = std::any_of(tg.begin(), tg.end(), [](const Target& t) {
-      return t.floats || t.ints || t.list_sizes;
-    });
+    const bool wanted = std::any_of(
+        tg.begin(), tg.end(), [](const Target& t) { return t.floats || t.ints || t.list_sizes; });
 
     // fixed-size records nobody asked for: skip them whole (the header check sized them)
     if (!has_list && !wanted) {
@@ -303,15 +321,16 @@ void Reader::read(std::span<const Request> requests) const {
         const int64_t count = value_as_int(p.count_type, data + at);
         at += cn;
         if (count < 0) {
-          throw Error(file + ": " + e.name + " record " + std::to_string(r) + ": list '" +
-                      p.name + "' has a negative length " + std::to_string(count));
+          throw Error(file + ": " + e.name + " record " + std::to_string(r) + ": list '" + p.name +
+                      "' has a negative length " + std::to_string(count));
         }
         const size_t n = size_of(p.type);
         if (static_cast<uint64_t>(count) > (size - at) / n) throw truncated(r);
         if (t.list_sizes) {
           if (count > std::numeric_limits<uint32_t>::max()) throw truncated(r);
           t.list_sizes->push_back(static_cast<uint32_t>(count));
-          for (int64_t k = 0; k < count; ++k) store(t, p.type, data + at + static_cast<size_t>(k) * n);
+          for (int64_t k = 0; k < count; ++k)
+            store(t, p.type, data + at + static_cast<size_t>(k) * n);
         }
         at += static_cast<size_t>(count) * n;
       }

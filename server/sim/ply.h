@@ -26,15 +26,15 @@ enum class Type : uint8_t { kInt8, kUint8, kInt16, kUint16, kInt32, kUint32, kFl
 
 struct Property {
   std::string name;
-  Type type = Type::kFloat32;      // the value's type, or each list item's
+  Type type = Type::kFloat32;  // the value's type, or each list item's
   bool is_list = false;
   Type count_type = Type::kUint8;  // lists only: the type of the item count
 };
 
 struct Element {
   std::string name;
-  uint64_t count = 0;                 // records in the body
-  std::vector<Property> properties;   // in the order of the header (and of each record)
+  uint64_t count = 0;                // records in the body
+  std::vector<Property> properties;  // in the order of the header (and of each record)
 
   // The index of the property called `name`, or -1.
   int find(std::string_view name) const;
@@ -72,8 +72,8 @@ class Reader {
 
  private:
   std::filesystem::path path_;
-  std::string bytes_;        // the whole file
-  size_t body_offset_ = 0;   // first byte after end_header
+  std::string bytes_;       // the whole file
+  size_t body_offset_ = 0;  // first byte after end_header
   std::vector<Element> elements_;
 };
 

@@ -35,7 +35,7 @@ constexpr std::array<uint32_t, kNumMpcat40> kPalette = {
 // the map's own colours (BGR)
 const cv::Scalar kBackground(230, 239, 242);     // warm off-white
 const cv::Scalar kNavigable(200, 200, 200);      // the largest island
-const cv::Scalar kOtherIsland(185, 160, 160);    // grey-blue: islands the agent may not reach
+const cv::Scalar kOtherIsland(190, 155, 150);    // grey-blue: islands the agent may not reach
 const cv::Scalar kInk(30, 30, 30);               // outlines, text, scale bar
 const cv::Scalar kHalo(255, 255, 255);
 const cv::Scalar kPathColour(40, 40, 220);
@@ -264,7 +264,12 @@ cv::Mat draw_topdown_mat(const Scene& scene, const TopDownOptions& options) {
   }
 
   draw_scale_bar(f, &img);
-  if (options.legend) draw_legend(legend, kMarginPx + f.map_w + kMarginPx, &img);
+  if (options.legend) {
+    // the panel cleared first, so that labels near the map's right edge end at it
+    const int x = kMarginPx + f.map_w + kMarginPx;
+    img(cv::Rect(x - kMarginPx / 2, 0, width - x + kMarginPx / 2, height)).setTo(kBackground);
+    draw_legend(legend, x, &img);
+  }
   return img;
 }
 

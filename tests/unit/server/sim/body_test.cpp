@@ -27,10 +27,10 @@ constexpr float kPi = std::numbers::pi_v<float>;
 // the navmesh over a floor at y = 0 that is the scene's lowest geometry (next 20 cm layer)
 constexpr float kNavY = 0.2f;
 
-std::shared_ptr<const Scene> make_scene(std::vector<Mesh> meshes) {
+std::shared_ptr<const Scene> make_scene(std::vector<Mesh> meshes, bool closed = true) {
   SceneData data;
   data.name = "body-test";
-  data.closed_geometry = true;
+  data.closed_geometry = closed;
   for (size_t i = 0; i < meshes.size(); ++i) {
     Instance inst;
     inst.id = static_cast<InstanceId>(i);
@@ -139,6 +139,25 @@ TEST(BodyTest, OverlapsRespectsStepHeight) {
   EXPECT_TRUE(body.overlaps({-1.5f, -0.1f, -1.5f}));
 }
 
+TEST(BodyTest, OpenScansCollideFromBothSides) {
+  // one vertical quad at x = 1.025 facing +x, as a scan's wall may be. ODE's cylinder-trimesh
+  // collider ignores triangles seen from behind, so closed geometry (boxes) is used as it is
+  // and open scans get both windings.
+  Mesh wall;
+  const float x = 1.025f;
+  wall.positions = {{x, 0, -5}, {x, 2, -5}, {x, 2, 5}, {x, 0, 5}};
+  wall.indices = {0, 1, 2, 0, 2, 3};
+  const auto open = make_scene({floor_mesh(), wall}, /*closed=*/false);
+  const auto closed = make_scene({floor_mesh(), wall}, /*closed=*/true);
+  BodyWorld open_world(*open), closed_world(*closed);
+  Body open_body(open_world), closed_body(closed_world);
+  const Eigen::Vector3f front(1.125f, kNavY, 0), back(0.925f, kNavY, 0);
+  EXPECT_TRUE(open_body.overlaps(front));
+  EXPECT_TRUE(open_body.overlaps(back));
+  EXPECT_TRUE(closed_body.overlaps(front));
+  EXPECT_FALSE(closed_body.overlaps(back));  // the quad's back: only a closed solid's inside
+}
+
 TEST(BodyTest, SlidingAlongNavmeshBoundary) {
   // heading 45 deg between +x and -z from x = 0.7: the navmesh edge x = 0.8 (see above) is met
   // after 0.1 / cos 45 = 0.1414 m; the remaining 0.1086 m projected onto the edge is 0.0768 m
@@ -226,7 +245,8 @@ TEST(BodyTest, StepsUpALowStep) {
   BodyWorld tall_world(*tall);
   Body tall_body(tall_world);
   NavQuery tall_nav(tall->navmesh());
-  const MoveResult r = tall_body.move_forward(pose_at(2.7f, 0, 0, -kPi / 2), kStep, false, tall_nav);
+  const MoveResult r =
+      tall_body.move_forward(pose_at(2.7f, 0, 0, -kPi / 2), kStep, false, tall_nav);
   EXPECT_TRUE(r.collided);
   EXPECT_NEAR(r.pose.position.x(), 2.8f, 1.5e-3f);
 }

@@ -1,9 +1,9 @@
 #include "server/sim/hm3d.h"
 
-#include <assimp/Exporter.hpp>
 #include <assimp/scene.h>
 #include <gtest/gtest.h>
 #include <unistd.h>
+#include <assimp/Exporter.hpp>
 
 #include <cstring>
 #include <filesystem>
@@ -41,7 +41,7 @@ TestMesh quad(Eigen::Vector3f a, Eigen::Vector3f b, Eigen::Vector3f c, Eigen::Ve
 void write_glb(const fs::path& path, const std::vector<TestMesh>& meshes) {
   auto scene = std::make_unique<aiScene>();
   scene->mNumMaterials = 1;
-  scene->mMaterials = new aiMaterial*[1]{new aiMaterial()};
+  scene->mMaterials = new aiMaterial* [1] { new aiMaterial() };
   const auto n = static_cast<unsigned>(meshes.size());
   scene->mNumMeshes = n;
   scene->mMeshes = new aiMesh*[n];
@@ -58,15 +58,15 @@ void write_glb(const fs::path& path, const std::vector<TestMesh>& meshes) {
     m->mColors[0] = new aiColor4D[m->mNumVertices];
     for (unsigned v = 0; v < m->mNumVertices; ++v) {
       m->mVertices[v] = aiVector3D(t.positions[v].x(), t.positions[v].y(), t.positions[v].z());
-      m->mColors[0][v] = aiColor4D(t.color.x() / 255.0f, t.color.y() / 255.0f,
-                                   t.color.z() / 255.0f, 1.0f);
+      m->mColors[0][v] =
+          aiColor4D(t.color.x() / 255.0f, t.color.y() / 255.0f, t.color.z() / 255.0f, 1.0f);
     }
     m->mNumFaces = static_cast<unsigned>(t.indices.size() / 3);
     m->mFaces = new aiFace[m->mNumFaces];
     for (unsigned f = 0; f < m->mNumFaces; ++f) {
       m->mFaces[f].mNumIndices = 3;
-      m->mFaces[f].mIndices = new unsigned[3]{t.indices[3 * f], t.indices[3 * f + 1],
-                                              t.indices[3 * f + 2]};
+      m->mFaces[f].mIndices =
+          new unsigned[3]{t.indices[3 * f], t.indices[3 * f + 1], t.indices[3 * f + 2]};
     }
     scene->mMeshes[i] = m;
     auto* node = new aiNode("mesh" + std::to_string(i));
@@ -92,7 +92,7 @@ void put(std::string* s, T v) {
 std::string glb_with_byte_colors(Color3 color) {
   std::string bin;
   for (float f : {0.f, 0.f, 0.f, 1.f, 0.f, 0.f, 0.f, 0.f, 1.f}) put(&bin, f);  // 36 bytes
-  for (uint16_t i : {0, 1, 2, 0}) put(&bin, i);                                 // 8 bytes
+  for (uint16_t i : {0, 1, 2, 0}) put(&bin, i);                                // 8 bytes
   for (int v = 0; v < 3; ++v) {
     for (uint8_t c : {color.x(), color.y(), color.z(), uint8_t{255}}) put(&bin, c);  // 12 bytes
   }
@@ -148,7 +148,8 @@ std::vector<TestMesh> fixture() {
                    V(-1.5f, 1.6f, -1.9f), Color3(0, 0, 0xCC)));
   m.push_back(quad(V(1.5f, 0, -1.9f), V(1.9f, 0, -1.9f), V(1.9f, 0.8f, -1.9f), V(1.5f, 0.8f, -1.9f),
                    Color3(0xC0, 0xFF, 0xEE)));
-  m.push_back({{V(-1, 2.5f, -1), V(1, 2.5f, -1), V(0, 2.5f, 1)}, {0, 1, 2}, Color3(0x12, 0x34, 0x56)});
+  m.push_back(
+      {{V(-1, 2.5f, -1), V(1, 2.5f, -1), V(0, 2.5f, 1)}, {0, 1, 2}, Color3(0x12, 0x34, 0x56)});
   return m;
 }
 
@@ -260,8 +261,10 @@ TEST_F(Hm3dTest, KeepsTheYUpFrameAndAppliesNodeTransforms) {
   const SceneData d = load_hm3d(glb_);
   // HM3D's glTF is y-up already: the floor stays at y = 0
   const Instance& floor = *find(d, 1);
-  EXPECT_TRUE(floor.bounds.min().isApprox(Eigen::Vector3f(-2, 0, -2))) << floor.bounds.min().transpose();
-  EXPECT_TRUE(floor.bounds.max().isApprox(Eigen::Vector3f(2, 0, 2))) << floor.bounds.max().transpose();
+  EXPECT_TRUE(floor.bounds.min().isApprox(Eigen::Vector3f(-2, 0, -2)))
+      << floor.bounds.min().transpose();
+  EXPECT_TRUE(floor.bounds.max().isApprox(Eigen::Vector3f(2, 0, 2)))
+      << floor.bounds.max().transpose();
   // the second chair's node moves it 1 m along x: its corner (1, 0.9, 0.5) is at (2, 0.9, 0.5)
   const Mesh& chair = mesh_of(d, 5);
   bool found = false;
@@ -270,8 +273,10 @@ TEST_F(Hm3dTest, KeepsTheYUpFrameAndAppliesNodeTransforms) {
   }
   EXPECT_TRUE(found);
   const Instance& c = *find(d, 5);
-  EXPECT_TRUE(c.bounds.min().isApprox(Eigen::Vector3f(1.5f, 0, 0.5f))) << c.bounds.min().transpose();
-  EXPECT_TRUE(c.bounds.max().isApprox(Eigen::Vector3f(2, 0.9f, 0.5f))) << c.bounds.max().transpose();
+  EXPECT_TRUE(c.bounds.min().isApprox(Eigen::Vector3f(1.5f, 0, 0.5f)))
+      << c.bounds.min().transpose();
+  EXPECT_TRUE(c.bounds.max().isApprox(Eigen::Vector3f(2, 0.9f, 0.5f)))
+      << c.bounds.max().transpose();
   // the annotation colours are no albedo: meshes are left grey
   EXPECT_TRUE(chair.colors.empty());
 }

@@ -61,8 +61,9 @@ std::string ply_bytes(const std::vector<PlyVertex>& vs, const std::vector<PlyFac
   std::string s = "ply\nformat binary_little_endian 1.0\ncomment written by mp3d_test\n";
   s += "element vertex " + std::to_string(vs.size()) + "\n";
   s += "property float x\nproperty float y\nproperty float z\n";
-  if (extras) s += "property float nx\nproperty float ny\nproperty float nz\n"
-                   "property float u\nproperty float v\n";
+  if (extras)
+    s += "property float nx\nproperty float ny\nproperty float nz\n"
+         "property float u\nproperty float v\n";
   s += "property uchar red\nproperty uchar green\nproperty uchar blue\n";
   s += "element face " + std::to_string(fs.size()) + "\n";
   s += "property list uchar int vertex_indices\nproperty int object_id\n";
@@ -98,14 +99,14 @@ std::string ply_bytes(const std::vector<PlyVertex>& vs, const std::vector<PlyFac
 // z-up: a 4 x 4 m floor quad (object 3), a chair's back (object 230, two triangles), one
 // triangle of object 5, one of no object (-1) and one of an object the .house lacks (77)
 std::vector<PlyVertex> fixture_vertices() {
-  return {{-2, -2, 0, 100, 100, 100}, {2, -2, 0, 100, 100, 100},  {2, 2, 0, 100, 100, 100},
-          {-2, 2, 0, 100, 100, 100},  {0.5f, 1, 0, 200, 10, 10},  {1, 1, 0, 200, 10, 10},
+  return {{-2, -2, 0, 100, 100, 100}, {2, -2, 0, 100, 100, 100},    {2, 2, 0, 100, 100, 100},
+          {-2, 2, 0, 100, 100, 100},  {0.5f, 1, 0, 200, 10, 10},    {1, 1, 0, 200, 10, 10},
           {1, 1, 0.9f, 200, 10, 10},  {0.5f, 1, 0.9f, 200, 10, 10}, {5, 5, 0, 1, 2, 3},
           {5.5f, 5, 0, 1, 2, 3},      {5, 5.5f, 0, 1, 2, 3}};
 }
 std::vector<PlyFace> fixture_faces() {
-  return {{{0, 1, 2, 3}, 3},  {{4, 5, 6}, 230}, {{4, 6, 7}, 230},
-          {{8, 9, 10}, 5},    {{8, 10, 9}, -1}, {{9, 10, 8}, 77}};
+  return {{{0, 1, 2, 3}, 3}, {{4, 5, 6}, 230}, {{4, 6, 7}, 230},
+          {{8, 9, 10}, 5},   {{8, 10, 9}, -1}, {{9, 10, 8}, 77}};
 }
 
 void write_file(const fs::path& p, const std::string& bytes) {
@@ -328,7 +329,8 @@ TEST_F(Mp3dTest, RefusesABadPly) {
   with_header("ply\n", "plx\n");
   expect_refused("test0001_semantic.ply", "bad PLY header");
   with_header("binary_little_endian", "binary_big_endian");
-  expect_refused("test0001_semantic.ply", "line 2: format 'binary_big_endian 1.0' is not supported");
+  expect_refused("test0001_semantic.ply",
+                 "line 2: format 'binary_big_endian 1.0' is not supported");
   with_header("property float y", "property flaot y");
   expect_refused("test0001_semantic.ply", "line 6: unknown type 'flaot'");
   with_header("end_header\n", "end_headr\n");

@@ -2,14 +2,26 @@
 
 #include <unistd.h>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <set>
 #include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
+// OpenCV's headers reach this test only when its CMake target has OpenCV's include directories
+// (tests/unit/server/sim/CMakeLists.txt); without them the PNGs are checked structurally only.
+#if __has_include(<opencv2/imgcodecs.hpp>)
 #include <opencv2/imgcodecs.hpp>
+#define ONAV_TOPDOWN_TEST_HAS_OPENCV 1
+#else
+#define ONAV_TOPDOWN_TEST_HAS_OPENCV 0
+#endif
 
 #include "common/check.h"
 #include "server/sim/categories.h"
@@ -91,14 +103,21 @@ std::shared_ptr<const Scene> make_room() {
   return Scene::build(std::move(d));
 }
 
+using Bgr = std::array<uint8_t, 3>;
+
+struct Pixel {
+  int x = 0, y = 0;  // column, row
+};
+
 struct Image {
   std::vector<uint8_t> bgr;
   int width = 0, height = 0;
 
-  cv::Vec3b at(int col, int row) const {
+  Bgr at(int col, int row) const {
     const size_t i = 3 * (static_cast<size_t>(row) * static_cast<size_t>(width) + static_cast<size_t>(col));
     return {bgr[i], bgr[i + 1], bgr[i + 2]};
   }
+  Bgr at(Pixel p) const { return at(p.x, p.y); }
 };
 
 Image draw(const Scene& scene, const TopDownOptions& options) {
@@ -108,11 +127,66 @@ Image draw(const Scene& scene, const TopDownOptions& options) {
   return img;
 }
 
-cv::Vec3b bgr(const Color3& c) { return {c.z(), c.y(), c.x()}; }
+Bgr bgr(const Color3& c) { return {c.z(), c.y(), c.x()}; }
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+uint32_t be32(const std::string& s, size_t at) {
+  return static_cast<uint32_t>(static_cast<uint8_t>(s[at])) << 24 |
+         static_cast<uint32_t>(static_cast<uint8_t>(s[at + 1])) << 16 |
+         static_cast<uint32_t>(static_cast<uint8_t>(s[at + 2])) << 8 |
+         static_cast<uint32_t>(static_cast<uint8_t>(s[at + 3]));
+}
+
+uint32_t crc32(const char* data, size_t n) {
+  uint32_t c = 0xffffffffu;
+  for (size_t i = 0; i < n; ++i) {
+    c ^= static_cast<uint8_t>(data[i]);
+    for (int k = 0; k < 8; ++k) c = (c >> 1) ^ (0xedb88320u & (0u - (c & 1u)));
+  }
+  return ~c;
+}
+
+// A PNG file's structure: signature, chunks with good CRCs, IHDR first, IDAT, IEND last.
+struct PngInfo {
+  bool valid = false;
+  int width = 0, height = 0, bit_depth = 0, colour_type = -1;
+};
+
+PngInfo inspect_png(const fs::path& path) {
+  const std::string s = slurp(path);
+  PngInfo info;
+  if (s.size() < 8 || s.compare(0, 8, "\x89PNG\r\n\x1a\n") != 0) return info;
+  size_t at = 8;
+  bool idat = false, iend = false;
+  while (at + 12 <= s.size() && !iend) {
+    const uint32_t len = be32(s, at);
+    if (at + 12 + len > s.size()) return info;
+    const std::string type = s.substr(at + 4, 4);
+    if (crc32(s.data() + at + 4, len + 4) != be32(s, at + 8 + len)) return info;
+    if (at == 8) {
+      if (type != "IHDR" || len != 13) return info;
+      info.width = static_cast<int>(be32(s, at + 8));
+      info.height = static_cast<int>(be32(s, at + 12));
+      info.bit_depth = static_cast<uint8_t>(s[at + 16]);
+      info.colour_type = static_cast<uint8_t>(s[at + 17]);
+    }
+    idat = idat || type == "IDAT";
+    iend = type == "IEND";
+    at += 12 + len;
+  }
+  info.valid = idat && iend;
+  return info;
+}
 
 // The map's pixel of a world point for a map of the room without a legend: the map is the
 // level's bounds at metres_per_pixel, inside an equal margin on the left and the right.
-cv::Point pixel_of(const Image& img, const Scene& scene, float mpp, const Eigen::Vector3f& p) {
+Pixel pixel_of(const Image& img, const Scene& scene, float mpp, const Eigen::Vector3f& p) {
   const Eigen::AlignedBox3f& b = scene.levels()[0].bounds;
   const int map_w = static_cast<int>(std::ceil((b.max().x() - b.min().x()) / mpp));
   const int margin = (img.width - map_w) / 2;
@@ -162,34 +236,33 @@ TEST(TopDown, NavmeshWhereTheFloorIsObjectsInTheirColours) {
   options.legend = false;
   const float mpp = options.metres_per_pixel;
   const Image img = draw(*scene, options);
-  const cv::Vec3b background = img.at(0, 0);
+  const Bgr background = img.at(0, 0);
 
   // open floor: the navmesh's grey
-  const cv::Point open = pixel_of(img, *scene, mpp, {3.5f, 0, 1.5f});
-  const cv::Vec3b grey = img.at(open.x, open.y);
+  const Pixel open = pixel_of(img, *scene, mpp, {3.5f, 0, 1.5f});
+  const Bgr grey = img.at(open);
   EXPECT_NE(grey, background);
   EXPECT_EQ(grey[0], grey[1]);
   EXPECT_EQ(grey[1], grey[2]);
-  EXPECT_EQ(img.at(pixel_of(img, *scene, mpp, {3.0f, 0, 3.0f}).x,
-                   pixel_of(img, *scene, mpp, {3.0f, 0, 3.0f}).y), grey);
+  EXPECT_EQ(img.at(pixel_of(img, *scene, mpp, {3.0f, 0, 3.0f})), grey);
 
   // the closet's floor, another island: navmesh, in another tint
-  const cv::Point closet = pixel_of(img, *scene, mpp, {5.1f, 0, 0.85f});
-  const cv::Vec3b tint = img.at(closet.x, closet.y);
+  const Pixel closet = pixel_of(img, *scene, mpp, {5.1f, 0, 0.85f});
+  const Bgr tint = img.at(closet);
   EXPECT_NE(tint, background);
   EXPECT_NE(tint, grey);
 
   // a wall, the chair and the table in their categories' colours
-  const cv::Point wall = pixel_of(img, *scene, mpp, {0.05f, 0, 2.5f});
-  EXPECT_EQ(img.at(wall.x, wall.y), bgr(category_color(mpcat40::kWall)));
-  const cv::Point chair = pixel_of(img, *scene, mpp, kChairCentre);
-  EXPECT_EQ(img.at(chair.x, chair.y), bgr(category_color(mpcat40::kChair)));
-  const cv::Point table = pixel_of(img, *scene, mpp, {1.5f, 0, 3.9f});
-  EXPECT_EQ(img.at(table.x, table.y), bgr(category_color(mpcat40::kTable)));
+  const Pixel wall = pixel_of(img, *scene, mpp, {0.05f, 0, 2.5f});
+  EXPECT_EQ(img.at(wall), bgr(category_color(mpcat40::kWall)));
+  const Pixel chair = pixel_of(img, *scene, mpp, kChairCentre);
+  EXPECT_EQ(img.at(chair), bgr(category_color(mpcat40::kChair)));
+  const Pixel table = pixel_of(img, *scene, mpp, {1.5f, 0, 3.9f});
+  EXPECT_EQ(img.at(table), bgr(category_color(mpcat40::kTable)));
 
   // outside the room: background
-  const cv::Point outside = pixel_of(img, *scene, mpp, {-0.1f, 0, -0.1f});
-  EXPECT_EQ(img.at(outside.x, outside.y), background);
+  const Pixel outside = pixel_of(img, *scene, mpp, {-0.1f, 0, -0.1f});
+  EXPECT_EQ(img.at(outside), background);
 }
 
 TEST(TopDown, LegendShowsTheGoalCategoriesPresent) {
@@ -220,10 +293,10 @@ TEST(TopDown, PathIsDrawn) {
   options.path = {{2.5f, 0, 1.0f}, {3.5f, 0, 1.0f}, {3.5f, 0, 2.0f}};
   const Image after = draw(*scene, options);
   ASSERT_EQ(before.width, after.width);
-  const cv::Point mid = pixel_of(after, *scene, options.metres_per_pixel, {3.0f, 0, 1.0f});
-  EXPECT_NE(before.at(mid.x, mid.y), after.at(mid.x, mid.y));
-  const cv::Point away = pixel_of(after, *scene, options.metres_per_pixel, {3.0f, 0, 3.0f});
-  EXPECT_EQ(before.at(away.x, away.y), after.at(away.x, away.y));
+  const Pixel mid = pixel_of(after, *scene, options.metres_per_pixel, {3.0f, 0, 1.0f});
+  EXPECT_NE(before.at(mid), after.at(mid));
+  const Pixel away = pixel_of(after, *scene, options.metres_per_pixel, {3.0f, 0, 3.0f});
+  EXPECT_EQ(before.at(away), after.at(away));
 }
 
 TEST(TopDown, RefusesAMissingLevelOrABadScale) {
@@ -238,6 +311,14 @@ TEST(TopDown, RefusesAMissingLevelOrABadScale) {
 }
 
 TEST(TopDown, GeneratedHouseEveryLevel) {
+  // the navmesh's grey, from the room
+  const auto room = make_room();
+  TopDownOptions room_options;
+  room_options.legend = false;
+  const Image room_img = draw(*room, room_options);
+  const Pixel open = pixel_of(room_img, *room, room_options.metres_per_pixel, {3.5f, 0, 1.5f});
+  const Bgr grey = room_img.at(open);
+
   const auto scene = Scene::build(generate_house(4));
   ASSERT_GE(scene->levels().size(), 1u);
   for (int level = 0; level < static_cast<int>(scene->levels().size()); ++level) {
@@ -250,7 +331,7 @@ TEST(TopDown, GeneratedHouseEveryLevel) {
     // some navmesh (a grey pixel) on every level
     bool navmesh = false;
     for (size_t i = 0; i + 2 < img.bgr.size() && !navmesh; i += 3) {
-      navmesh = img.bgr[i] == 200 && img.bgr[i + 1] == 200 && img.bgr[i + 2] == 200;
+      navmesh = Bgr{img.bgr[i], img.bgr[i + 1], img.bgr[i + 2]} == grey;
     }
     EXPECT_TRUE(navmesh) << "level " << level;
   }
@@ -276,13 +357,21 @@ TEST(TopDownPng, WritesAReadablePngAndNamesAnUnwritablePath) {
   TopDownOptions options;
   const fs::path png = dir.path() / "room_topdown.png";
   write_topdown_png(*scene, options, png);
+  const Image img = draw(*scene, options);
+  const PngInfo info = inspect_png(png);
+  EXPECT_TRUE(info.valid);
+  EXPECT_EQ(info.width, img.width);
+  EXPECT_EQ(info.height, img.height);
+  EXPECT_EQ(info.bit_depth, 8);
+  EXPECT_EQ(info.colour_type, 2);  // RGB
+#if ONAV_TOPDOWN_TEST_HAS_OPENCV
   const cv::Mat read = cv::imread(png.string(), cv::IMREAD_COLOR);
   ASSERT_FALSE(read.empty());
-  const Image img = draw(*scene, options);
   ASSERT_EQ(read.cols, img.width);
   ASSERT_EQ(read.rows, img.height);
   ASSERT_TRUE(read.isContinuous());
   EXPECT_TRUE(std::equal(img.bgr.begin(), img.bgr.end(), read.data));
+#endif
 
   const fs::path missing = dir.path() / "no_such_dir" / "x.png";
   try {
@@ -307,28 +396,42 @@ TEST(ViewPngs, RgbDepthAndSemanticsFromAFrame) {
   frame.ids = {kNoInstance, kChairId, 123456, 1, 0, 3, kNoInstance, kChairId};
   const fs::path stem = dir.path() / "ep3_view0";
   write_view_pngs(*scene, frame, stem);
-
+  for (const char* suffix : {"_rgb.png", "_depth.png", "_sem.png"}) {
+    const PngInfo info = inspect_png(stem.string() + suffix);
+    EXPECT_TRUE(info.valid) << suffix;
+    EXPECT_EQ(info.width, 4) << suffix;
+    EXPECT_EQ(info.height, 2) << suffix;
+    EXPECT_EQ(info.colour_type, std::string(suffix) == "_depth.png" ? 0 : 2) << suffix;
+  }
+#if ONAV_TOPDOWN_TEST_HAS_OPENCV
+  auto bgr_at = [](const cv::Mat& m, int i) {
+    const cv::Vec3b v = m.at<cv::Vec3b>(i / 4, i % 4);
+    return Bgr{v[0], v[1], v[2]};
+  };
   const cv::Mat rgb = cv::imread(stem.string() + "_rgb.png", cv::IMREAD_COLOR);
   ASSERT_EQ(rgb.cols, 4);
   ASSERT_EQ(rgb.rows, 2);
   for (int i = 0; i < 8; ++i) {
-    const cv::Vec3b px = rgb.at<cv::Vec3b>(i / 4, i % 4);
-    EXPECT_EQ(px, cv::Vec3b(frame.rgb[3 * i + 2], frame.rgb[3 * i + 1], frame.rgb[3 * i])) << i;
+    const size_t k = 3 * static_cast<size_t>(i);
+    EXPECT_EQ(bgr_at(rgb, i), (Bgr{frame.rgb[k + 2], frame.rgb[k + 1], frame.rgb[k]})) << i;
   }
 
+  // greyscale over 0..5 m; no geometry (0, or not a depth) black, the nearest hit at least 1
   const cv::Mat depth = cv::imread(stem.string() + "_depth.png", cv::IMREAD_UNCHANGED);
   ASSERT_EQ(depth.type(), CV_8UC1);
   const uint8_t want_depth[8] = {0, 128, 255, 255, 1, 51, 0, 0};
   for (int i = 0; i < 8; ++i) EXPECT_EQ(depth.at<uint8_t>(i / 4, i % 4), want_depth[i]) << i;
 
+  // by category; kNoInstance black, an unknown id void
   const cv::Mat sem = cv::imread(stem.string() + "_sem.png", cv::IMREAD_COLOR);
   ASSERT_EQ(sem.cols, 4);
   const int want_category[8] = {-1, mpcat40::kChair, mpcat40::kVoid, mpcat40::kWall,
                                 mpcat40::kFloor, mpcat40::kTable, -1, mpcat40::kChair};
   for (int i = 0; i < 8; ++i) {
-    const cv::Vec3b want = want_category[i] < 0 ? cv::Vec3b(0, 0, 0) : bgr(category_color(want_category[i]));
-    EXPECT_EQ(sem.at<cv::Vec3b>(i / 4, i % 4), want) << i;
+    const Bgr want = want_category[i] < 0 ? Bgr{0, 0, 0} : bgr(category_color(want_category[i]));
+    EXPECT_EQ(bgr_at(sem, i), want) << i;
   }
+#endif
 
   // a frame with depth only writes only the depth file; an unwritable stem is an error
   Frame depth_only;

@@ -1,0 +1,263 @@
+#include "server/task/env.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "common/check.h"
+#include "server/sim/body.h"
+#include "server/sim/categories.h"
+#include "server/sim/navmesh.h"
+
+namespace onav::task {
+
+namespace {
+
+constexpr float kInf = std::numeric_limits<float>::infinity();
+constexpr float kVoxelSize = 2.5f;   // exploration voxels (spec/METHOD.md, rewards)
+constexpr float kCellSize = 0.5f;    // "mini coverage" cells
+constexpr float kMovedEpsilon = 1e-4f;
+constexpr float kStartSnapTolerance = 0.2f;
+
+// a key for a 3-D integer cell: 21 bits per axis, offset to be non-negative
+int64_t cell_key(int64_t x, int64_t y, int64_t z) {
+  constexpr int64_t kOffset = 1 << 20, kMask = (1 << 21) - 1;
+  return ((x + kOffset) & kMask) | (((y + kOffset) & kMask) << 21) | (((z + kOffset) & kMask) << 42);
+}
+
+}  // namespace
+
+std::array<float, 3> gps(const sim::AgentPose& start, const Eigen::Vector3f& position, bool three_d) {
+  const Eigen::Vector3f p = start.rotation.conjugate() * (position - start.position);
+  if (three_d) return {p.x(), p.y(), p.z()};
+  return {-p.z(), p.x(), 0.0f};
+}
+
+float compass(const sim::AgentPose& start, const Eigen::Quaternionf& rotation) {
+  const Eigen::Vector3f h = (rotation.conjugate() * start.rotation) * Eigen::Vector3f(0, 0, -1);
+  return std::atan2(h.x(), -h.z());
+}
+
+float normalise_depth(float z, float min_depth, float max_depth) {
+  if (z <= 0) return 0;  // no geometry
+  return (std::clamp(z, min_depth, max_depth) - min_depth) / (max_depth - min_depth);
+}
+
+float spl(float success, float d0, float path_length) {
+  if (success <= 0) return 0;
+  const float denominator = std::max(d0, path_length);
+  return denominator > 0 ? success * d0 / denominator : success;
+}
+
+float softspl(float distance_to_goal, float d0, float path_length) {
+  if (!std::isfinite(d0) || !std::isfinite(distance_to_goal)) return 0;
+  if (d0 <= 0) return distance_to_goal <= 0 ? 1.0f : 0.0f;
+  const float progress = std::max(0.0f, 1.0f - distance_to_goal / d0);
+  return progress * d0 / std::max(d0, path_length);
+}
+
+Environment::Environment(const TaskConfig& config, sim::Renderer* renderer)
+    : config_(config), renderer_(renderer) {
+  check(config_);
+  ONAV_CHECK(renderer_ != nullptr);
+}
+
+Environment::~Environment() {
+  // the body refers to the body world, which refers to the scene
+  body_.reset();
+  body_world_.reset();
+}
+
+const Observation& Environment::reset(std::shared_ptr<const sim::Scene> scene,
+                                      const EpisodeSpec& episode) {
+  ONAV_CHECK(scene != nullptr);
+  const std::string what = "episode " + episode.episode_id;
+  if (episode.goal_category < 0 || episode.goal_category >= sim::kNumGoalCategories) {
+    throw Error(what + ": goal category " + std::to_string(episode.goal_category) +
+                " outside 0.." + std::to_string(sim::kNumGoalCategories - 1));
+  }
+  if (episode.view_points.empty()) {
+    throw Error(what + ": the goal (" + std::string(sim::goal_category_name(episode.goal_category)) +
+                ") has no view points in scene " + episode.scene_id);
+  }
+
+  // per-scene machinery, rebuilt only when the scene changes
+  if (scene != scene_) {
+    body_.reset();
+    body_world_.reset();
+    nav_ = std::make_unique<sim::NavQuery>(scene->navmesh());
+    body_world_ = std::make_shared<sim::BodyWorld>(*scene);
+    body_ = std::make_unique<sim::Body>(*body_world_);
+    scene_ = std::move(scene);
+  }
+
+  episode_ = episode;
+  metrics_ = EpisodeMetrics{};
+  trace_.clear();
+  trace_.reserve(static_cast<size_t>(config_.rules.max_steps));
+  voxel_visits_.clear();
+  cells_.clear();
+  pitch_ = 0;
+
+  // the start, on the navmesh, turned about +y only
+  pose_.rotation = sim::yaw_rotation(sim::yaw_of(episode.start.rotation));
+  const std::optional<Eigen::Vector3f> snapped = nav_->snap(episode.start.position, 0.5f, 1.0f);
+  if (!snapped) {
+    throw Error(what + ": the start (" + std::to_string(episode.start.position.x()) + ", " +
+                std::to_string(episode.start.position.y()) + ", " +
+                std::to_string(episode.start.position.z()) + ") is not near the navmesh of " +
+                episode.scene_id);
+  }
+  if ((*snapped - episode.start.position).norm() > kStartSnapTolerance) ++metrics_.anomalies;
+  pose_.position = *snapped;
+  episode_.start = pose_;
+  goal_mpcat40_ = sim::goal_category_mpcat40(episode.goal_category);
+
+  // d0: the live geodesic distance, not the file's
+  update_distance(true);
+  metrics_.d0 = metrics_.distance_to_goal;
+  if (!std::isfinite(metrics_.d0)) {
+    throw Error(what + ": no view point of its goal (" +
+                std::string(sim::goal_category_name(episode.goal_category)) +
+                ") is reachable from the start in scene " + episode.scene_id);
+  }
+  metrics_.softspl = softspl(metrics_.distance_to_goal, metrics_.d0, 0);
+  done_ = false;
+
+  // the start counts as visited for coverage, with no steps spent yet
+  const std::array<float, 3> p = gps(episode_.start, pose_.position, true);
+  voxel_visits_[cell_key(static_cast<int64_t>(std::floor(p[0] / kVoxelSize)),
+                         static_cast<int64_t>(std::floor(p[1] / kVoxelSize)),
+                         static_cast<int64_t>(std::floor(p[2] / kVoxelSize)))] = 0;
+  cells_.insert(cell_key(static_cast<int64_t>(std::floor(p[0] / kCellSize)),
+                         static_cast<int64_t>(std::floor(p[1] / kVoxelSize)),
+                         static_cast<int64_t>(std::floor(p[2] / kCellSize))));
+  metrics_.coverage_voxels = static_cast<int>(voxel_visits_.size());
+  metrics_.coverage_cells = static_cast<int>(cells_.size());
+
+  observe();
+  return obs_;
+}
+
+StepResult Environment::step(Action action) {
+  const int a = static_cast<int>(action);
+  if (done_) throw Error("episode " + episode_.episode_id + ": a step after the episode ended");
+  if (a < 0 || a >= config_.rules.num_actions) {
+    throw Error("action " + std::to_string(a) + " is outside the action space (0.." +
+                std::to_string(config_.rules.num_actions - 1) + ")");
+  }
+  const Rules& rules = config_.rules;
+  StepResult result;
+  bool moved = false;
+  switch (action) {
+    case Action::kStop:
+      metrics_.called_stop = true;
+      done_ = true;
+      break;
+    case Action::kMoveForward: {
+      const sim::MoveResult m = body_->move_forward(pose_, rules.forward_step, rules.sliding, *nav_);
+      const float displacement = (m.pose.position - pose_.position).norm();
+      metrics_.path_length += displacement;
+      moved = displacement > kMovedEpsilon;
+      result.collided = m.collided;
+      metrics_.collisions += m.collided ? 1 : 0;
+      pose_ = m.pose;
+      break;
+    }
+    case Action::kTurnLeft:
+      pose_.rotation = (pose_.rotation * sim::yaw_rotation(rules.turn_angle)).normalized();
+      break;
+    case Action::kTurnRight:
+      pose_.rotation = (pose_.rotation * sim::yaw_rotation(-rules.turn_angle)).normalized();
+      break;
+    case Action::kLookUp:
+      pitch_ += rules.tilt_angle;
+      break;
+    case Action::kLookDown:
+      pitch_ -= rules.tilt_angle;
+      break;
+  }
+  ++metrics_.steps;
+  if (metrics_.steps >= rules.max_steps) done_ = true;
+
+  update_distance(moved);
+  visit();
+  if (done_) {
+    metrics_.success = metrics_.called_stop && metrics_.distance_to_goal < rules.success_distance ? 1.0f : 0.0f;
+    result.reward_success = metrics_.success;
+  }
+  metrics_.spl = spl(metrics_.success, metrics_.d0, metrics_.path_length);
+  metrics_.softspl = softspl(metrics_.distance_to_goal, metrics_.d0, metrics_.path_length);
+
+  observe();
+  TraceStep& t = trace_.emplace_back();
+  t.step = metrics_.steps;
+  t.action = action;
+  t.position = pose_.position;
+  t.yaw = sim::yaw_of(pose_.rotation);
+  t.pitch = pitch_;
+  t.collided = result.collided;
+  t.distance_to_goal = metrics_.distance_to_goal;
+  t.sge = sge_;
+  t.voxel_visits = current_voxel_visits_;
+  t.voxels = metrics_.coverage_voxels;
+  t.cells = metrics_.coverage_cells;
+  result.done = done_;
+  return result;
+}
+
+void Environment::update_distance(bool moved) {
+  // recomputed only when the agent moved (spec/CHALLENGE.md)
+  if (!moved) return;
+  metrics_.distance_to_goal = nav_->geodesic_distance(pose_.position, episode_.view_points);
+}
+
+void Environment::visit() {
+  const std::array<float, 3> p = gps(episode_.start, pose_.position, true);
+  const int64_t vy = static_cast<int64_t>(std::floor(p[1] / kVoxelSize));
+  const int64_t voxel = cell_key(static_cast<int64_t>(std::floor(p[0] / kVoxelSize)), vy,
+                                 static_cast<int64_t>(std::floor(p[2] / kVoxelSize)));
+  current_voxel_visits_ = ++voxel_visits_[voxel];
+  cells_.insert(cell_key(static_cast<int64_t>(std::floor(p[0] / kCellSize)), vy,
+                         static_cast<int64_t>(std::floor(p[2] / kCellSize))));
+  metrics_.coverage_voxels = static_cast<int>(voxel_visits_.size());
+  metrics_.coverage_cells = static_cast<int>(cells_.size());
+}
+
+void Environment::observe() {
+  const SensorSpec& s = config_.sensors;
+  sim::CameraSpec camera;
+  camera.width = s.width;
+  camera.height = s.height;
+  camera.hfov = s.hfov;
+  // ids are always rendered: the trace keeps the ground truth's SGE in every mode
+  renderer_->render(*scene_, sim::camera_pose(pose_, pitch_), camera,
+                    sim::kRgb | sim::kDepth | sim::kInstanceIds, &frame_);
+  const size_t n = static_cast<size_t>(s.width) * static_cast<size_t>(s.height);
+  obs_.width = s.width;
+  obs_.height = s.height;
+  // the renderer refills the buffer it gets back, so swapping allocates nothing
+  std::swap(obs_.rgb, frame_.rgb);
+  obs_.depth.resize(n);
+  for (size_t i = 0; i < n; ++i) obs_.depth[i] = normalise_depth(frame_.depth[i], s.min_depth, s.max_depth);
+  size_t goal_pixels = 0;
+  if (s.semantics) {
+    obs_.semantic.resize(n);
+    for (size_t i = 0; i < n; ++i) {
+      const int c = scene_->mpcat40_of(frame_.ids[i]);
+      obs_.semantic[i] = c;
+      goal_pixels += c == goal_mpcat40_;
+    }
+  } else {
+    obs_.semantic.clear();
+    for (size_t i = 0; i < n; ++i) goal_pixels += scene_->mpcat40_of(frame_.ids[i]) == goal_mpcat40_;
+  }
+  sge_ = static_cast<float>(goal_pixels) / static_cast<float>(n);
+  metrics_.max_sge = std::max(metrics_.max_sge, sge_);
+  obs_.gps = gps(episode_.start, pose_.position, s.gps_3d);
+  obs_.gps_size = s.gps_3d ? 3 : 2;
+  obs_.compass = compass(episode_.start, pose_.rotation);
+  obs_.objectgoal = episode_.goal_category;
+}
+
+}  // namespace onav::task

@@ -1,0 +1,316 @@
+#include "server/task/env.h"
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "common/check.h"
+#include "server/sim/categories.h"
+#include "server/sim/house_generator.h"
+#include "server/sim/navmesh.h"
+#include "server/sim/shapes.h"
+
+namespace onav::task {
+namespace {
+
+constexpr float kPi = 3.14159265358979f;
+
+// A 10 x 10 m room (floor top at y = 0, walls 2.5 m) with a chair (id 3) at (0, 0, -3).
+std::shared_ptr<const sim::Scene> room() {
+  sim::SceneData d;
+  d.name = "room";
+  d.closed_geometry = true;
+  d.levels.push_back({0, 2.5f, {}});
+  auto add = [&](uint32_t id, int category, const Eigen::AlignedBox3f& box) {
+    sim::Mesh m;
+    sim::add_box(box, sim::Color3(180, 180, 180), &m);
+    d.instances.push_back({id, category, -1, "i" + std::to_string(id), "", {}, 0, -1});
+    d.meshes.push_back(std::move(m));
+  };
+  add(0, sim::mpcat40::kFloor, {Eigen::Vector3f(-5, -0.1f, -5), Eigen::Vector3f(5, 0, 5)});
+  add(1, sim::mpcat40::kWall, {Eigen::Vector3f(-5.1f, 0, -5.1f), Eigen::Vector3f(5.1f, 2.5f, -5)});
+  add(2, sim::mpcat40::kWall, {Eigen::Vector3f(-5.1f, 0, 5), Eigen::Vector3f(5.1f, 2.5f, 5.1f)});
+  add(3, sim::mpcat40::kChair, {Eigen::Vector3f(-0.25f, 0, -3.25f), Eigen::Vector3f(0.25f, 0.9f, -2.75f)});
+  add(4, sim::mpcat40::kWall, {Eigen::Vector3f(-5.1f, 0, -5), Eigen::Vector3f(-5, 2.5f, 5)});
+  add(5, sim::mpcat40::kWall, {Eigen::Vector3f(5, 0, -5), Eigen::Vector3f(5.1f, 2.5f, 5)});
+  return sim::Scene::build(std::move(d));
+}
+
+// An episode starting at the origin facing -z, with the given view points, goal: chair.
+EpisodeSpec episode(std::vector<Eigen::Vector3f> view_points) {
+  EpisodeSpec e;
+  e.episode_id = "e";
+  e.scene_id = "room";
+  e.goal_category = 0;
+  e.goal_object_ids = {3};
+  e.view_points = std::move(view_points);
+  return e;
+}
+
+class EnvTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    renderer_ = new sim::Renderer({}, Log::silent());
+    scene_ = new std::shared_ptr<const sim::Scene>(room());
+  }
+  static void TearDownTestSuite() {
+    delete scene_;
+    delete renderer_;
+  }
+  static sim::Renderer* renderer_;
+  static std::shared_ptr<const sim::Scene>* scene_;
+};
+sim::Renderer* EnvTest::renderer_ = nullptr;
+std::shared_ptr<const sim::Scene>* EnvTest::scene_ = nullptr;
+
+TEST_F(EnvTest, SuccessJustInsideTheDistanceFailureAtIt) {
+  for (const auto& [offset, success] : {std::pair{0.099f, 1.0f}, std::pair{0.1f, 0.0f}}) {
+    Environment env(config_for(Mode::kChallenge), renderer_);
+    env.reset(*scene_, episode({Eigen::Vector3f(offset, 0, -1.0f)}));
+    for (int i = 0; i < 4; ++i) env.step(Action::kMoveForward);
+    EXPECT_NEAR(env.pose().position.z(), -1.0f, 1e-6f);
+    const StepResult r = env.step(Action::kStop);
+    EXPECT_TRUE(r.done);
+    EXPECT_NEAR(env.metrics().distance_to_goal, offset, 1e-5f);
+    EXPECT_EQ(env.metrics().success, success) << "offset " << offset << " distance "
+                                              << env.metrics().distance_to_goal;
+    EXPECT_EQ(env.metrics().steps, 5);
+  }
+}
+
+TEST_F(EnvTest, SplWithADetour) {
+  Environment env(config_for(Mode::kChallenge), renderer_);
+  env.reset(*scene_, episode({Eigen::Vector3f(0, 0, -1.0f)}));
+  EXPECT_NEAR(env.metrics().d0, 1.0f, 1e-4f);
+  // a quarter turn left, a step, a quarter turn back, four steps, a quarter turn right, a step
+  for (int i = 0; i < 3; ++i) env.step(Action::kTurnLeft);
+  env.step(Action::kMoveForward);
+  for (int i = 0; i < 3; ++i) env.step(Action::kTurnRight);
+  for (int i = 0; i < 4; ++i) env.step(Action::kMoveForward);
+  for (int i = 0; i < 3; ++i) env.step(Action::kTurnRight);
+  env.step(Action::kMoveForward);
+  env.step(Action::kStop);
+  const EpisodeMetrics& m = env.metrics();
+  EXPECT_EQ(m.success, 1.0f) << m.distance_to_goal;
+  EXPECT_NEAR(m.path_length, 1.5f, 1e-4f);
+  EXPECT_NEAR(m.spl, 1.0f / 1.5f, 1e-4f);
+  EXPECT_NEAR(m.softspl, 1.0f / 1.5f, 1e-4f);
+  EXPECT_EQ(m.steps, 16);
+  EXPECT_EQ(m.collisions, 0);
+}
+
+TEST_F(EnvTest, SoftSplAtATimeoutAndTheStepLimit) {
+  Environment env(config_for(Mode::kChallenge), renderer_);
+  env.reset(*scene_, episode({Eigen::Vector3f(0, 0, -1.0f)}));
+  env.step(Action::kMoveForward);
+  env.step(Action::kMoveForward);
+  StepResult r;
+  int steps = 2;
+  while (!r.done) {
+    r = env.step(Action::kTurnLeft);
+    ++steps;
+  }
+  EXPECT_EQ(steps, 500);
+  const EpisodeMetrics& m = env.metrics();
+  EXPECT_EQ(m.steps, 500);
+  EXPECT_FALSE(m.called_stop);
+  EXPECT_EQ(m.success, 0.0f);
+  EXPECT_EQ(m.spl, 0.0f);
+  EXPECT_NEAR(m.distance_to_goal, 0.5f, 1e-4f);
+  EXPECT_NEAR(m.softspl, 0.5f, 1e-4f);  // (1 - 0.5 / 1) * 1 / max(1, 0.5)
+  EXPECT_THROW(env.step(Action::kStop), Error);
+  EXPECT_EQ(env.metrics().steps, 500);
+}
+
+TEST_F(EnvTest, StopIsAStep) {
+  Environment env(config_for(Mode::kChallenge), renderer_);
+  env.reset(*scene_, episode({Eigen::Vector3f(0.05f, 0, 0)}));
+  const StepResult r = env.step(Action::kStop);
+  EXPECT_TRUE(r.done);
+  EXPECT_EQ(env.metrics().steps, 1);
+  EXPECT_EQ(env.metrics().success, 1.0f);
+  EXPECT_NEAR(env.metrics().spl, 1.0f, 1e-6f);
+  EXPECT_EQ(env.trace().size(), 1u);
+}
+
+TEST_F(EnvTest, CollisionIntoTheChair) {
+  Environment env(config_for(Mode::kChallenge), renderer_);
+  env.reset(*scene_, episode({Eigen::Vector3f(2, 0, 0)}));
+  int collisions = 0;
+  for (int i = 0; i < 14; ++i) collisions += env.step(Action::kMoveForward).collided;
+  EXPECT_GT(collisions, 0);
+  EXPECT_EQ(env.metrics().collisions, collisions);
+  // the body stopped short of the chair's front face at z = -2.75 (radius 0.18 + erosion)
+  EXPECT_GT(env.pose().position.z(), -2.75f + 0.18f);
+  EXPECT_NEAR(env.metrics().path_length, -env.pose().position.z(), 1e-3f);
+}
+
+TEST_F(EnvTest, ActionsOutsideTheSpaceAreRefused) {
+  TaskConfig c = config_for(Mode::kChallenge);
+  c.rules.num_actions = 4;
+  Environment env(c, renderer_);
+  env.reset(*scene_, episode({Eigen::Vector3f(0, 0, -1)}));
+  EXPECT_THROW(env.step(Action::kLookUp), Error);
+  EXPECT_THROW(env.step(static_cast<Action>(-1)), Error);
+  EXPECT_EQ(env.metrics().steps, 0);
+  EXPECT_FALSE(env.done());
+}
+
+TEST_F(EnvTest, TurnsAndTiltsMoveNothing) {
+  Environment env(config_for(Mode::kChallenge), renderer_);
+  env.reset(*scene_, episode({Eigen::Vector3f(0, 0, -1)}));
+  const Eigen::Vector3f p = env.pose().position;
+  env.step(Action::kTurnLeft);
+  EXPECT_NEAR(env.observation().compass, kPi / 6, 1e-5f);
+  env.step(Action::kLookUp);
+  env.step(Action::kLookUp);
+  EXPECT_NEAR(env.pitch(), kPi / 3, 1e-5f);
+  env.step(Action::kLookDown);
+  EXPECT_NEAR(env.pitch(), kPi / 6, 1e-5f);
+  EXPECT_EQ(env.pose().position, p);
+  EXPECT_EQ(env.metrics().path_length, 0.0f);
+}
+
+TEST_F(EnvTest, ObservationsFollowTheMode) {
+  Environment challenge(config_for(Mode::kChallenge), renderer_);
+  const Observation& o = challenge.reset(*scene_, episode({Eigen::Vector3f(0, 0, -1)}));
+  EXPECT_EQ(o.width, 640);
+  EXPECT_EQ(o.height, 480);
+  EXPECT_EQ(o.rgb.size(), 640u * 480u * 3u);
+  EXPECT_EQ(o.depth.size(), 640u * 480u);
+  EXPECT_TRUE(o.semantic.empty());
+  EXPECT_EQ(o.gps_size, 2);
+  EXPECT_EQ(o.objectgoal, 0);
+  for (float d : o.depth) ASSERT_TRUE(d >= 0 && d <= 1);
+  // the chair is ahead: the ground truth's SGE sees it even in challenge mode
+  EXPECT_GT(challenge.metrics().max_sge, 0.0f);
+
+  Environment train(config_for(Mode::kTrain), renderer_);
+  const Observation& t = train.reset(*scene_, episode({Eigen::Vector3f(0, 0, -1)}));
+  EXPECT_EQ(t.width, 320);
+  EXPECT_EQ(t.height, 240);
+  ASSERT_EQ(t.semantic.size(), 320u * 240u);
+  EXPECT_EQ(t.gps_size, 3);
+  // the centre column, a little below the horizon, is the chair
+  EXPECT_EQ(t.semantic[static_cast<size_t>(125 * 320 + 160)], sim::mpcat40::kChair);
+  // planar depth to the chair's face at 2.75 m: (2.75 - 0.5) / 4.5
+  EXPECT_NEAR(t.depth[static_cast<size_t>(125 * 320 + 160)], (2.75f - 0.5f) / 4.5f, 0.01f);
+}
+
+TEST_F(EnvTest, BadEpisodesAreRefusedByName) {
+  Environment env(config_for(Mode::kChallenge), renderer_);
+  EpisodeSpec none = episode({});
+  none.episode_id = "no-view-points";
+  try {
+    env.reset(*scene_, none);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("no-view-points"), std::string::npos) << e.what();
+  }
+  EpisodeSpec far = episode({Eigen::Vector3f(50, 0, 50)});
+  far.episode_id = "unreachable";
+  try {
+    env.reset(*scene_, far);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("unreachable"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Sensors, GpsAndCompassAgainstHandComputedPoses) {
+  // the start at (1, 0, 2) facing -x (a quarter turn left)
+  const sim::AgentPose start{Eigen::Vector3f(1, 0, 2), sim::yaw_rotation(kPi / 2)};
+  // one metre forward and half a metre up
+  const std::array<float, 3> g2 = gps(start, Eigen::Vector3f(0, 0.5f, 2), false);
+  EXPECT_NEAR(g2[0], 1.0f, 1e-6f);   // forward
+  EXPECT_NEAR(g2[1], 0.0f, 1e-6f);   // right
+  const std::array<float, 3> g3 = gps(start, Eigen::Vector3f(0, 0.5f, 2), true);
+  EXPECT_NEAR(g3[0], 0.0f, 1e-6f);
+  EXPECT_NEAR(g3[1], 0.5f, 1e-6f);
+  EXPECT_NEAR(g3[2], -1.0f, 1e-6f);
+  // one metre to the start's right: world -z when facing -x
+  const std::array<float, 3> right = gps(start, Eigen::Vector3f(1, 0, 1), false);
+  EXPECT_NEAR(right[0], 0.0f, 1e-6f);
+  EXPECT_NEAR(right[1], 1.0f, 1e-6f);
+  // the paper's agent turns a 2-D reading g into [g1, 0, -g0]: the 3-D reading, height zeroed
+  EXPECT_NEAR(g2[1], g3[0], 1e-6f);
+  EXPECT_NEAR(-g2[0], g3[2], 1e-6f);
+  // compass: positive turned left of the start, negative right, in [-pi, pi]
+  EXPECT_NEAR(compass(start, start.rotation), 0.0f, 1e-6f);
+  EXPECT_NEAR(compass(start, sim::yaw_rotation(kPi / 2 + kPi / 6)), kPi / 6, 1e-5f);
+  EXPECT_NEAR(compass(start, sim::yaw_rotation(kPi / 2 - kPi / 3)), -kPi / 3, 1e-5f);
+  EXPECT_NEAR(std::abs(compass(start, sim::yaw_rotation(-kPi / 2))), kPi, 1e-5f);
+}
+
+TEST(Sensors, DepthNormalisation) {
+  EXPECT_EQ(normalise_depth(0.0f, 0.5f, 5.0f), 0.0f);     // no geometry
+  EXPECT_EQ(normalise_depth(0.3f, 0.5f, 5.0f), 0.0f);     // clipped to the minimum
+  EXPECT_NEAR(normalise_depth(2.75f, 0.5f, 5.0f), 0.5f, 1e-6f);
+  EXPECT_EQ(normalise_depth(7.0f, 0.5f, 5.0f), 1.0f);     // clipped to the maximum
+}
+
+TEST(Sensors, SplAndSoftSpl) {
+  EXPECT_NEAR(spl(1, 4, 5), 0.8f, 1e-6f);
+  EXPECT_NEAR(spl(1, 4, 3), 1.0f, 1e-6f);
+  EXPECT_EQ(spl(0, 4, 4), 0.0f);
+  EXPECT_NEAR(softspl(1, 4, 5), 0.75f * 0.8f, 1e-6f);
+  EXPECT_EQ(softspl(6, 4, 5), 0.0f);
+}
+
+TEST(Rules, ModesAndChecks) {
+  EXPECT_FALSE(config_for(Mode::kChallenge).sensors.semantics);
+  EXPECT_TRUE(config_for(Mode::kGt).sensors.semantics);
+  EXPECT_TRUE(config_for(Mode::kTrain).sensors.gps_3d);
+  EXPECT_EQ(config_for(Mode::kTrain).sensors.width, 320);
+  EXPECT_EQ(mode_from_name("gt"), Mode::kGt);
+  EXPECT_EQ(mode_from_name("GT"), std::nullopt);
+  TaskConfig bad = config_for(Mode::kChallenge);
+  bad.sensors.semantics = true;
+  EXPECT_THROW(check(bad), Error);
+  bad = config_for(Mode::kChallenge);
+  bad.rules.sliding = true;
+  EXPECT_THROW(check(bad), Error);
+  bad = config_for(Mode::kTrain);
+  bad.rules.sliding = true;
+  EXPECT_NO_THROW(check(bad));
+  bad.rules.num_actions = 5;
+  EXPECT_THROW(check(bad), Error);
+}
+
+TEST(EnvOnAHouse, RandomWalkKeepsItsBooks) {
+  const auto scene = sim::Scene::build(sim::generate_house(2));
+  sim::Renderer renderer({}, Log::silent());
+  sim::NavQuery nav(scene->navmesh());
+  std::mt19937_64 rng(3);
+  const int island = scene->navmesh().largest_island();
+  EpisodeSpec e;
+  e.episode_id = "walk";
+  e.scene_id = scene->name();
+  e.start.position = *nav.random_point(&rng, island);
+  e.goal_category = 0;
+  for (const sim::Instance& inst : scene->instances()) {
+    if (inst.goal_category == 0) {
+      if (auto p = nav.snap(inst.bounds.center(), 1.5f, 2.0f)) e.view_points.push_back(*p);
+    }
+  }
+  ASSERT_FALSE(e.view_points.empty());
+  TaskConfig c = config_for(Mode::kTrain);
+  Environment env(c, &renderer);
+  env.reset(scene, e);
+  Eigen::Vector3f last = env.pose().position;
+  float walked = 0;
+  std::uniform_int_distribution<int> action(1, 3);
+  for (int i = 0; i < 120; ++i) {
+    env.step(static_cast<Action>(action(rng)));
+    walked += (env.pose().position - last).norm();
+    last = env.pose().position;
+    ASSERT_TRUE(nav.is_navigable(last, 0.3f)) << "step " << i;
+  }
+  EXPECT_NEAR(env.metrics().path_length, walked, 1e-3f);
+  EXPECT_EQ(env.trace().size(), 120u);
+  EXPECT_GE(env.metrics().coverage_cells, env.metrics().coverage_voxels);
+  EXPECT_TRUE(std::isfinite(env.metrics().distance_to_goal));
+}
+
+}  // namespace
+}  // namespace onav::task
