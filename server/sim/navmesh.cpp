@@ -34,8 +34,8 @@ constexpr float kSnapHorizontal = 0.5f;
 constexpr float kSnapVertical = 1.0f;
 // is_navigable's horizontal tolerance
 constexpr float kOnMeshTolerance = 1e-3f;
-// how far the navmesh may sit below the scene's surface (the top of surface_height's window)
-constexpr float kBelowSurface = 0.05f;
+// the margin on the navmesh's offsets from the scene's surface (see NavMesh::Impl)
+constexpr float kSurfaceMargin = 0.05f;  // metres
 // the surface grid's cell edge, grown when a scene would need more than kMaxSurfaceCells
 constexpr float kSurfaceCell = 0.5f;  // metres
 constexpr long long kMaxSurfaceCells = 1 << 22;
@@ -290,16 +290,20 @@ struct NavMesh::Impl {
   }
   int island_of(dtPolyRef ref) const { return ref ? poly_island[global_index(ref)] : -1; }
 
-  // the scene's walkable surface, and how far above it the navmesh may sit: a cell_height
-  // layer of quantisation, the detail mesh's sample error, and a margin
+  // The scene's walkable surface, and how far the navmesh may sit above and below it.
+  // Above: Recast rounds a surface up to the next cell_height layer (a whole layer when it
+  // lies on a layer boundary), lifts the detail mesh's sample vertices by one more layer
+  // ("Is this offset necessary?" in rcBuildPolyMeshDetail) and lets the detail mesh stray by
+  // detail_sample_max_error layers from its samples. Below: that stray alone.
   SurfaceGrid surface;
-  float surface_bias = 0;  // metres
+  float nav_above = 0;  // metres
+  float nav_below = 0;  // metres
 
   // the height of the scene's surface at (x, z) under a navmesh point at height y_nav: the
-  // highest walkable triangle there within [y_nav - surface_bias, y_nav + kBelowSurface];
-  // y_nav where there is none
+  // highest walkable triangle there within [y_nav - nav_above, y_nav + nav_below]; y_nav
+  // where there is none
   float surface_height(float x, float z, float y_nav) const {
-    return surface.height(x, z, y_nav - surface_bias, y_nav + kBelowSurface, y_nav);
+    return surface.height(x, z, y_nav - nav_above, y_nav + nav_below, y_nav);
   }
   Eigen::Vector3f on_surface(const Eigen::Vector3f& p) const {
     return Eigen::Vector3f(p.x(), surface_height(p.x(), p.z(), p.y()), p.z());
@@ -670,7 +674,9 @@ std::unique_ptr<NavMesh> NavMesh::build(std::span<const Eigen::Vector3f> positio
   impl->nav = std::move(nav);
   index_polygons(impl.get());
   impl->surface = build_surface_grid(positions, indices, params.agent_max_slope_deg);
-  impl->surface_bias = params.cell_height * (1 + params.detail_sample_max_error) + 0.05f;
+  const float detail_error = params.cell_height * params.detail_sample_max_error;
+  impl->nav_above = 2 * params.cell_height + detail_error + kSurfaceMargin;
+  impl->nav_below = detail_error + kSurfaceMargin;
   return std::unique_ptr<NavMesh>(new NavMesh(std::move(impl)));
 }
 
@@ -700,7 +706,8 @@ void NavMesh::triangles(std::vector<Eigen::Vector3f>* vertices, std::vector<int>
       if (poly.getType() != DT_POLYTYPE_GROUND) continue;
       const int island = impl_->poly_island[static_cast<size_t>(
           impl_->tile_base[static_cast<size_t>(i)] + ip)];
-      // detail triangles index the polygon's own vertices first, then its detail vertices
+      // detail triangles index the polygon's own vertices first, then its detail vertices;
+      // each goes onto the scene's surface
       const dtPolyDetail& pd = tile->detailMeshes[ip];
       for (int j = 0; j < pd.triCount; ++j) {
         const unsigned char* t = &tile->detailTris[(pd.triBase + static_cast<unsigned int>(j)) * 4];
@@ -708,7 +715,7 @@ void NavMesh::triangles(std::vector<Eigen::Vector3f>* vertices, std::vector<int>
           const float* v = t[k] < poly.vertCount
                                ? &tile->verts[poly.verts[t[k]] * 3]
                                : &tile->detailVerts[(pd.vertBase + t[k] - poly.vertCount) * 3];
-          vertices->emplace_back(v[0], v[1], v[2]);
+          vertices->push_back(impl_->on_surface(Eigen::Vector3f(v[0], v[1], v[2])));
         }
         islands->push_back(island);
       }
@@ -737,13 +744,13 @@ struct NavQuery::Impl {
   // point lies more than `vertical` from p.
   dtPolyRef nearest(const Eigen::Vector3f& p, float horizontal, float vertical,
                     Eigen::Vector3f* nav_point, Eigen::Vector3f* surface_point) const {
-    // Detour's box covers the navmesh over the surface points within +-vertical: it sits up
-    // to surface_bias above the surface (kBelowSurface below), and the BV tree bounds a
-    // polygon by its detail vertices, which Recast lifts by one more cell_height
-    const float lo = p.y() - vertical - kBelowSurface;
-    const float hi = p.y() + vertical + mesh->surface_bias + mesh->params.cell_height;
+    // Detour's box covers the navmesh over the surface points within +-vertical of p (it lies
+    // from nav_below under to nav_above over them), and the BV tree bounds a polygon by its
+    // detail vertices, up to one more cell_height higher
+    const float lo = p.y() - vertical - mesh->nav_below;
+    const float hi = p.y() + vertical + mesh->nav_above + mesh->params.cell_height;
     // the centre where the navmesh over p typically lies, for Detour's choice between polygons
-    const float centre_y = p.y() + 0.5f * (mesh->surface_bias - kBelowSurface);
+    const float centre_y = p.y() + 0.5f * (mesh->nav_above - mesh->nav_below);
     const float centre[3] = {p.x(), centre_y, p.z()};
     const float half[3] = {horizontal, std::max(centre_y - lo, hi - centre_y), horizontal};
     dtPolyRef ref = 0;

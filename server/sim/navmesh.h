@@ -2,6 +2,14 @@
 // queries the task needs: geodesic distance to the nearest of a set of points, shortest
 // paths, snapping, random navigable points and islands (connected components).
 //
+// Recast rounds heights up to its cell_height layers, so its navmesh lies above the scene's
+// floors: 0.2 m on a flat floor with the challenge's parameters, up to 0.65 m on stairs and
+// ramps (2 layers and the detail mesh's error), and up to 0.25 m below them there. Every point
+// the navmesh and its queries return is put back onto the scene's surface: the highest
+// walkable triangle of the scene under the navmesh point within those offsets (the navmesh's
+// own height where there is none, a rare Recast artefact). Query points are taken on the
+// scene's surface too: vertical tolerances count from it.
+//
 // NavMesh is immutable after build and may be shared between threads. Queries keep scratch
 // state, so each thread (each environment) owns its own NavQuery.
 #pragma once
@@ -21,8 +29,9 @@ namespace onav::sim {
 
 // A shortest path on the navmesh.
 struct Path {
-  std::vector<Eigen::Vector3f> points;  // world frame, metres; start and end included
-  float length = 0;                     // metres; +inf when no path exists
+  std::vector<Eigen::Vector3f> points;  // world frame, metres, on the scene's surface; start
+                                        // and end included
+  float length = 0;                     // metres, along the navmesh; +inf when no path exists
 };
 
 class NavMesh {
@@ -46,7 +55,7 @@ class NavMesh {
   // The island with the largest area (-1 when there are no polygons).
   int largest_island() const;
   // The navmesh's triangles (for drawing maps and tests): world positions, 3 per triangle,
-  // and each triangle's island.
+  // and each triangle's island. Each vertex is put onto the scene's surface (see the top).
   void triangles(std::vector<Eigen::Vector3f>* vertices, std::vector<int>* islands) const;
 
   struct Impl;
@@ -65,26 +74,26 @@ class NavQuery {
   NavQuery(const NavQuery&) = delete;
   NavQuery& operator=(const NavQuery&) = delete;
 
-  // The nearest point on the navmesh within a box of +-`horizontal` m in x and z and
-  // +-`vertical` m in y around `p`; nullopt when there is none.
+  // The nearest point of the navmesh to `p` within +-`horizontal` m in x and z, on the scene's
+  // surface, and no more than `vertical` m above or below `p`; nullopt when there is none.
   std::optional<Eigen::Vector3f> snap(const Eigen::Vector3f& p, float horizontal = 0.5f,
                                       float vertical = 1.0f) const;
-  // Whether `p` lies on the navmesh: a polygon directly under or over it within `vertical` m
-  // (no horizontal tolerance beyond 1 mm).
+  // Whether `p` lies on the navmesh: a polygon directly under or over it whose surface point
+  // is within `vertical` m of `p` (no horizontal tolerance beyond 1 mm).
   bool is_navigable(const Eigen::Vector3f& p, float vertical = 0.5f) const;
   // The island of the polygon nearest to `p` (within the snap box), or -1.
   int island_of(const Eigen::Vector3f& p) const;
 
-  // The shortest path from `from` to `to`, both snapped first. length is +inf when either
-  // does not snap or they lie on different islands.
+  // The shortest path from `from` to `to`, both snapped first (0.5 m horizontally, 1 m
+  // vertically). length is +inf when either does not snap or they lie on different islands.
   Path path(const Eigen::Vector3f& from, const Eigen::Vector3f& to) const;
-  // The geodesic distance from `from` to the nearest of `targets` (metres), +inf when none
-  // is reachable or `targets` is empty. Exact: targets are tried in order of Euclidean
+  // The geodesic distance from `from` to the nearest of `targets` (metres, all snapped as
+  // path's ends), +inf when none is reachable or `targets` is empty. Exact: targets are tried in order of Euclidean
   // distance and the search stops once no remaining target can be nearer.
   float geodesic_distance(const Eigen::Vector3f& from,
                           std::span<const Eigen::Vector3f> targets) const;
-  // A uniformly random point of the navmesh (by area), restricted to `island` when >= 0.
-  // nullopt when the navmesh (or that island) is empty.
+  // A uniformly random point of the navmesh (by area), on the scene's surface, restricted to
+  // `island` when >= 0. nullopt when the navmesh (or that island) is empty.
   std::optional<Eigen::Vector3f> random_point(std::mt19937_64* rng, int island = -1) const;
 
  private:

@@ -8,6 +8,7 @@
 #include <bit>
 #include <cerrno>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <map>
@@ -20,10 +21,10 @@
 #include <unordered_set>
 #include <vector>
 
-#include <assimp/Exporter.hpp>
-#include <assimp/Importer.hpp>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
+#include <assimp/Exporter.hpp>
+#include <assimp/Importer.hpp>
 #include <nlohmann/json.hpp>
 
 #include "common/check.h"
@@ -130,9 +131,9 @@ void write_file_atomically(const fs::path& target, std::string_view bytes) {
 // the glb container (glTF 2.0 spec, "Binary glTF Layout"): a 12-byte header, a JSON chunk and
 // an optional BIN chunk
 
-constexpr uint32_t kGlbMagic = 0x46546C67;      // "glTF"
-constexpr uint32_t kChunkJson = 0x4E4F534A;     // "JSON"
-constexpr uint32_t kChunkBin = 0x004E4942;      // "BIN\0"
+constexpr uint32_t kGlbMagic = 0x46546C67;   // "glTF"
+constexpr uint32_t kChunkJson = 0x4E4F534A;  // "JSON"
+constexpr uint32_t kChunkBin = 0x004E4942;   // "BIN\0"
 
 uint32_t load_u32(const char* p) {
   uint32_t v;
@@ -227,7 +228,8 @@ void check_writable(const SceneData& data, const fs::path& glb) {
       }
     }
     for (size_t v = 0; v < n; ++v) {
-      if (!mesh.positions[v].allFinite() || (!mesh.normals.empty() && !mesh.normals[v].allFinite())) {
+      if (!mesh.positions[v].allFinite() ||
+          (!mesh.normals.empty() && !mesh.normals[v].allFinite())) {
         throw Error(what + ": vertex " + std::to_string(v) + " is not finite");
       }
     }
@@ -357,10 +359,12 @@ std::span<char> accessor_bytes(const nlohmann::json& gltf, const nlohmann::json&
     return {};
   }
   const auto& view = gltf.at("bufferViews").at(accessor.at("bufferView").get<size_t>());
-  if (view.value("byteStride", size_t{0}) != 0 && view.value("byteStride", size_t{0}) != element_size) {
+  if (view.value("byteStride", size_t{0}) != 0 &&
+      view.value("byteStride", size_t{0}) != element_size) {
     return {};
   }
-  const size_t offset = view.value("byteOffset", size_t{0}) + accessor.value("byteOffset", size_t{0});
+  const size_t offset =
+      view.value("byteOffset", size_t{0}) + accessor.value("byteOffset", size_t{0});
   const size_t length = count * element_size;
   if (offset + length > chunks.bin_size) return {};
   return {glb->data() + chunks.bin_offset + offset, length};
@@ -401,8 +405,8 @@ void restore_exact_data(const SceneData& data, const fs::path& glb_path, std::st
       const auto& attributes = prim.at("attributes");
       const size_t n = mesh.positions.size();
 
-      std::span<char> pos = accessor_bytes(gltf, attributes.at("POSITION"), 5126, "VEC3", n, 12,
-                                           chunks, glb);
+      std::span<char> pos =
+          accessor_bytes(gltf, attributes.at("POSITION"), 5126, "VEC3", n, 12, chunks, glb);
       if (pos.empty() || std::memcmp(pos.data(), mesh.positions.data(), pos.size()) != 0) {
         unexpected("mesh " + name + " has other positions");
       }
@@ -412,8 +416,8 @@ void restore_exact_data(const SceneData& data, const fs::path& glb_path, std::st
         unexpected("mesh " + name + " has other indices");
       }
       if (!mesh.normals.empty()) {
-        std::span<char> nrm = accessor_bytes(gltf, attributes.at("NORMAL"), 5126, "VEC3", n, 12,
-                                             chunks, glb);
+        std::span<char> nrm =
+            accessor_bytes(gltf, attributes.at("NORMAL"), 5126, "VEC3", n, 12, chunks, glb);
         if (nrm.empty()) unexpected("mesh " + name + " has other normals");
         std::memcpy(nrm.data(), mesh.normals.data(), nrm.size());
       }
@@ -428,7 +432,9 @@ void restore_exact_data(const SceneData& data, const fs::path& glb_path, std::st
 
 // JSON has no infinities or NaNs (nlohmann writes them as null)
 void check_finite(const SceneData& data, const fs::path& sidecar) {
-  auto finite = [](const Eigen::AlignedBox3f& b) { return b.min().allFinite() && b.max().allFinite(); };
+  auto finite = [](const Eigen::AlignedBox3f& b) {
+    return b.min().allFinite() && b.max().allFinite();
+  };
   const std::string what = sidecar.string() + ": cannot write ";
   for (const Instance& inst : data.instances) {
     if (!finite(inst.bounds)) {
@@ -470,19 +476,20 @@ std::string sidecar_json(const SceneData& data, const std::string& glb_bytes,
   for (size_t i = 0; i < data.instances.size(); ++i) {
     const Instance& inst = data.instances[i];
     const Mesh& mesh = data.meshes[i];
-    instances.push_back(Json{{"id", inst.id},
-                             {"mesh", mesh_name(inst.id)},
-                             {"mpcat40", inst.mpcat40},
-                             {"mpcat40_name", std::string(mpcat40_name(inst.mpcat40))},
-                             {"goal_category", inst.goal_category},
-                             {"goal_category_name", std::string(goal_category_name(inst.goal_category))},
-                             {"name", inst.name},
-                             {"raw_category", inst.raw_category},
-                             {"level", inst.level},
-                             {"room", inst.room},
-                             {"bounds", box_json(inst.bounds)},
-                             {"vertices", mesh.positions.size()},
-                             {"triangles", mesh.triangle_count()}});
+    instances.push_back(
+        Json{{"id", inst.id},
+             {"mesh", mesh_name(inst.id)},
+             {"mpcat40", inst.mpcat40},
+             {"mpcat40_name", std::string(mpcat40_name(inst.mpcat40))},
+             {"goal_category", inst.goal_category},
+             {"goal_category_name", std::string(goal_category_name(inst.goal_category))},
+             {"name", inst.name},
+             {"raw_category", inst.raw_category},
+             {"level", inst.level},
+             {"room", inst.room},
+             {"bounds", box_json(inst.bounds)},
+             {"vertices", mesh.positions.size()},
+             {"triangles", mesh.triangle_count()}});
   }
   root["instances"] = std::move(instances);
   Json levels = Json::array();
@@ -494,7 +501,8 @@ std::string sidecar_json(const SceneData& data, const std::string& glb_bytes,
   root["levels"] = std::move(levels);
   Json rooms = Json::array();
   for (const Room& room : data.rooms) {
-    rooms.push_back(Json{{"type", room.type}, {"level", room.level}, {"bounds", box_json(room.bounds)}});
+    rooms.push_back(
+        Json{{"type", room.type}, {"level", room.level}, {"bounds", box_json(room.bounds)}});
   }
   root["rooms"] = std::move(rooms);
 
@@ -631,7 +639,8 @@ Sidecar parse_sidecar(const std::string& text, const fs::path& path) {
     }
     inst.mpcat40 = static_cast<int>(r.integer(o, at, "mpcat40", INT32_MIN, INT32_MAX));
     if (r.string(o, at, "mpcat40_name") != mpcat40_name(inst.mpcat40)) {
-      r.fail(at + ".mpcat40_name", "does not name mpcat40 category " + std::to_string(inst.mpcat40));
+      r.fail(at + ".mpcat40_name",
+             "does not name mpcat40 category " + std::to_string(inst.mpcat40));
     }
     inst.goal_category = static_cast<int>(r.integer(o, at, "goal_category", INT32_MIN, INT32_MAX));
     if (r.string(o, at, "goal_category_name") != goal_category_name(inst.goal_category)) {
@@ -765,8 +774,7 @@ SceneData read_scene(const fs::path& glb) {
 
   // geometry through assimp, no post-processing: vertices stay as they were written
   Assimp::Importer importer;
-  const aiScene* scene =
-      importer.ReadFileFromMemory(glb_bytes.data(), glb_bytes.size(), 0, "glb");
+  const aiScene* scene = importer.ReadFileFromMemory(glb_bytes.data(), glb_bytes.size(), 0, "glb");
   if (scene == nullptr) {
     throw Error(glb_name + ": assimp cannot read it: " + importer.GetErrorString());
   }

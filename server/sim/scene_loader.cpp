@@ -66,8 +66,8 @@ std::shared_ptr<const Scene> load_scene(const fs::path& path, const NavMeshParam
   } else {
     std::error_code ec;
     const bool exists = fs::exists(path, ec);
-    throw Error(path.string() + ": not a scene onav can read (" +
-                (exists ? "" : "no such file; ") + "looked for " + looked_for(path) + ")");
+    throw Error(path.string() + ": not a scene onav can read (" + (exists ? "" : "no such file; ") +
+                "looked for " + looked_for(path) + ")");
   }
   return Scene::build(std::move(data), params, path.string());
 }

@@ -33,10 +33,10 @@ constexpr std::array<uint32_t, kNumMpcat40> kPalette = {
     0x8c6d31, 0xe7cb94, 0xce6dbd, 0x17becf, 0x7f7f7f, 0x3f3f3f};
 
 // the map's own colours (BGR)
-const cv::Scalar kBackground(230, 239, 242);     // warm off-white
-const cv::Scalar kNavigable(200, 200, 200);      // the largest island
-const cv::Scalar kOtherIsland(190, 155, 150);    // grey-blue: islands the agent may not reach
-const cv::Scalar kInk(30, 30, 30);               // outlines, text, scale bar
+const cv::Scalar kBackground(230, 239, 242);   // warm off-white
+const cv::Scalar kNavigable(200, 200, 200);    // the largest island
+const cv::Scalar kOtherIsland(190, 155, 150);  // grey-blue: islands the agent may not reach
+const cv::Scalar kInk(30, 30, 30);             // outlines, text, scale bar
 const cv::Scalar kHalo(255, 255, 255);
 const cv::Scalar kPathColour(40, 40, 220);
 const cv::Scalar kPathStart(40, 160, 40);
@@ -45,7 +45,7 @@ constexpr int kMarginPx = 12;        // around the map, on every side
 constexpr int kScaleBandPx = 30;     // below the map: the scale bar
 constexpr int kLegendWidthPx = 200;  // right of the map
 constexpr int kLegendRowPx = 18;
-constexpr int kSubpixelBits = 4;     // fixed-point vertices for cv::fillConvexPoly
+constexpr int kSubpixelBits = 4;  // fixed-point vertices for cv::fillConvexPoly
 constexpr double kMaxPixels = 2.0e8;
 constexpr int kFont = cv::FONT_HERSHEY_SIMPLEX;
 constexpr double kFontScale = 0.4;
@@ -54,8 +54,8 @@ cv::Scalar bgr(const Color3& c) { return cv::Scalar(c.z(), c.y(), c.x()); }
 
 // World (x, z) to image pixels of one map.
 struct MapFrame {
-  float x0 = 0, z0 = 0;   // world coordinates of the map's top-left corner
-  float mpp = 0.02f;      // metres per pixel
+  float x0 = 0, z0 = 0;  // world coordinates of the map's top-left corner
+  float mpp = 0.02f;     // metres per pixel
   int map_w = 0, map_h = 0;
 
   // continuous image coordinates (OpenCV's: integer values are pixel centres)
@@ -184,13 +184,15 @@ cv::Mat draw_topdown_mat(const Scene& scene, const TopDownOptions& options) {
   // the goal categories on this level, for the legend
   std::set<int> goals;
   for (const Instance& inst : scene.instances()) {
-    if (inst.goal_category >= 0 && on_level(scene, inst, options.level)) goals.insert(inst.goal_category);
+    if (inst.goal_category >= 0 && on_level(scene, inst, options.level))
+      goals.insert(inst.goal_category);
   }
   const NavMesh& navmesh = scene.navmesh();
   std::vector<LegendEntry> legend = {{kNavigable, "navigable"}};
   if (navmesh.island_count() > 1) legend.push_back({kOtherIsland, "other islands"});
   for (int g : goals) {
-    legend.push_back({bgr(category_color(goal_category_mpcat40(g))), std::string(goal_category_name(g))});
+    legend.push_back(
+        {bgr(category_color(goal_category_mpcat40(g))), std::string(goal_category_name(g))});
   }
 
   const int width = kMarginPx + f.map_w + kMarginPx + (options.legend ? kLegendWidthPx : 0);
@@ -251,7 +253,8 @@ cv::Mat draw_topdown_mat(const Scene& scene, const TopDownOptions& options) {
     cv::polylines(img, outline, true, kInk, 1, cv::LINE_8);
     const cv::Rect box = cv::boundingRect(outline);
     const int y = box.y - 4 >= 10 ? box.y - 4 : box.y + box.height + 12;
-    put_label(std::string(goal_category_name(scene.instances()[i].goal_category)), {box.x, y}, &img);
+    put_label(std::string(goal_category_name(scene.instances()[i].goal_category)), {box.x, y},
+              &img);
   }
 
   // the path, start green, end red
@@ -319,7 +322,8 @@ void write_view_pngs(const Scene& scene, const Frame& frame, const fs::path& ste
       const float d = frame.depth[i];
       uint8_t v = 0;
       if (d > 0 && std::isfinite(d)) {
-        v = static_cast<uint8_t>(std::clamp<long>(std::lround(std::min(d, 5.0f) / 5.0f * 255.0f), 1, 255));
+        v = static_cast<uint8_t>(
+            std::clamp<long>(std::lround(std::min(d, 5.0f) / 5.0f * 255.0f), 1, 255));
       }
       out.data[i] = v;
     }

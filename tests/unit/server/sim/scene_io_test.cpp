@@ -94,8 +94,9 @@ SceneData make_room() {
   level.bounds = Eigen::AlignedBox3f(Eigen::Vector3f(0, 0, 0), Eigen::Vector3f(6, 2.5f, 5));
   d.levels.push_back(level);
   d.rooms.push_back(Room{"bedroom", 0, level.bounds});
-  d.rooms.push_back(Room{"clöset ✓", 0, Eigen::AlignedBox3f(Eigen::Vector3f(4, 0, 0),
-                                                           Eigen::Vector3f(6, 2.5f, 1.1f))});
+  d.rooms.push_back(
+      Room{"clöset ✓", 0,
+           Eigen::AlignedBox3f(Eigen::Vector3f(4, 0, 0), Eigen::Vector3f(6, 2.5f, 1.1f))});
 
   Mesh floor;
   add_horizontal_quad(0, 0, 6, 5, 0, true, Color3(112, 128, 144), &floor);
@@ -103,10 +104,14 @@ SceneData make_room() {
 
   Mesh walls;
   const Color3 wall(174, 199, 232);
-  add_box(Eigen::AlignedBox3f(Eigen::Vector3f(0, 0, 0), Eigen::Vector3f(6, 2.5f, 0.1f)), wall, &walls);
-  add_box(Eigen::AlignedBox3f(Eigen::Vector3f(0, 0, 4.9f), Eigen::Vector3f(6, 2.5f, 5)), wall, &walls);
-  add_box(Eigen::AlignedBox3f(Eigen::Vector3f(0, 0, 0.1f), Eigen::Vector3f(0.1f, 2.5f, 4.9f)), wall, &walls);
-  add_box(Eigen::AlignedBox3f(Eigen::Vector3f(5.9f, 0, 0.1f), Eigen::Vector3f(6, 2.5f, 4.9f)), wall, &walls);
+  add_box(Eigen::AlignedBox3f(Eigen::Vector3f(0, 0, 0), Eigen::Vector3f(6, 2.5f, 0.1f)), wall,
+          &walls);
+  add_box(Eigen::AlignedBox3f(Eigen::Vector3f(0, 0, 4.9f), Eigen::Vector3f(6, 2.5f, 5)), wall,
+          &walls);
+  add_box(Eigen::AlignedBox3f(Eigen::Vector3f(0, 0, 0.1f), Eigen::Vector3f(0.1f, 2.5f, 4.9f)), wall,
+          &walls);
+  add_box(Eigen::AlignedBox3f(Eigen::Vector3f(5.9f, 0, 0.1f), Eigen::Vector3f(6, 2.5f, 4.9f)), wall,
+          &walls);
   add_instance(&d, 1, mpcat40::kWall, "wall_1", 0, 0, std::move(walls));
 
   Mesh chair;
@@ -120,11 +125,13 @@ SceneData make_room() {
 
   Mesh table;
   const Color3 wood(255, 127, 14);
-  add_box(Eigen::AlignedBox3f(Eigen::Vector3f(1, 0.7f, 3.5f), Eigen::Vector3f(2, 0.75f, 4.3f)), wood, &table);
+  add_box(Eigen::AlignedBox3f(Eigen::Vector3f(1, 0.7f, 3.5f), Eigen::Vector3f(2, 0.75f, 4.3f)),
+          wood, &table);
   for (float x : {1.0f, 1.9f}) {
     for (float z : {3.5f, 4.2f}) {
-      add_box(Eigen::AlignedBox3f(Eigen::Vector3f(x, 0, z), Eigen::Vector3f(x + 0.1f, 0.7f, z + 0.1f)),
-              wood, &table);
+      add_box(
+          Eigen::AlignedBox3f(Eigen::Vector3f(x, 0, z), Eigen::Vector3f(x + 0.1f, 0.7f, z + 0.1f)),
+          wood, &table);
     }
   }
   add_instance(&d, 3, mpcat40::kTable, "table_3", 0, 0, std::move(table));
@@ -158,7 +165,8 @@ SceneData make_room() {
   return d;
 }
 
-void expect_box_eq(const Eigen::AlignedBox3f& a, const Eigen::AlignedBox3f& b, const std::string& what) {
+void expect_box_eq(const Eigen::AlignedBox3f& a, const Eigen::AlignedBox3f& b,
+                   const std::string& what) {
   EXPECT_TRUE(a.min() == b.min() && a.max() == b.max()) << what;
 }
 
@@ -185,7 +193,8 @@ void expect_same_data(const SceneData& a, const SceneData& b) {
     ASSERT_EQ(m.colors.size(), n.colors.size()) << what;
     ASSERT_EQ(m.indices.size(), n.indices.size()) << what;
     for (size_t v = 0; v < m.positions.size(); ++v) {
-      EXPECT_EQ(std::memcmp(m.positions[v].data(), n.positions[v].data(), 12), 0) << what << " v" << v;
+      EXPECT_EQ(std::memcmp(m.positions[v].data(), n.positions[v].data(), 12), 0)
+          << what << " v" << v;
     }
     for (size_t v = 0; v < m.normals.size(); ++v) {
       EXPECT_EQ(std::memcmp(m.normals[v].data(), n.normals[v].data(), 12), 0)
@@ -222,11 +231,11 @@ std::string error_of(F&& f) {
   return "";
 }
 
-#define EXPECT_ERROR_MENTIONS(call, a, b)                                  \
-  do {                                                                     \
-    const std::string msg_ = error_of([&] { (void)(call); });              \
-    EXPECT_NE(msg_.find(a), std::string::npos) << "message: " << msg_;     \
-    EXPECT_NE(msg_.find(b), std::string::npos) << "message: " << msg_;     \
+#define EXPECT_ERROR_MENTIONS(call, a, b)                              \
+  do {                                                                 \
+    const std::string msg_ = error_of([&] { (void)(call); });          \
+    EXPECT_NE(msg_.find(a), std::string::npos) << "message: " << msg_; \
+    EXPECT_NE(msg_.find(b), std::string::npos) << "message: " << msg_; \
   } while (0)
 
 TEST(SceneIo, SidecarPathAndDetection) {
@@ -332,7 +341,8 @@ TEST(SceneIo, SameDataGivesByteIdenticalFiles) {
 TEST(SceneIo, WriteRefusesBadDataAndUnwritablePaths) {
   TempDir dir;
   const fs::path missing_dir = dir.path() / "no" / "such" / "dir" / "x.glb";
-  EXPECT_ERROR_MENTIONS(write_scene(make_room(), missing_dir), missing_dir.string(), "cannot write");
+  EXPECT_ERROR_MENTIONS(write_scene(make_room(), missing_dir), missing_dir.string(),
+                        "cannot write");
 
   SceneData twice = make_room();
   twice.instances[1].id = twice.instances[0].id;

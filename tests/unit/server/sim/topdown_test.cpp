@@ -8,8 +8,8 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 #include <set>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -114,7 +114,8 @@ struct Image {
   int width = 0, height = 0;
 
   Bgr at(int col, int row) const {
-    const size_t i = 3 * (static_cast<size_t>(row) * static_cast<size_t>(width) + static_cast<size_t>(col));
+    const size_t i =
+        3 * (static_cast<size_t>(row) * static_cast<size_t>(width) + static_cast<size_t>(col));
     return {bgr[i], bgr[i + 1], bgr[i + 2]};
   }
   Bgr at(Pixel p) const { return at(p.x, p.y); }
@@ -390,7 +391,8 @@ TEST(ViewPngs, RgbDepthAndSemanticsFromAFrame) {
   frame.width = 4;
   frame.height = 2;
   for (int i = 0; i < 8; ++i) {
-    frame.rgb.insert(frame.rgb.end(), {static_cast<uint8_t>(10 * i), 100, static_cast<uint8_t>(250 - i)});
+    frame.rgb.insert(frame.rgb.end(),
+                     {static_cast<uint8_t>(10 * i), 100, static_cast<uint8_t>(250 - i)});
   }
   frame.depth = {0.0f, 2.5f, 5.0f, 10.0f, 0.001f, 1.0f, std::nanf(""), -1.0f};
   frame.ids = {kNoInstance, kChairId, 123456, 1, 0, 3, kNoInstance, kChairId};
@@ -425,8 +427,9 @@ TEST(ViewPngs, RgbDepthAndSemanticsFromAFrame) {
   // by category; kNoInstance black, an unknown id void
   const cv::Mat sem = cv::imread(stem.string() + "_sem.png", cv::IMREAD_COLOR);
   ASSERT_EQ(sem.cols, 4);
-  const int want_category[8] = {-1, mpcat40::kChair, mpcat40::kVoid, mpcat40::kWall,
-                                mpcat40::kFloor, mpcat40::kTable, -1, mpcat40::kChair};
+  const int want_category[8] = {
+      -1, mpcat40::kChair, mpcat40::kVoid, mpcat40::kWall, mpcat40::kFloor, mpcat40::kTable,
+      -1, mpcat40::kChair};
   for (int i = 0; i < 8; ++i) {
     const Bgr want = want_category[i] < 0 ? Bgr{0, 0, 0} : bgr(category_color(want_category[i]));
     EXPECT_EQ(bgr_at(sem, i), want) << i;

@@ -1,5 +1,6 @@
 #include "server/task/failure.h"
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -31,13 +32,21 @@ struct Episode {
     for (int i = first; i < last; ++i) trace[static_cast<size_t>(i)].collided = true;
     return *this;
   }
-  // step i enters a new voxel, `dx` metres along +x from the previous one (2.5 m by default)
-  Episode& new_voxel(int i, float dx = 2.5f) {
-    const Eigen::Vector3f shift(dx, 0, 0);
-    for (size_t j = static_cast<size_t>(i); j < trace.size(); ++j) {
-      trace[j].position += shift;
-      ++trace[j].voxels;
-    }
+  // from step i on, the agent stands `dx` metres further along +x
+  Episode& move(int i, float dx) {
+    for (size_t j = static_cast<size_t>(i); j < trace.size(); ++j) trace[j].position.x() += dx;
+    return *this;
+  }
+  // step i enters a voxel never visited, the next one along +x
+  Episode& new_voxel(int i) {
+    move(i, 2.5f);
+    for (size_t j = static_cast<size_t>(i); j < trace.size(); ++j) ++trace[j].voxels;
+    return *this;
+  }
+  // the episode split evenly over `count` voxels (no loop from 4 voxels on)
+  Episode& spread(int count) {
+    const int steps = static_cast<int>(trace.size());
+    for (int v = 1; v < count; ++v) new_voxel(v * steps / count);
     return *this;
   }
   Episode& sge(int i, float value, float distance = 10) {
@@ -100,10 +109,11 @@ TEST(FailureTest, DefaultsAreExploreAndQuit) {
   EXPECT_EQ(Episode(0).classify(), FailureMode::kQuit);
   EXPECT_EQ(Episode(249).classify(), FailureMode::kQuit);
   EXPECT_EQ(Episode(250).classify(), FailureMode::kExplore);
-  // 250 steps in 10 voxels of 25 steps each: expected fraction 0.1, no loop
+  // 500 steps in 10 voxels of 50 steps each: expected fraction 0.1, no loop; 10 voxels, not open
   Episode e(500);
-  for (int v = 1; v < 20; ++v) e.new_voxel(25 * v);
+  e.spread(10);
   EXPECT_EQ(e.classify(), FailureMode::kExplore);
+  EXPECT_EQ(e.metrics.coverage_voxels, 10);
 }
 
 TEST(FailureTest, PlateauFromTheStartIsMoreThan50Collisions) {
@@ -132,6 +142,17 @@ TEST(FailureTest, PlateauStretchesEndAtTheSecondNewVoxel) {
   EXPECT_EQ(joined.classify(), FailureMode::kPlateau);
 }
 
+TEST(FailureTest, PlateauStretchesExcludeTheirOpeningNewVoxel) {
+  // with sliding a step can collide and still enter a new voxel: steps 11 and 12 both enter
+  // new voxels, step 11 collides, then 50 collisions; the stretch after step 11 holds step 12
+  // and the 50, the one before step 12 only step 11
+  Episode e(100);
+  e.new_voxel(10).collide(10, 11).new_voxel(11).collide(12, 62);
+  EXPECT_EQ(e.classify(), FailureMode::kQuit);
+  e.collide(62, 63);
+  EXPECT_EQ(e.classify(), FailureMode::kPlateau);
+}
+
 TEST(FailureTest, PlateauAnywhereInTheEpisode) {
   // free exploration, then stuck against debris for 51 steps between two new voxels
   Episode later(400);
@@ -153,7 +174,6 @@ TEST(FailureTest, PlateauCountsCollisionsNotSteps) {
   // 200 steps without a new voxel but only 50 collisions
   Episode e(200);
   for (int i = 0; i < 200; i += 4) e.collide(i, i + 1);
-  EXPECT_EQ(e.metrics.collisions, 0);
   EXPECT_EQ(e.classify(), FailureMode::kQuit);
   EXPECT_EQ(e.metrics.collisions, 50);
 }
@@ -183,7 +203,7 @@ TEST(FailureTest, LoopIsTheExpectedFractionOfTheCurrentVoxel) {
   EXPECT_EQ(e.classify(t), FailureMode::kExplore);
   // returning to a voxel counts its earlier steps: 100 steps, 100 elsewhere, 100 back
   Episode back(300);
-  back.new_voxel(100).new_voxel(200, -2.5f);
+  back.new_voxel(100).move(200, -2.5f);
   // (2/3)^2 + (1/3)^2 = 0.556
   t.loop_voxel_fraction = 0.55f;
   EXPECT_EQ(back.classify(t), FailureMode::kLoop);
@@ -196,16 +216,20 @@ TEST(FailureTest, LoopVoxelsAreFlooredPositionsOf2_5Metres) {
   t.loop_voxel_fraction = 0.75f;  // one voxel: 1; two halves: 0.5
   // -0.1 and 0.1 m are two voxels (floor, not truncation)
   Episode across_zero(300);
-  for (int i = 0; i < 300; ++i) trace_x: {
-      across_zero.trace[static_cast<size_t>(i)].position.x() = i < 150 ? -0.1f : 0.1f;
-    }
+  for (int i = 0; i < 300; ++i) {
+    across_zero.trace[static_cast<size_t>(i)].position.x() = i < 150 ? -0.1f : 0.1f;
+  }
   EXPECT_EQ(across_zero.classify(t), FailureMode::kExplore);
   // 0 and 2.49 m are one voxel, 2.5 m the next
   Episode inside(300);
-  for (int i = 0; i < 300; ++i) inside.trace[static_cast<size_t>(i)].position.x() = i < 150 ? 0 : 2.49f;
+  for (int i = 0; i < 300; ++i) {
+    inside.trace[static_cast<size_t>(i)].position.x() = i < 150 ? 0 : 2.49f;
+  }
   EXPECT_EQ(inside.classify(t), FailureMode::kLoop);
   Episode next(300);
-  for (int i = 0; i < 300; ++i) next.trace[static_cast<size_t>(i)].position.x() = i < 150 ? 0 : 2.5f;
+  for (int i = 0; i < 300; ++i) {
+    next.trace[static_cast<size_t>(i)].position.x() = i < 150 ? 0 : 2.5f;
+  }
   EXPECT_EQ(next.classify(t), FailureMode::kExplore);
   // y and z are axes of the voxels too
   Episode up(300);
@@ -234,21 +258,29 @@ TEST(FailureTest, DetectionBoundaries) {
 }
 
 TEST(FailureTest, CommitmentBoundaries) {
+  // 300 steps over 10 voxels: explore unless the goal is seen
   const auto seen_at = [](int index, float sge, float distance) {
     Episode e(300);
-    e.sge(index, sge, distance);
+    e.spread(10).sge(index, sge, distance);
     return e.classify();
   };
   EXPECT_EQ(seen_at(0, 0.2f, 0.5f), FailureMode::kCommitment);
   EXPECT_EQ(seen_at(199, 0.2f, 0.5f), FailureMode::kCommitment);  // step 200
-  EXPECT_EQ(seen_at(200, 0.2f, 0.5f), FailureMode::kLoop);        // step 201
+  EXPECT_EQ(seen_at(200, 0.2f, 0.5f), FailureMode::kExplore);     // step 201
   EXPECT_EQ(seen_at(100, 0.1f, 0.5f), FailureMode::kDetection);   // SGE not > 0.1
-  EXPECT_EQ(seen_at(100, 0.2f, 1.0f), FailureMode::kLoop);        // distance not < 1
+  EXPECT_EQ(seen_at(100, 0.2f, 1.0f), FailureMode::kExplore);     // distance not < 1
   EXPECT_EQ(seen_at(100, 0.2f, 0.99f), FailureMode::kCommitment);
   // SGE and distance at two different steps are no commitment
   Episode apart(300);
-  apart.sge(10, 0.2f, 5).sge(20, 0, 0.5f);
-  EXPECT_EQ(apart.classify(), FailureMode::kLoop);
+  apart.spread(10).sge(10, 0.2f, 5).sge(20, 0, 0.5f);
+  EXPECT_EQ(apart.classify(), FailureMode::kExplore);
+  // a shorter commitment window
+  FailureThresholds t;
+  t.commitment_steps = 100;
+  Episode early(300);
+  early.spread(10).sge(100, 0.2f, 0.5f);
+  EXPECT_EQ(early.classify(), FailureMode::kCommitment);
+  EXPECT_EQ(early.classify(t), FailureMode::kExplore);
 }
 
 TEST(FailureTest, LastMileBoundaries) {
