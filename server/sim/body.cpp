@@ -28,7 +28,7 @@ constexpr float kBisectTolerance = 1e-3f;  // metres
 // contacts shallower than this are touching, not overlapping
 constexpr dReal kMinDepth = 1e-4;
 constexpr int kMaxContacts = 16;
-// how far above or below a sample the navmesh is searched for the floor
+// how far above or below a sample the floor (the surface under the navmesh) is searched for
 constexpr float kFloorSearch = 0.5f;   // metres
 // is_navigable's horizontal tolerance, used for the floor's own snap
 constexpr float kOnMesh = 1e-3f;       // metres

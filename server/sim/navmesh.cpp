@@ -764,17 +764,22 @@ struct NavQuery::Impl {
     return ref;
   }
 
-  // the length of the shortest path between two navmesh points on polygons a and b (+inf
-  // when b is not reached); its corners, on the scene's surface, go to `points` when given
-  float path_length(dtPolyRef a, const Eigen::Vector3f& pa, dtPolyRef b,
-                    const Eigen::Vector3f& pb, std::vector<Eigen::Vector3f>* points) {
+  // the corridor of polygons from a to b into `corridor`; its length, 0 when b is not reached
+  int find_corridor(dtPolyRef a, const Eigen::Vector3f& pa, dtPolyRef b, const Eigen::Vector3f& pb) {
     int n = 0;
     const dtStatus status = query->findPath(a, b, pa.data(), pb.data(), &filter, corridor.data(),
                                             &n, kMaxPathPolys);
     if (dtStatusFailed(status) || dtStatusDetail(status, DT_PARTIAL_RESULT) || n == 0 ||
         corridor[static_cast<size_t>(n - 1)] != b) {
-      return kInf;
+      return 0;
     }
+    return n;
+  }
+
+  // the length of the string-pulled path from pa to pb along the first n polygons of
+  // `corridor` (+inf when Detour fails); its corners, on the scene's surface, go to `points`
+  float straight_length(const Eigen::Vector3f& pa, const Eigen::Vector3f& pb, int n,
+                        std::vector<Eigen::Vector3f>* points) {
     // a straight path has at most one corner per portal plus its ends: n + 1 points
     const int max_straight = 2 * (n + 2);
     if (straight.size() < static_cast<size_t>(3 * max_straight)) {
@@ -802,7 +807,35 @@ struct NavQuery::Impl {
     }
     return length;
   }
+
+  // the length of the shortest path between two navmesh points on polygons a and b (+inf
+  // when b is not reached); its corners, on the scene's surface, go to `points` when given
+  float path_length(dtPolyRef a, const Eigen::Vector3f& pa, dtPolyRef b,
+                    const Eigen::Vector3f& pb, std::vector<Eigen::Vector3f>* points) {
+    const int n = find_corridor(a, pa, b, pb);
+    return n ? straight_length(pa, pb, n, points) : kInf;
+  }
+
+  // prepared goals grouped by polygon: (group, lower bound) of the current query
+  std::vector<std::pair<float, size_t>> group_order;
 };
+
+// Prepared targets: grouped by polygon, each group's points in one run of `points`.
+struct NavGoals::Impl {
+  struct Group {
+    dtPolyRef ref = 0;
+    int island = -1;
+    size_t begin = 0, end = 0;   // into points
+  };
+  std::vector<Group> groups;
+  std::vector<Eigen::Vector3f> points;  // on the navmesh
+};
+
+NavGoals::NavGoals() = default;
+NavGoals::~NavGoals() = default;
+NavGoals::NavGoals(const NavGoals&) = default;
+NavGoals& NavGoals::operator=(const NavGoals&) = default;
+size_t NavGoals::size() const { return impl_ ? impl_->points.size() : 0; }
 
 NavQuery::NavQuery(const NavMesh& navmesh) : navmesh_(navmesh), impl_(std::make_unique<Impl>()) {
   impl_->mesh = &navmesh_.impl();
@@ -851,32 +884,68 @@ Path NavQuery::path(const Eigen::Vector3f& from, const Eigen::Vector3f& to) cons
   return path;
 }
 
+NavGoals NavQuery::prepare_goals(std::span<const Eigen::Vector3f> targets) const {
+  // snap every target once; group them by polygon
+  std::vector<std::pair<dtPolyRef, Eigen::Vector3f>> snapped;
+  snapped.reserve(targets.size());
+  Eigen::Vector3f on_nav, surface;
+  for (const Eigen::Vector3f& t : targets) {
+    const dtPolyRef ref = impl_->nearest(t, kSnapHorizontal, kSnapVertical, &on_nav, &surface);
+    if (ref) snapped.emplace_back(ref, on_nav);
+  }
+  std::stable_sort(snapped.begin(), snapped.end(),
+                   [](const auto& x, const auto& y) { return x.first < y.first; });
+  auto impl = std::make_shared<NavGoals::Impl>();
+  const NavMesh::Impl& m = navmesh_.impl();
+  for (const auto& [ref, point] : snapped) {
+    if (impl->groups.empty() || impl->groups.back().ref != ref) {
+      impl->groups.push_back({ref, m.island_of(ref), impl->points.size(), impl->points.size()});
+    }
+    impl->points.push_back(point);
+    impl->groups.back().end = impl->points.size();
+  }
+  NavGoals goals;
+  goals.impl_ = std::move(impl);
+  return goals;
+}
+
 float NavQuery::geodesic_distance(const Eigen::Vector3f& from,
                                   std::span<const Eigen::Vector3f> targets) const {
+  return geodesic_distance(from, prepare_goals(targets));
+}
+
+float NavQuery::geodesic_distance(const Eigen::Vector3f& from, const NavGoals& goals) const {
   Eigen::Vector3f a, surface;
   const dtPolyRef ra = impl_->nearest(from, kSnapHorizontal, kSnapVertical, &a, &surface);
-  if (!ra || targets.empty()) return kInf;
+  if (!ra || goals.empty()) return kInf;
   const NavMesh::Impl& m = navmesh_.impl();
   const int island = m.island_of(ra);
+  const NavGoals::Impl& g = *goals.impl_;
 
-  // snap the targets; keep those on the start's island, nearest (Euclidean) first
-  std::vector<Impl::Target>& cand = impl_->targets;
-  cand.clear();
-  for (const Eigen::Vector3f& t : targets) {
-    Impl::Target c;
-    c.ref = impl_->nearest(t, kSnapHorizontal, kSnapVertical, &c.point, &surface);
-    if (!c.ref || m.island_of(c.ref) != island) continue;
-    c.euclid = (c.point - a).norm();
-    cand.push_back(c);
+  // the groups on the start's island, by their nearest point (a lower bound of any path)
+  std::vector<std::pair<float, size_t>>& order = impl_->group_order;
+  order.clear();
+  for (size_t k = 0; k < g.groups.size(); ++k) {
+    const NavGoals::Impl::Group& group = g.groups[k];
+    if (group.island != island) continue;
+    float nearest = kInf;
+    for (size_t i = group.begin; i < group.end; ++i) nearest = std::min(nearest, (g.points[i] - a).norm());
+    order.emplace_back(nearest, k);
   }
-  std::sort(cand.begin(), cand.end(),
-            [](const Impl::Target& x, const Impl::Target& y) { return x.euclid < y.euclid; });
+  std::sort(order.begin(), order.end());
 
-  // a path is never shorter than the straight line: stop once no target can beat the best
+  // a path is never shorter than the straight line: stop once no target can beat the best;
+  // one corridor per polygon, then a string-pull to each of its points
   float best = kInf;
-  for (const Impl::Target& c : cand) {
-    if (c.euclid >= best) break;
-    best = std::min(best, impl_->path_length(ra, a, c.ref, c.point, nullptr));
+  for (const auto& [bound, k] : order) {
+    if (bound >= best) break;
+    const NavGoals::Impl::Group& group = g.groups[k];
+    const int n = impl_->find_corridor(ra, a, group.ref, g.points[group.begin]);
+    if (n == 0) continue;
+    for (size_t i = group.begin; i < group.end; ++i) {
+      if ((g.points[i] - a).norm() >= best) continue;
+      best = std::min(best, impl_->straight_length(a, g.points[i], n, nullptr));
+    }
   }
   return best;
 }

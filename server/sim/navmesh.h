@@ -66,6 +66,25 @@ class NavMesh {
   std::unique_ptr<Impl> impl_;
 };
 
+// Targets snapped onto the navmesh once, for repeated geodesic queries to the nearest of them
+// (an episode's view points, asked after every move). Made by NavQuery::prepare_goals; valid
+// for the NavMesh it was made on. Targets that do not snap are left out.
+class NavGoals {
+ public:
+  NavGoals();
+  ~NavGoals();
+  NavGoals(const NavGoals&);
+  NavGoals& operator=(const NavGoals&);
+  size_t size() const;   // targets that snapped
+  bool empty() const { return size() == 0; }
+
+  struct Impl;
+
+ private:
+  friend class NavQuery;
+  std::shared_ptr<const Impl> impl_;
+};
+
 // One thread's queries on a NavMesh (owns Detour's query scratch). The NavMesh must outlive it.
 class NavQuery {
  public:
@@ -88,10 +107,14 @@ class NavQuery {
   // vertically). length is +inf when either does not snap or they lie on different islands.
   Path path(const Eigen::Vector3f& from, const Eigen::Vector3f& to) const;
   // The geodesic distance from `from` to the nearest of `targets` (metres, all snapped as
-  // path's ends), +inf when none is reachable or `targets` is empty. Exact: targets are tried in order of Euclidean
-  // distance and the search stops once no remaining target can be nearer.
+  // path's ends), +inf when none is reachable or `targets` is empty. Exact: targets are tried
+  // in order of Euclidean distance and the search stops once no remaining target can be nearer.
   float geodesic_distance(const Eigen::Vector3f& from,
                           std::span<const Eigen::Vector3f> targets) const;
+  // The same against prepared targets: the snapping is done once, and targets on one polygon
+  // share one corridor search (a path to each is then a string-pull along it).
+  float geodesic_distance(const Eigen::Vector3f& from, const NavGoals& goals) const;
+  NavGoals prepare_goals(std::span<const Eigen::Vector3f> targets) const;
   // A uniformly random point of the navmesh (by area), on the scene's surface, restricted to
   // `island` when >= 0. nullopt when the navmesh (or that island) is empty.
   std::optional<Eigen::Vector3f> random_point(std::mt19937_64* rng, int island = -1) const;

@@ -112,6 +112,7 @@ const Observation& Environment::reset(std::shared_ptr<const sim::Scene> scene,
   pose_.position = *snapped;
   episode_.start = pose_;
   goal_mpcat40_ = sim::goal_category_mpcat40(episode.goal_category);
+  goals_ = nav_->prepare_goals(episode_.view_points);
 
   // d0: the live geodesic distance, not the file's
   update_distance(true);
@@ -206,10 +207,15 @@ StepResult Environment::step(Action action) {
   return result;
 }
 
+sim::MoveResult Environment::predict_forward(const sim::AgentPose& pose) const {
+  ONAV_CHECK(body_ != nullptr);
+  return body_->move_forward(pose, config_.rules.forward_step, config_.rules.sliding, *nav_);
+}
+
 void Environment::update_distance(bool moved) {
   // recomputed only when the agent moved (spec/CHALLENGE.md)
   if (!moved) return;
-  metrics_.distance_to_goal = nav_->geodesic_distance(pose_.position, episode_.view_points);
+  metrics_.distance_to_goal = nav_->geodesic_distance(pose_.position, goals_);
 }
 
 void Environment::visit() {

@@ -15,16 +15,12 @@
 
 #include <Eigen/Core>
 
+#include "server/sim/body.h"
+#include "server/sim/navmesh.h"
 #include "server/sim/pose.h"
 #include "server/sim/renderer.h"
 #include "server/sim/scene.h"
 #include "server/task/rules.h"
-
-namespace onav::sim {
-class NavQuery;
-class BodyWorld;
-class Body;
-}  // namespace onav::sim
 
 namespace onav::task {
 
@@ -123,6 +119,10 @@ class Environment {
   const sim::Scene& scene() const { return *scene_; }
   const sim::NavQuery& nav() const { return *nav_; }
 
+  // Privileged, for the oracle only (never reachable by an agent): where MOVE_FORWARD would
+  // take the body from `pose` under this episode's rules. Changes nothing.
+  sim::MoveResult predict_forward(const sim::AgentPose& pose) const;
+
  private:
   void observe();
   void update_distance(bool moved);
@@ -132,6 +132,7 @@ class Environment {
   sim::Renderer* renderer_;
   std::shared_ptr<const sim::Scene> scene_;
   std::unique_ptr<sim::NavQuery> nav_;
+  sim::NavGoals goals_;                            // the view points, snapped once
   std::shared_ptr<const sim::BodyWorld> body_world_;
   std::unique_ptr<sim::Body> body_;
   EpisodeSpec episode_;

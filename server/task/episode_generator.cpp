@@ -328,8 +328,11 @@ void generate_split(const std::filesystem::path& out, const SplitOptions& option
         progress(format("%s [%d/%d] %s: %zu goal objects, %zu view points (%.1f s), %zu/%d episodes%s (%.1f s)",
                         split.name, i + 1, split.scenes, scene->name().c_str(), goals.size(), points,
                         seconds(t0, t1), made, options.episodes_per_scene,
-                        skipped ? format(", %zu skipped: no start met the distance filters", skipped).c_str()
-                                : "",
+                        skipped == 0   ? ""
+                        : goals.empty() ? ", all skipped: no goal object has a view point"
+                                        : format(", %zu skipped: no start met the distance filters in %d tries",
+                                                 skipped, episode_options.max_attempts_per_episode)
+                                              .c_str(),
                         seconds(t1, t2)));
       }
     }

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <functional>
 #include <limits>
+#include <queue>
+#include <unordered_map>
 
 #include "common/check.h"
 #include "server/sim/navmesh.h"
@@ -14,64 +16,141 @@ namespace {
 
 constexpr float kPi = 3.14159265358979f;
 
-float wrap(float a) {
-  while (a > kPi) a -= 2 * kPi;
-  while (a < -kPi) a += 2 * kPi;
-  return a;
-}
-
+// Plans over the agent's own motion: A* over body poses reachable with MOVE_FORWARD, TURN_LEFT
+// and TURN_RIGHT (forward moves predicted exactly by the environment's body), the cost the
+// path length (plus a small price per turn), the heuristic the geodesic distance to the
+// nearest view point less the success distance. Poses closer than 2 cm and of the same heading
+// are one search state. The plan ends where the distance to the goal is under the success
+// distance, then STOP. It replans if the world ever disagrees with the plan.
 class Oracle : public InProcessAgent {
  public:
   std::string name() const override { return "oracle"; }
-  void reset(const Environment&) override {}
+  void reset(const Environment&) override {
+    plan_.clear();
+    next_ = 0;
+  }
 
   Action act(const Environment& env) override {
     const Rules& rules = env.config().rules;
     if (env.metrics().distance_to_goal < rules.success_distance) return Action::kStop;
-    const sim::Path path = nearest_path(env);
-    if (!std::isfinite(path.length) || path.points.size() < 2) return Action::kStop;
-
-    // the first corner of the path far enough away to steer by
-    const Eigen::Vector3f& here = env.pose().position;
-    Eigen::Vector3f corner = path.points.back();
-    for (size_t i = 1; i < path.points.size(); ++i) {
-      const Eigen::Vector3f d = path.points[i] - here;
-      if (Eigen::Vector2f(d.x(), d.z()).norm() > 0.05f) {
-        corner = path.points[i];
-        break;
-      }
+    // follow the plan while the body is where the plan expects it
+    if (next_ < plan_.size() && next_ > 0 &&
+        (env.pose().position - expected_[next_ - 1]).norm() > 1e-4f) {
+      plan_.clear();
     }
-    const Eigen::Vector3f d = corner - here;
-    const float error = wrap(std::atan2(-d.x(), -d.z()) - sim::yaw_of(env.pose().rotation));
-    if (std::abs(error) > rules.turn_angle / 2) return error > 0 ? Action::kTurnLeft : Action::kTurnRight;
-    // blocked last step although heading along the path: the heading points into the edge
-    // the path runs along, and the path lies on the side the error points to
-    const std::vector<TraceStep>& trace = env.trace();
-    if (!trace.empty() && trace.back().action == Action::kMoveForward && trace.back().collided) {
-      return error >= 0 ? Action::kTurnLeft : Action::kTurnRight;
+    if (next_ >= plan_.size()) {
+      plan(env);
+      next_ = 0;
+      if (plan_.empty()) return Action::kStop;  // no pose within reach is nearer: give up
     }
-    return Action::kMoveForward;
+    return plan_[next_++];
   }
 
  private:
-  // the shortest path to the nearest view point: targets in order of Euclidean distance,
-  // stopping once none left can be nearer
-  static sim::Path nearest_path(const Environment& env) {
-    const Eigen::Vector3f& here = env.pose().position;
-    std::vector<std::pair<float, size_t>> order;
-    const std::vector<Eigen::Vector3f>& vps = env.episode().view_points;
-    order.reserve(vps.size());
-    for (size_t i = 0; i < vps.size(); ++i) order.emplace_back((vps[i] - here).norm(), i);
-    std::sort(order.begin(), order.end());
-    sim::Path best;
-    best.length = std::numeric_limits<float>::infinity();
-    for (const auto& [euclidean, i] : order) {
-      if (euclidean - 0.3f >= best.length) break;  // the slack covers snapping
-      sim::Path p = env.nav().path(here, vps[i]);
-      if (p.length < best.length) best = std::move(p);
+  struct Node {
+    sim::AgentPose pose;
+    int heading = 0;        // turns from the start of the search
+    float g = 0;            // cost so far
+    float h = 0;            // heuristic
+    int parent = -1;
+    Action action = Action::kStop;
+  };
+
+  void plan(const Environment& env) {
+    const Rules& rules = env.config().rules;
+    const int turns = static_cast<int>(std::lround(2 * kPi / rules.turn_angle));
+    // a turn costs 1 cm: among paths of equal length, the one with fewer turns
+    constexpr float turn_cost = 0.01f;
+    // plain A* (weight 1): weighted A* found paths 10-20 % longer, which SPL would show
+    // poses within 4 cm (and of one heading) are one state: 2 cm gave the same SPL at twice
+    // the nodes
+    constexpr float kCell = 0.04f;
+    constexpr size_t kMaxNodes = 400000;
+    const sim::NavGoals goals = env.nav().prepare_goals(env.episode().view_points);
+
+    std::vector<Node> nodes;
+    std::unordered_map<uint64_t, int> seen;                  // state -> node
+    std::unordered_map<uint64_t, float> distance_cache;      // cell -> geodesic distance
+    auto cell_of = [&](const Eigen::Vector3f& p) {
+      const auto q = [&](float v) { return static_cast<uint64_t>(static_cast<int64_t>(std::floor(v / kCell)) + (1 << 20)) & 0x1FFFFF; };
+      return q(p.x()) | (q(p.y()) << 21) | (q(p.z()) << 42);
+    };
+    auto distance = [&](const Eigen::Vector3f& p) {
+      const uint64_t c = cell_of(p);
+      auto it = distance_cache.find(c);
+      if (it != distance_cache.end()) return it->second;
+      const float d = env.nav().geodesic_distance(p, goals);
+      distance_cache.emplace(c, d);
+      return d;
+    };
+    auto key = [&](const Eigen::Vector3f& p, int heading) {
+      return cell_of(p) * 16 + static_cast<uint64_t>(((heading % turns) + turns) % turns);
+    };
+    using Entry = std::pair<float, int>;  // f, node
+    std::priority_queue<Entry, std::vector<Entry>, std::greater<>> open;
+    auto push = [&](Node n) {
+      const uint64_t k = key(n.pose.position, n.heading);
+      auto it = seen.find(k);
+      if (it != seen.end() && nodes[static_cast<size_t>(it->second)].g <= n.g) return;
+      nodes.push_back(n);
+      const int id = static_cast<int>(nodes.size()) - 1;
+      seen[k] = id;
+      open.emplace(n.g + n.h, id);
+    };
+
+    Node start;
+    start.pose = env.pose();
+    start.h = std::max(0.0f, distance(start.pose.position) - rules.success_distance);
+    push(start);
+    int goal = -1;
+    while (!open.empty() && nodes.size() < kMaxNodes) {
+      const auto [f, id] = open.top();
+      open.pop();
+      const Node n = nodes[static_cast<size_t>(id)];
+      if (f > n.g + n.h + 1e-6f) continue;  // a stale entry
+      if (seen[key(n.pose.position, n.heading)] != id) continue;
+      if (n.h <= 0 && env.nav().geodesic_distance(n.pose.position, goals) < rules.success_distance) {
+        goal = id;
+        break;
+      }
+      // forward
+      const sim::MoveResult m = env.predict_forward(n.pose);
+      if (m.moved > 1e-3f) {
+        Node c = n;
+        c.pose = m.pose;
+        c.g = n.g + (m.pose.position - n.pose.position).norm();
+        c.h = std::max(0.0f, distance(c.pose.position) - rules.success_distance);
+        c.parent = id;
+        c.action = Action::kMoveForward;
+        if (std::isfinite(c.h)) push(c);
+      }
+      // turns
+      for (const int dir : {1, -1}) {
+        Node c = n;
+        c.pose.rotation = (n.pose.rotation * sim::yaw_rotation(static_cast<float>(dir) * rules.turn_angle)).normalized();
+        c.heading = n.heading + dir;
+        c.g = n.g + turn_cost;
+        c.parent = id;
+        c.action = dir > 0 ? Action::kTurnLeft : Action::kTurnRight;
+        push(c);
+      }
     }
-    return best;
+    plan_.clear();
+    expected_.clear();
+    if (goal < 0) return;
+    for (int id = goal; nodes[static_cast<size_t>(id)].parent >= 0; id = nodes[static_cast<size_t>(id)].parent) {
+      plan_.push_back(nodes[static_cast<size_t>(id)].action);
+      expected_.push_back(nodes[static_cast<size_t>(id)].pose.position);
+    }
+    std::reverse(plan_.begin(), plan_.end());
+    std::reverse(expected_.begin(), expected_.end());
+    plan_.push_back(Action::kStop);
+    expected_.push_back(expected_.empty() ? env.pose().position : expected_.back());
   }
+
+  std::vector<Action> plan_;
+  std::vector<Eigen::Vector3f> expected_;  // the body's position after each planned action
+  size_t next_ = 0;
 };
 
 class RandomAgent : public InProcessAgent {

@@ -22,10 +22,10 @@ class InProcessAgent {
   virtual Action act(const Environment& env) = 0;
 };
 
-// Follows the geodesic path to the nearest view point with the agent's own discrete actions
-// (turn towards the next corner of the path when it is more than half a turn off, else step
-// forward; turn away from a wall it is stuck against) and calls STOP once the distance to the
-// goal is under the success distance.
+// Follows the shortest path to the nearest view point with the agent's own discrete actions:
+// an A* search over the poses MOVE_FORWARD / TURN_LEFT / TURN_RIGHT reach (forward moves
+// predicted exactly by the environment's body), guided by the geodesic distance, then STOP
+// once the distance to the goal is under the success distance.
 std::unique_ptr<InProcessAgent> make_oracle();
 // Uniform over MOVE_FORWARD / TURN_LEFT / TURN_RIGHT (and the tilts with 6 actions), STOP with
 // the given probability per step; seeded from `seed` and the episode id.

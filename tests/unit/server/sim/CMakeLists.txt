@@ -10,3 +10,8 @@ onav_test(scene_io_test SOURCE scene_io_test.cpp DEPS onav_sim_procgen onav_sim_
 onav_test(mp3d_test SOURCE mp3d_test.cpp DEPS onav_sim_io)
 onav_test(hm3d_test SOURCE hm3d_test.cpp DEPS onav_sim_io)
 onav_test(topdown_test SOURCE topdown_test.cpp DEPS onav_sim_viz onav_sim_procgen)
+if(TARGET topdown_test)
+  find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+  target_include_directories(topdown_test SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+  target_link_libraries(topdown_test PRIVATE ${OpenCV_LIBS})
+endif()

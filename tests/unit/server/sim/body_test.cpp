@@ -24,8 +24,8 @@ namespace {
 const Color3 kGrey(128, 128, 128);
 constexpr float kStep = 0.25f;  // MOVE_FORWARD
 constexpr float kPi = std::numbers::pi_v<float>;
-// the navmesh over a floor at y = 0 that is the scene's lowest geometry (next 20 cm layer)
-constexpr float kNavY = 0.2f;
+// the floor's height: the body stands on it, not on Recast's navmesh 0.2 m above it
+constexpr float kFloorY = 0.0f;
 
 std::shared_ptr<const Scene> make_scene(std::vector<Mesh> meshes, bool closed = true) {
   SceneData data;
@@ -74,7 +74,7 @@ TEST(BodyTest, FreeStepMovesExactlyAndDoesNotCollide) {
     EXPECT_FALSE(r.collided);
     EXPECT_NEAR(r.pose.position.x(), 0.0f, 1e-5f);
     EXPECT_NEAR(r.pose.position.z(), -kStep, 1e-5f);
-    EXPECT_NEAR(r.pose.position.y(), kNavY, 1e-4f);  // height from the navmesh
+    EXPECT_EQ(r.pose.position.y(), kFloorY);  // on the floor, exactly
     EXPECT_TRUE(r.pose.rotation.isApprox(yaw_rotation(0)));
   }
   // turned 30 deg left, the step goes that way
@@ -93,8 +93,8 @@ TEST(BodyTest, StepIntoWallStopsAtTheErodedNavmesh) {
   BodyWorld world(*scene);
   Body body(world);
   NavQuery nav(scene->navmesh());
-  EXPECT_FALSE(body.overlaps({0.84f, kNavY, 0}));
-  EXPECT_TRUE(body.overlaps({0.85f, kNavY, 0}));
+  EXPECT_FALSE(body.overlaps({0.84f, kFloorY, 0}));
+  EXPECT_TRUE(body.overlaps({0.85f, kFloorY, 0}));
 
   // from x = 0.6 facing +x: 0.2 m of the 0.25 m step, stopped within the 1 mm bisection
   const MoveResult r = body.move_forward(pose_at(0.6f, 0, 0, -kPi / 2), kStep, false, nav);
@@ -151,7 +151,7 @@ TEST(BodyTest, OpenScansCollideFromBothSides) {
   const auto closed = make_scene({floor_mesh(), wall}, /*closed=*/true);
   BodyWorld open_world(*open), closed_world(*closed);
   Body open_body(open_world), closed_body(closed_world);
-  const Eigen::Vector3f front(1.125f, kNavY, 0), back(0.925f, kNavY, 0);
+  const Eigen::Vector3f front(1.125f, kFloorY, 0), back(0.925f, kFloorY, 0);
   EXPECT_TRUE(open_body.overlaps(front));
   EXPECT_TRUE(open_body.overlaps(back));
   EXPECT_TRUE(closed_body.overlaps(front));
@@ -217,11 +217,29 @@ TEST(BodyTest, SlidingAlongWallContact) {
   EXPECT_NEAR(head_on.pose.position.z(), 0.0f, 1e-3f);
 }
 
+TEST(BodyTest, FlatFloorAtAnyHeightKeepsItsHeight) {
+  // a floor slab whose top (0.137) lies between Recast's 20 cm layers: a walk with turns stays
+  // exactly on it
+  const float top = 0.137f;
+  const auto scene = make_scene({box_mesh({-5, -0.1f, -5}, {5, top, 5})});
+  BodyWorld world(*scene);
+  Body body(world);
+  NavQuery nav(scene->navmesh());
+  AgentPose pose = pose_at(-1, top, 0.5f, -kPi / 3);
+  for (int i = 0; i < 40; ++i) {
+    const MoveResult r = body.move_forward(pose, kStep, i % 2 == 0, nav);
+    EXPECT_EQ(r.pose.position.y(), top) << "step " << i;
+    pose = r.pose;
+    if (i % 5 == 4) pose.rotation = pose.rotation * yaw_rotation(kPi / 2);
+  }
+}
+
 TEST(BodyTest, StepsUpALowStep) {
   // a 0.1 m floor slab (so the scene starts at y = -0.1) and a 0.15 m step from x = 3: Recast
   // quantizes the floor to -0.1 + 0.2 = 0.1 and the step top to -0.1 + 0.4 = 0.3, one 20 cm
   // layer apart, within the max climb, so they are one navmesh that rises across the step;
-  // the cylinder's bottom (0.2 m up) clears the step
+  // the cylinder's bottom (0.2 m up) clears the step. The body stands on the floor (0) or on
+  // the step (0.15), never on the navmesh's ramp between them.
   const auto scene = make_scene({box_mesh({-5, -0.1f, -2}, {5, 0, 2}),
                                  box_mesh({3, 0, -2}, {5, 0.15f, 2})});
   ASSERT_EQ(scene->navmesh().island_count(), 1);
@@ -229,15 +247,14 @@ TEST(BodyTest, StepsUpALowStep) {
   Body body(world);
   NavQuery nav(scene->navmesh());
   AgentPose pose = pose_at(1.5f, 0, 0, -kPi / 2);
-  const float y0 = nav.snap(pose.position)->y();
   for (int i = 0; i < 10; ++i) {
     const MoveResult r = body.move_forward(pose, kStep, false, nav);
     EXPECT_FALSE(r.collided) << "step " << i << " at x = " << pose.position.x();
-    EXPECT_NEAR(r.pose.position.y(), nav.snap(r.pose.position)->y(), 1e-4f);
+    EXPECT_EQ(r.pose.position.y(), r.pose.position.x() < 3 ? 0.0f : 0.15f)
+        << "step " << i << " at x = " << r.pose.position.x();
     pose = r.pose;
   }
   EXPECT_NEAR(pose.position.x(), 4.0f, 1e-4f);  // on the step
-  EXPECT_GT(pose.position.y(), y0 + 0.03f);     // and higher up
 
   // a 0.35 m step is more than the max climb: the navmesh ends 0.2 m before it
   const auto tall = make_scene({box_mesh({-5, -0.1f, -2}, {5, 0, 2}),
@@ -249,6 +266,53 @@ TEST(BodyTest, StepsUpALowStep) {
       tall_body.move_forward(pose_at(2.7f, 0, 0, -kPi / 2), kStep, false, tall_nav);
   EXPECT_TRUE(r.collided);
   EXPECT_NEAR(r.pose.position.x(), 2.8f, 1.5e-3f);
+}
+
+TEST(BodyTest, ClimbsStairsTreadByTread) {
+  // the generated houses' stair: risers of 0.175 m (under the 0.2 m max climb) and treads of
+  // 0.28 m, here 8 of them from x = 0 up to a landing at 1.4 m, 1.1 m wide, on a floor slab.
+  // Recast's navmesh over it is one ramp up to 0.65 m off the treads; the body stands on the
+  // tread under it (not on the ramp, not on the tread below), up and down
+  constexpr int kTreads = 8;
+  constexpr float kRise = 0.175f, kTread = 0.28f, kTop = kTreads * kRise;
+  std::vector<Mesh> meshes = {box_mesh({-5, -0.1f, -2}, {5, 0, 2})};
+  for (int i = 0; i < kTreads; ++i) {
+    const float x = kTread * static_cast<float>(i);
+    const float y = kRise * static_cast<float>(i + 1);
+    meshes.push_back(box_mesh({x, 0, -0.55f}, {x + kTread, y, 0.55f}));
+  }
+  meshes.push_back(box_mesh({kTread * kTreads, 0, -0.55f}, {5, kTop, 0.55f}));
+  const auto scene = make_scene(std::move(meshes));
+  BodyWorld world(*scene);
+  Body body(world);
+  NavQuery nav(scene->navmesh());
+  auto surface = [&](float x) {
+    if (x < 0) return 0.0f;
+    if (x >= kTread * kTreads) return kTop;
+    return kRise * (std::floor(x / kTread) + 1);
+  };
+
+  // up from the floor to the landing, then back down: at every step the tread's height
+  AgentPose pose = pose_at(-1.02f, 0, 0, -kPi / 2);
+  for (int i = 0; i < 16; ++i) {
+    const MoveResult r = body.move_forward(pose, kStep, false, nav);
+    EXPECT_FALSE(r.collided) << "up, step " << i << " at x = " << pose.position.x();
+    EXPECT_NEAR(r.pose.position.y(), surface(r.pose.position.x()), 1e-5f)
+        << "up, step " << i << " at x = " << r.pose.position.x();
+    pose = r.pose;
+  }
+  EXPECT_NEAR(pose.position.x(), 2.98f, 1e-3f);
+  EXPECT_EQ(pose.position.y(), kTop);
+  pose.rotation = yaw_rotation(kPi / 2);
+  for (int i = 0; i < 16; ++i) {
+    const MoveResult r = body.move_forward(pose, kStep, false, nav);
+    EXPECT_FALSE(r.collided) << "down, step " << i << " at x = " << pose.position.x();
+    EXPECT_NEAR(r.pose.position.y(), surface(r.pose.position.x()), 1e-5f)
+        << "down, step " << i << " at x = " << r.pose.position.x();
+    pose = r.pose;
+  }
+  EXPECT_NEAR(pose.position.x(), -1.02f, 2e-3f);
+  EXPECT_EQ(pose.position.y(), 0.0f);
 }
 
 TEST(BodyTest, BodiesInSeveralThreadsAgree) {

@@ -5,8 +5,10 @@
 // Where a floor ends, its outermost column is dropped as a ledge (rcFilterLedgeSpans: the drop
 // beside it is deeper than the max climb), and erosion by the agent's radius removes
 // ceil(0.18 / 0.05) = 4 more columns: the navmesh ends 5 columns = 0.25 m inside floor edges
-// that lie on column borders. Heights are quantized up to the next 20 cm layer, so a floor at
-// y = 0 that is the scene's lowest geometry gets its navmesh at y = 0.2.
+// that lie on column borders. Recast quantizes heights up to the next 20 cm layer (a floor at
+// y = 0 that is the scene's lowest geometry gets its navmesh at y = 0.2), but every point the
+// navmesh returns is put back onto the scene's surface, so these tests see the floors' own
+// heights.
 #include "server/sim/navmesh.h"
 
 #include <gtest/gtest.h>
@@ -27,8 +29,6 @@ namespace {
 
 const Color3 kGrey(128, 128, 128);
 constexpr float kInf = std::numeric_limits<float>::infinity();
-// the navmesh's height over a floor at y = 0 (the next 20 cm layer, see the top)
-constexpr float kNavY = 0.2f;
 
 // a scene of one instance per mesh
 std::shared_ptr<const Scene> make_scene(std::vector<Mesh> meshes, NavMeshParams params = {}) {
@@ -128,8 +128,8 @@ TEST(NavMeshTest, FloorIsErodedByLedgeAndRadius) {
   EXPECT_NEAR(box.min().z(), 0.25f, 1e-4f);
   EXPECT_NEAR(box.max().x(), 3.75f, 1e-4f);
   EXPECT_NEAR(box.max().z(), 3.75f, 1e-4f);
-  EXPECT_NEAR(box.min().y(), kNavY, 1e-4f);
-  EXPECT_NEAR(box.max().y(), kNavY, 1e-4f);
+  EXPECT_EQ(box.min().y(), 0.0f);  // the floor's height, not Recast's 0.2
+  EXPECT_EQ(box.max().y(), 0.0f);
   EXPECT_NEAR(navmesh.island_area(0), 3.5f * 3.5f, 1e-3f);
   EXPECT_FLOAT_EQ(navmesh.params().agent_radius, 0.18f);
 }
@@ -214,7 +214,7 @@ TEST(NavMeshTest, GeodesicToSetIsMinOverSingleTargets) {
   // only the unreachable ones: +inf; none: +inf
   const std::vector<Eigen::Vector3f> unreachable = {{22, 0, 2}, {50, 0, 50}};
   EXPECT_EQ(query.geodesic_distance(from, unreachable), kInf);
-  EXPECT_EQ(query.geodesic_distance(from, {}), kInf);
+  EXPECT_EQ(query.geodesic_distance(from, std::span<const Eigen::Vector3f>()), kInf);
   // targets slightly off the navmesh (inside the eroded margin, or at floor height) are
   // snapped, not reported unreachable
   const std::vector<Eigen::Vector3f> margin = {{0.1f, 0, 5}};
@@ -226,16 +226,22 @@ TEST(NavMeshTest, SnapAndIsNavigable) {
   const auto scene = make_scene({floor_mesh(0, 0, 4, 4)});
   NavQuery query(scene->navmesh());
 
-  // on the mesh: snap keeps x and z and takes the navmesh height
+  // on the mesh: snap keeps x and z and takes the floor's height (vertical tolerances count
+  // from the floor, not from the navmesh 0.2 m above it)
   const std::optional<Eigen::Vector3f> on = query.snap({2, 0, 1.5f});
   ASSERT_TRUE(on.has_value());
   EXPECT_NEAR(on->x(), 2.0f, 1e-5f);
   EXPECT_NEAR(on->z(), 1.5f, 1e-5f);
-  EXPECT_NEAR(on->y(), kNavY, 1e-4f);
+  EXPECT_EQ(on->y(), 0.0f);
   EXPECT_TRUE(query.is_navigable({2, 0, 1.5f}));
-  EXPECT_TRUE(query.is_navigable({2, 0.6f, 1.5f}));   // 0.4 m above the navmesh
-  EXPECT_FALSE(query.is_navigable({2, 0.8f, 1.5f}));  // 0.6 m above it
-  EXPECT_TRUE(query.is_navigable({2, 0.8f, 1.5f}, 1.0f));
+  EXPECT_TRUE(query.is_navigable({2, 0.45f, 1.5f}));   // 0.45 m above the floor
+  EXPECT_FALSE(query.is_navigable({2, 0.55f, 1.5f}));  // 0.55 m above it
+  EXPECT_TRUE(query.is_navigable({2, 0.55f, 1.5f}, 1.0f));
+  EXPECT_FALSE(query.is_navigable({2, -0.55f, 1.5f}));  // below the floor
+  EXPECT_TRUE(query.is_navigable({2, -0.45f, 1.5f}));
+  EXPECT_FALSE(query.snap({2, 0.3f, 1.5f}, 0.5f, 0.25f).has_value());
+  ASSERT_TRUE(query.snap({2, 0.2f, 1.5f}, 0.5f, 0.25f).has_value());
+  EXPECT_EQ(query.snap({2, 0.2f, 1.5f}, 0.5f, 0.25f)->y(), 0.0f);
 
   // in the eroded margin: not navigable; snap goes to the nearest edge point
   EXPECT_FALSE(query.is_navigable({0.1f, 0, 2}));
@@ -254,7 +260,88 @@ TEST(NavMeshTest, SnapAndIsNavigable) {
   const std::optional<Eigen::Vector3f> far = query.snap({-1, 0, 2}, 1.5f, 1.0f);
   ASSERT_TRUE(far.has_value());
   EXPECT_NEAR(far->x(), 0.25f, 1e-4f);
-  EXPECT_FALSE(query.snap({2, 3, 2}).has_value());  // 2.8 m above
+  EXPECT_FALSE(query.snap({2, 3, 2}).has_value());      // 3 m above
+  EXPECT_FALSE(query.snap({2, 1.05f, 2}).has_value());  // 1.05 m above
+  EXPECT_TRUE(query.snap({2, 0.95f, 2}).has_value());
+}
+
+TEST(NavMeshTest, PointsLieOnTheSurfaceAtAnyHeight) {
+  // a floor at y = 0 (the scene's lowest geometry), one at 0.137 (Recast puts its navmesh at
+  // the next 20 cm layer, 0.2) and a second storey at 2.8 over that
+  const float kFloors[] = {0.0f, 0.137f, 2.8f};
+  const auto scene = make_scene({floor_mesh(6, 0, 10, 4, kFloors[0]),
+                                 floor_mesh(0, 0, 4, 4, kFloors[1]),
+                                 floor_mesh(0, 0, 4, 4, kFloors[2])});
+  const NavMesh& navmesh = scene->navmesh();
+  ASSERT_EQ(navmesh.island_count(), 3);
+  NavQuery query(navmesh);
+  auto on_a_floor = [&](const Eigen::Vector3f& p) {
+    return std::any_of(std::begin(kFloors), std::end(kFloors),
+                       [&](float y) { return std::abs(p.y() - y) < 1e-4f; });
+  };
+
+  // snapping a point on each floor gives that floor's height, even with a small vertical box
+  const Eigen::Vector2f centres[] = {{8, 2}, {2, 2}, {2, 2}};
+  for (int f = 0; f < 3; ++f) {
+    const float y = kFloors[f];
+    const Eigen::Vector3f p(centres[f].x(), y, centres[f].y());
+    for (float vertical : {1.0f, 0.25f, 0.1f}) {
+      const std::optional<Eigen::Vector3f> s = query.snap(p, 0.02f, vertical);
+      ASSERT_TRUE(s.has_value()) << "floor " << y << ", vertical " << vertical;
+      EXPECT_NEAR(s->y(), y, 1e-4f);
+      EXPECT_NEAR(s->x(), p.x(), 1e-5f);
+      EXPECT_NEAR(s->z(), p.z(), 1e-5f);
+      EXPECT_TRUE(query.is_navigable(p, vertical));
+    }
+    // 0.15 m above or below the floor is outside a 0.1 m box
+    EXPECT_FALSE(query.snap(p + Eigen::Vector3f(0, 0.15f, 0), 0.02f, 0.1f).has_value());
+    EXPECT_FALSE(query.snap(p - Eigen::Vector3f(0, 0.15f, 0), 0.02f, 0.1f).has_value());
+    EXPECT_FALSE(query.is_navigable(p + Eigen::Vector3f(0, 0.15f, 0), 0.1f));
+    // from the eroded margin to the navmesh's edge, on the floor
+    const std::optional<Eigen::Vector3f> edge =
+        query.snap(Eigen::Vector3f(centres[f].x() - 1.9f, y, 1), 0.5f, 0.1f);
+    ASSERT_TRUE(edge.has_value());
+    EXPECT_NEAR(edge->x(), centres[f].x() - 1.75f, 1e-4f);
+    EXPECT_NEAR(edge->y(), y, 1e-4f);
+  }
+  // the storeys are told apart
+  EXPECT_NE(query.island_of({2, kFloors[1], 2}), query.island_of({2, kFloors[2], 2}));
+
+  // random points, path points and the navmesh's triangles lie on the floors
+  std::mt19937_64 rng(11);
+  for (int i = 0; i < 500; ++i) {
+    const Eigen::Vector3f p = *query.random_point(&rng);
+    EXPECT_TRUE(on_a_floor(p)) << p.transpose();
+    EXPECT_TRUE(query.is_navigable(p, 0.1f)) << p.transpose();
+  }
+  const Path path = query.path({0.5f, kFloors[1], 0.5f}, {3.5f, kFloors[1], 3.2f});
+  ASSERT_GE(path.points.size(), 2u);
+  for (const Eigen::Vector3f& p : path.points) EXPECT_NEAR(p.y(), kFloors[1], 1e-4f);
+  EXPECT_NEAR(path.length, Eigen::Vector2f(3, 2.7f).norm(), 1e-4f);
+  std::vector<Eigen::Vector3f> vertices;
+  std::vector<int> islands;
+  navmesh.triangles(&vertices, &islands);
+  for (const Eigen::Vector3f& v : vertices) EXPECT_TRUE(on_a_floor(v)) << v.transpose();
+}
+
+TEST(NavMeshTest, RampPointsLieOnItsPlane) {
+  // a ramp rising 1 m over 4 m along x (14 deg), 3 m wide: snapped points follow its plane
+  Mesh m;
+  m.positions = {{0, 0, 0}, {4, 1, 0}, {4, 1, 3}, {0, 0, 3}};
+  m.indices = {0, 3, 2, 0, 2, 1};
+  const auto scene = make_scene({m});
+  NavQuery query(scene->navmesh());
+  for (float x : {0.6f, 1.3f, 2.0f, 2.77f, 3.4f}) {
+    const float y = x / 4;
+    const std::optional<Eigen::Vector3f> s = query.snap({x, y, 1.5f}, 0.02f, 0.1f);
+    ASSERT_TRUE(s.has_value()) << "x = " << x;
+    EXPECT_NEAR(s->y(), y, 1e-4f);
+  }
+  std::mt19937_64 rng(3);
+  for (int i = 0; i < 100; ++i) {
+    const Eigen::Vector3f p = *query.random_point(&rng);
+    EXPECT_NEAR(p.y(), p.x() / 4, 1e-4f) << p.transpose();
+  }
 }
 
 TEST(NavMeshTest, RandomPointsLieOnTheRequestedIslandAndAreSeeded) {
