@@ -1,3 +1,4 @@
 add_subdirectory(sim)
 add_subdirectory(task)
+add_subdirectory(service)
 add_subdirectory(main)

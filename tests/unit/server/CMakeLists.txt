@@ -1,2 +1,3 @@
 add_subdirectory(sim)
 add_subdirectory(task)
+add_subdirectory(service)
