@@ -12,11 +12,13 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <map>
 #include <optional>
 #include <set>
 #include <string>
 #include <vector>
 
+#include "common/log.h"
 #include "server/task/env.h"
 #include "server/task/failure.h"
 
@@ -39,7 +41,10 @@ struct EpisodeRecord {
 };
 
 // The key of an episode within a split: scene_id + "/" + episode_id (episode ids repeat across
-// scenes in per-scene splits), made safe as a file name.
+// scenes in per-scene splits), made safe as a file name: each part percent-encoded (every byte
+// outside [A-Za-z0-9._-] as %XX) and the two joined by "@", so distinct pairs give distinct
+// keys ("mp3d%2Fx8F5xyUWy9e%2Fx8F5xyUWy9e.glb@12"); a key longer than 200 bytes is cut to 183
+// and ends in "~" and the FNV-1a 64 of the whole key (16 hex digits).
 std::string episode_key(const std::string& scene_id, const std::string& episode_id);
 
 class Journal {
@@ -47,9 +52,12 @@ class Journal {
   // Opens (creating when needed) RUN_DIR and its journal; reads every complete line already
   // there (a torn last line from a crash is ignored and reported by torn_lines()). Throws
   // onav::Error naming the file when the directory cannot be made or a complete line is not
-  // a valid record.
-  explicit Journal(const std::filesystem::path& run_dir);
+  // a valid record. `log` gets torn lines, duplicates and stale claims taken over.
+  // A Journal belongs to one process: after fork(), each process opens its own.
+  explicit Journal(const std::filesystem::path& run_dir, const Log& log = Log::standard());
   ~Journal();
+  Journal(const Journal&) = delete;
+  Journal& operator=(const Journal&) = delete;
 
   const std::filesystem::path& run_dir() const { return run_dir_; }
 
@@ -66,9 +74,11 @@ class Journal {
   // tail is ignored on reading).
   void append(const EpisodeRecord& record);
 
-  // Every record in the journal, in order (re-read from disk).
+  // Every record in the journal, in order (re-read from disk). A key recorded twice (which
+  // must never happen) keeps its first record; the later one is logged and counted.
   std::vector<EpisodeRecord> records();
   int torn_lines() const { return torn_lines_; }
+  int duplicate_records() const { return duplicates_; }
 
   // This server's identity in claims and records: "<hostname>:<pid>".
   static std::string server_identity();
@@ -76,15 +86,29 @@ class Journal {
  private:
   void refresh();
 
+  std::filesystem::path claim_path(const std::string& key) const;
+  bool take_over_stale(const std::string& key);
+
   std::filesystem::path run_dir_;
-  int fd_ = -1;
-  uint64_t read_offset_ = 0;
-  std::set<std::string> recorded_;
+  std::filesystem::path journal_path_;
+  const Log* log_;
+  std::string identity_;
+  int fd_ = -1;                        // O_WRONLY | O_APPEND: appends
+  int read_fd_ = -1;                   // O_RDONLY: refresh()
+  uint64_t read_offset_ = 0;           // the end of the last complete line read
+  int lines_read_ = 0;                 // complete lines read (for file:line messages)
+  uint64_t torn_offset_ = UINT64_MAX;  // where the last counted torn line starts
+  std::map<std::string, int> recorded_;  // key -> its (first) journal line, 1-based
+  std::set<std::string> held_;         // claims this Journal holds
   std::vector<EpisodeRecord> records_;
   int torn_lines_ = 0;
+  int duplicates_ = 0;
 };
 
-// JSON (one line, no newline) of a record, and back. Throws onav::Error on a malformed line.
+// JSON (one line, no newline) of a record, and back (format: docs/FORMATS.md, "Run
+// directories"). A non-finite float (distance_to_goal is +inf when no view point is reachable)
+// is written as the string "inf", "-inf" or "nan" and read back as that value. Throws
+// onav::Error on a malformed line, naming the field.
 std::string record_to_json(const EpisodeRecord& record);
 EpisodeRecord record_from_json(const std::string& line);
 

@@ -27,7 +27,7 @@ struct BodyParams {
 
 // The outcome of one forward move.
 struct MoveResult {
-  AgentPose pose;          // where the body ended (height snapped to the navmesh)
+  AgentPose pose;          // where the body ended, on the scene's surface under the navmesh
   float moved = 0;         // metres actually moved (horizontal displacement)
   bool collided = false;   // |moved|^2 + 1e-5 < |asked|^2, the challenge's rule
 };
@@ -66,7 +66,7 @@ class Body {
   // Sliding off (the challenge): the body stops where the straight segment first meets
   // geometry or leaves the navmesh (to 1 mm). Sliding on (a training option): the blocked
   // remainder of the move is projected onto the contact's tangent and tried again.
-  // The end height is snapped to the navmesh.
+  // The end lies on the scene's surface under the navmesh (NavQuery's points do).
   MoveResult move_forward(const AgentPose& pose, float distance, bool sliding,
                           const NavQuery& nav) const;
 

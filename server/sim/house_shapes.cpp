@@ -755,7 +755,16 @@ Group make(Kind kind, Rng* rng) {
     case Kind::kClothesRack: g = clothes_rack(rng); break;
     case Kind::kWashingMachine: g = washing_machine(rng); break;
   }
-  // the height from the geometry, unless the maker set it
+  // the height from the geometry, unless the maker set it; a floor group's footprint covers
+  // all of its geometry (a plant's leaves, a chair pulled out), so nothing reaches past it
+  for (const Item& it : g.items) {
+    for (const Eigen::Vector3f& p : it.mesh.positions) {
+      if (!g.wall_mounted) {
+        g.half_x = std::max(g.half_x, std::abs(p.x()));
+        g.half_z = std::max(g.half_z, std::abs(p.z()));
+      }
+    }
+  }
   if (g.height == 0) {
     for (const Item& it : g.items) {
       for (const Eigen::Vector3f& p : it.mesh.positions) g.height = std::max(g.height, p.y());

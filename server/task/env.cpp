@@ -245,18 +245,31 @@ void Environment::observe() {
   // the renderer refills the buffer it gets back, so swapping allocates nothing
   std::swap(obs_.rgb, frame_.rgb);
   obs_.depth.resize(n);
-  for (size_t i = 0; i < n; ++i) obs_.depth[i] = normalise_depth(frame_.depth[i], s.min_depth, s.max_depth);
+  const float lo = s.min_depth, hi = s.max_depth, scale = 1.0f / (s.max_depth - s.min_depth);
+  const float* z = frame_.depth.data();
+  float* depth = obs_.depth.data();
+  for (size_t i = 0; i < n; ++i) {
+    // branch-free, so the loop vectorises: 0 where no geometry was hit
+    depth[i] = z[i] > 0 ? (std::min(std::max(z[i], lo), hi) - lo) * scale : 0.0f;
+  }
+  // categories through the scene's dense table (ids past it take the slow path)
+  const std::span<const int> table = scene_->mpcat40_table();
+  const auto category = [&](sim::InstanceId id) {
+    return id < table.size() ? table[id] : scene_->mpcat40_of(id);
+  };
+  const sim::InstanceId* ids = frame_.ids.data();
   size_t goal_pixels = 0;
   if (s.semantics) {
     obs_.semantic.resize(n);
+    int32_t* semantic = obs_.semantic.data();
     for (size_t i = 0; i < n; ++i) {
-      const int c = scene_->mpcat40_of(frame_.ids[i]);
-      obs_.semantic[i] = c;
+      const int c = category(ids[i]);
+      semantic[i] = c;
       goal_pixels += c == goal_mpcat40_;
     }
   } else {
     obs_.semantic.clear();
-    for (size_t i = 0; i < n; ++i) goal_pixels += scene_->mpcat40_of(frame_.ids[i]) == goal_mpcat40_;
+    for (size_t i = 0; i < n; ++i) goal_pixels += category(ids[i]) == goal_mpcat40_;
   }
   sge_ = static_cast<float>(goal_pixels) / static_cast<float>(n);
   metrics_.max_sge = std::max(metrics_.max_sge, sge_);

@@ -29,5 +29,6 @@ inline double seconds_since(Clock::time_point t0) {
 
 // The suites.
 int run_sim(const Options& options);
+int run_task(const Options& options);
 
 }  // namespace onav::bench

@@ -1,0 +1,101 @@
+// The task suite: environment steps per second (challenge mode at 480x640, train mode at
+// 240x320) against rendering alone, and oracle episodes per second, on a generated house.
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include "server/sim/categories.h"
+#include "server/sim/house_generator.h"
+#include "server/sim/navmesh.h"
+#include "server/task/env.h"
+#include "server/task/episode_generator.h"
+#include "server/task/oracle.h"
+#include "tests/bench/bench.h"
+
+namespace onav::bench {
+
+int run_task(const Options& options) {
+  const std::string suite = "task";
+  const double budget = options.quick ? 2.0 : 8.0;
+  const std::shared_ptr<const sim::Scene> scene = sim::Scene::build(sim::generate_house(options.seed));
+  sim::Renderer renderer({}, Log::silent());
+
+  // goals and episodes of the house (the episode generator's view points)
+  Clock::time_point t0 = Clock::now();
+  const std::vector<task::GoalObject> goals = task::goal_objects(*scene, &renderer);
+  task::EpisodeOptions eo;
+  eo.episodes = options.quick ? 6 : 20;
+  eo.seed = options.seed;
+  const std::vector<task::Episode> episodes = task::generate_episodes(*scene, scene->name() + ".glb", goals, eo);
+  std::fprintf(stderr, "onav-bench task: %s, %zu goal objects, %zu episodes (%.1f s)\n", scene->name().c_str(),
+               goals.size(), episodes.size(), seconds_since(t0));
+  if (episodes.empty()) return 1;
+  task::Dataset dataset;
+  dataset.episodes = episodes;
+  for (const task::GoalObject& g : goals) {
+    dataset.goals_by_category[task::goals_key(scene->name() + ".glb", g.object_category)].push_back(g);
+  }
+  auto spec_of = [&](const task::Episode& e) {
+    task::EpisodeSpec s;
+    s.episode_id = e.episode_id;
+    s.scene_id = e.scene_id;
+    s.start = {e.start_position, e.start_rotation};
+    s.goal_category = *sim::goal_category_from_name(e.object_category);
+    for (const task::GoalObject& g : task::goals_of(dataset, e)) {
+      for (const task::ViewPoint& v : g.view_points) s.view_points.push_back(v.position);
+    }
+    return s;
+  };
+
+  for (const task::Mode mode : {task::Mode::kChallenge, task::Mode::kTrain}) {
+    const task::TaskConfig config = task::config_for(mode);
+    task::Environment env(config, &renderer);
+    std::mt19937_64 rng(options.seed);
+    std::uniform_int_distribution<int> action(1, 3);
+    size_t k = 0;
+    env.reset(scene, spec_of(episodes[0]));
+    // the camera poses of the walk, to render the very same views alone afterwards
+    std::vector<Eigen::Isometry3f> cameras;
+    cameras.reserve(1 << 16);
+    const double steps = rate([&] {
+      if (env.done()) env.reset(scene, spec_of(episodes[++k % episodes.size()]));
+      env.step(static_cast<task::Action>(action(rng)));
+      if (cameras.size() < cameras.capacity()) cameras.push_back(sim::camera_pose(env.pose(), env.pitch()));
+    }, budget, 50);
+    sim::CameraSpec camera;
+    camera.width = config.sensors.width;
+    camera.height = config.sensors.height;
+    camera.hfov = config.sensors.hfov;
+    sim::Frame frame;
+    size_t c = 0;
+    const double renders = rate([&] {
+      renderer.render(*scene, cameras[c++ % cameras.size()], camera,
+                      sim::kRgb | sim::kDepth | sim::kInstanceIds, &frame);
+    }, budget, 50);
+    const std::string name = mode == task::Mode::kChallenge ? "challenge_480x640" : "train_240x320";
+    emit(suite, "env_steps_per_s_" + name, steps, "steps/s", "random forward/turns");
+    emit(suite, "render_only_fps_" + name, renders, "fps", "rgb + depth + ids");
+    emit(suite, "overhead_vs_render_" + name, renders / steps, "ratio",
+         "step time / render-only time (goal < 1.10)");
+  }
+
+  // the oracle: planning plus stepping, whole episodes
+  {
+    task::Environment env(task::config_for(task::Mode::kChallenge), &renderer);
+    std::unique_ptr<task::InProcessAgent> oracle = task::make_oracle();
+    const size_t n = std::min<size_t>(episodes.size(), options.quick ? 3 : 10);
+    double success = 0;
+    t0 = Clock::now();
+    for (size_t i = 0; i < n; ++i) {
+      env.reset(scene, spec_of(episodes[i]));
+      oracle->reset(env);
+      while (!env.done()) env.step(oracle->act(env));
+      success += env.metrics().success;
+    }
+    emit(suite, "oracle_episodes_per_s", static_cast<double>(n) / seconds_since(t0), "episodes/s",
+         "challenge mode, success " + std::to_string(success / static_cast<double>(n)));
+  }
+  return 0;
+}
+
+}  // namespace onav::bench
