@@ -2,4 +2,4 @@
 # service (sessions, dispatch).
 onav_library(onav_service_run SOURCES journal.cpp results.cpp
   DEPS onav_task_core onav_task_failure onav_task_dataset
-  PRIVATE_DEPS nlohmann_json::nlohmann_json)
+  PRIVATE_DEPS onav_task_eval nlohmann_json::nlohmann_json)

@@ -246,12 +246,11 @@ void Environment::observe() {
   std::swap(obs_.rgb, frame_.rgb);
   obs_.depth.resize(n);
   const float lo = s.min_depth, hi = s.max_depth, scale = 1.0f / (s.max_depth - s.min_depth);
-  const float* z = frame_.depth.data();
-  float* depth = obs_.depth.data();
-  for (size_t i = 0; i < n; ++i) {
-    // branch-free, so the loop vectorises: 0 where no geometry was hit
-    depth[i] = z[i] > 0 ? (std::min(std::max(z[i], lo), hi) - lo) * scale : 0.0f;
-  }
+  // Eigen's array expressions vectorise where the plain loop's selects did not; 0 where no
+  // geometry was hit
+  const Eigen::Map<const Eigen::ArrayXf> z(frame_.depth.data(), static_cast<Eigen::Index>(n));
+  Eigen::Map<Eigen::ArrayXf> depth(obs_.depth.data(), static_cast<Eigen::Index>(n));
+  depth = (z > 0).select((z.max(lo).min(hi) - lo) * scale, 0.0f);
   // categories through the scene's dense table (ids past it take the slow path)
   const std::span<const int> table = scene_->mpcat40_table();
   const auto category = [&](sim::InstanceId id) {
@@ -267,11 +266,20 @@ void Environment::observe() {
       semantic[i] = c;
       goal_pixels += c == goal_mpcat40_;
     }
+    sge_ = static_cast<float>(goal_pixels) / static_cast<float>(n);
   } else {
+    // no semantics to send: the trace's SGE from every second row and column (a quarter of
+    // the lookups; the fraction of a 480x640 frame to within a few pixels' worth)
     obs_.semantic.clear();
-    for (size_t i = 0; i < n; ++i) goal_pixels += category(ids[i]) == goal_mpcat40_;
+    size_t sampled = 0;
+    const size_t w = static_cast<size_t>(s.width), h = static_cast<size_t>(s.height);
+    for (size_t y = 0; y < h; y += 2) {
+      const sim::InstanceId* row = ids + y * w;
+      for (size_t x = 0; x < w; x += 2) goal_pixels += category(row[x]) == goal_mpcat40_;
+      sampled += (w + 1) / 2;
+    }
+    sge_ = static_cast<float>(goal_pixels) / static_cast<float>(sampled);
   }
-  sge_ = static_cast<float>(goal_pixels) / static_cast<float>(n);
   metrics_.max_sge = std::max(metrics_.max_sge, sge_);
   obs_.gps = gps(episode_.start, pose_.position, s.gps_3d);
   obs_.gps_size = s.gps_3d ? 3 : 2;

@@ -58,7 +58,8 @@ struct TraceStep {
   bool collided = false;
   float distance_to_goal = 0;        // metres (+inf when unreachable)
   float sge = 0;                     // fraction of the frame's pixels of the goal category
-                                     // (ground truth, in every mode)
+                                     // (ground truth, in every mode; in modes without
+                                     // semantics from every second row and column)
   int voxel_visits = 0;              // steps spent in the current 2.5 m voxel, this one included
   int voxels = 0;                    // distinct 2.5 m voxels visited so far
   int cells = 0;                     // distinct 0.5 m cells visited so far (x-z cells, one

@@ -1,0 +1,548 @@
+#include "idl/rpc.h"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cstring>
+#include <deque>
+#include <map>
+#include <mutex>
+#include <random>
+#include <sstream>
+#include <thread>
+#include <unordered_map>
+
+#include "common/check.h"
+#include "idl/dds.h"
+
+namespace onav::rpc {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_between(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
+
+Clock::time_point after(Clock::time_point t, double seconds) {
+  return t + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds));
+}
+
+std::string format_seconds(double s) {
+  std::ostringstream out;
+  out.precision(s < 10 ? 2 : 3);
+  out << s;
+  return out.str();
+}
+
+// keys become partition names: no wildcards ('*', '?'), nothing odd
+bool valid_key(std::string_view key) {
+  if (key.empty()) return false;
+  return std::all_of(key.begin(), key.end(), [](char c) {
+    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '-' ||
+           c == '_' || c == '.';
+  });
+}
+
+void check_service(const std::string& service) {
+  const bool ok = !service.empty() && std::all_of(service.begin(), service.end(), [](char c) {
+    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_';
+  });
+  if (!ok) throw Error("rpc service name '" + service + "': use [A-Za-z0-9_] only");
+}
+
+std::string host_name() {
+  char buf[256] = {};
+  if (::gethostname(buf, sizeof buf - 1) != 0) return "host";
+  std::string name;
+  for (const char* p = buf; *p != '\0' && name.size() < 24; ++p) {
+    const char c = *p;
+    if ((c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '-') name += c;
+  }
+  return name.empty() ? "host" : name;
+}
+
+std::string random_hex(int digits) {
+  std::random_device device;
+  std::mt19937_64 rng((static_cast<uint64_t>(device()) << 32) ^ device() ^
+                      static_cast<uint64_t>(Clock::now().time_since_epoch().count()));
+  static const char* kHex = "0123456789abcdef";
+  std::string s;
+  uint64_t bits = rng();
+  for (int i = 0; i < digits; ++i) {
+    if (i == 16) bits = rng();
+    s += kHex[bits & 15];
+    bits >>= 4;
+  }
+  return s;
+}
+
+// the topic names; throws for a service name that cannot be part of one
+std::string request_topic_name(const std::string& service) {
+  check_service(service);
+  return "onav_" + service + "_request";
+}
+std::string reply_topic_name(const std::string& service) {
+  check_service(service);
+  return "onav_" + service + "_reply";
+}
+
+dds::Qos request_writer_qos(const Options& options) {
+  dds::Qos q;
+  q.history = dds::Qos::History::kKeepAll;
+  q.liveliness_lease_s = options.liveliness_lease_s;
+  return q;
+}
+
+dds::Qos request_reader_qos() {
+  dds::Qos q;
+  q.history = dds::Qos::History::kKeepAll;
+  return q;
+}
+
+// replies: one instance per client, a newer reply replaces an unread older one
+dds::Qos reply_qos() {
+  dds::Qos q;
+  q.history = dds::Qos::History::kKeepLast;
+  q.depth = 1;
+  return q;
+}
+
+dds::Qos partition_qos(const std::string& partition) {
+  dds::Qos q;
+  q.partitions = {partition};
+  return q;
+}
+
+}  // namespace
+
+std::string reply_partition(const std::string& service, const std::string& client_key) {
+  return "onav." + service + "." + client_key;
+}
+
+std::string reason_name(LostClient::Reason reason) {
+  switch (reason) {
+    case LostClient::Reason::kLiveliness: return "liveliness lost";
+    case LostClient::Reason::kClosed: return "closed";
+    case LostClient::Reason::kUnmatched: return "reply reader gone";
+    case LostClient::Reason::kIdle: return "idle";
+  }
+  return "?";
+}
+
+// ---------------------------------------------------------------------------------- server
+
+struct RpcServer::Impl {
+  // one client: its reply writer (in its partition) and where its requests stand
+  struct Client {
+    std::string key;
+    intptr_t token = 0;
+    dds::Publisher publisher;
+    dds::Writer writer;
+    uint64_t last_seq = 0;      // the newest seq handed on (or refused)
+    uint64_t answered_seq = 0;  // the newest seq answered
+    bool matched = false;       // the client's reader has matched the writer
+    Clock::time_point last_reply;
+    bool idle_reported = false;
+    Client(const dds::Participant& participant, const dds::Topic& topic, const std::string& partition)
+        : publisher(participant, partition_qos(partition)), writer(publisher, topic, reply_qos()) {}
+  };
+
+  // a reply the transport itself owes (a refusal), sent once the client's reader has matched
+  struct Deferred {
+    std::string key;
+    objectnav_Reply reply;
+    Clock::time_point since;
+  };
+
+  Options options;
+  std::string id;
+  dds::Participant participant;
+  dds::Topic request_topic;
+  dds::Topic reply_topic;
+  dds::Reader requests;
+  dds::ReadCondition request_ready;
+  dds::WaitSet waitset;
+
+  mutable std::mutex mutex;  // guards what follows
+  std::map<std::string, std::shared_ptr<Client>> clients;
+  std::unordered_map<intptr_t, std::string> token_keys;
+  std::unordered_map<uint64_t, std::string> instance_keys;  // request instance -> client key
+  std::vector<LostClient> lost;
+  ServerStats stats;
+
+  // next()'s own
+  std::deque<Incoming> ready;
+  std::vector<Deferred> deferred;
+  intptr_t next_token = 1;
+  objectnav_Request sample;
+
+  Impl(uint32_t domain, Options o)
+      : options(std::move(o)),
+        participant(domain),
+        request_topic(participant, request_topic_name(options.service), objectnav_Request_desc),
+        reply_topic(participant, reply_topic_name(options.service), objectnav_Reply_desc),
+        requests(participant, request_topic, request_reader_qos()),
+        request_ready(requests),
+        waitset(participant) {
+    waitset.attach(request_ready, 0);
+    std::memset(&sample, 0, sizeof sample);
+  }
+
+  // forgets a client (caller holds the mutex); its writer is deleted with the last reference
+  void lose(const std::string& key, LostClient::Reason reason) {
+    auto it = clients.find(key);
+    if (it == clients.end()) return;
+    waitset.detach(it->second->writer);
+    token_keys.erase(it->second->token);
+    clients.erase(it);
+    lost.push_back(LostClient{key, reason});
+    ++stats.clients_lost;
+    std::erase_if(deferred, [&](const Deferred& d) { return d.key == key; });
+  }
+
+  std::shared_ptr<Client> find_or_add(const std::string& key) {
+    auto it = clients.find(key);
+    if (it != clients.end()) return it->second;
+    if (clients.size() >= options.max_clients) return nullptr;
+    auto client = std::make_shared<Client>(participant, reply_topic, reply_partition(options.service, key));
+    client->key = key;
+    client->token = next_token++;
+    waitset.attach(client->writer, client->token);
+    token_keys[client->token] = key;
+    clients[key] = client;
+    return client;
+  }
+
+  // a refusal by the transport: a reply with the header of `request`, status and error
+  void refuse(const objectnav_Request& request, int32_t status, const std::string& error) {
+    Deferred d;
+    d.key = std::string(msg::get(request.client));
+    d.reply = msg::make_reply(status);
+    msg::set(d.reply.client, d.key);
+    d.reply.seq = request.seq;
+    d.reply.call = request.call;
+    msg::set(d.reply.session, msg::get(request.session));
+    msg::set(d.reply.server, id);
+    d.reply.protocol_version = msg::kProtocolVersion;
+    msg::set(d.reply.error, error);
+    d.since = Clock::now();
+    deferred.push_back(d);
+    ++stats.refused;
+  }
+
+  // one taken sample (caller holds the mutex)
+  void handle(const objectnav_Request& request, const dds::SampleInfo& info) {
+    if (!info.valid) {
+      // an instance state change only: the client's writer went away
+      auto it = instance_keys.find(info.instance_handle);
+      if (it != instance_keys.end() && info.instance_state != dds::InstanceState::kAlive) {
+        const std::string key = it->second;
+        instance_keys.erase(it);
+        lose(key, info.instance_state == dds::InstanceState::kDisposed ? LostClient::Reason::kClosed
+                                                                      : LostClient::Reason::kLiveliness);
+      }
+      return;
+    }
+    const std::string key(msg::get(request.client));
+    if (!valid_key(key)) {
+      ++stats.malformed;
+      return;
+    }
+    const std::string_view to = msg::get(request.server);
+    if (!to.empty() && to != id) {
+      ++stats.not_ours;
+      return;
+    }
+    instance_keys[info.instance_handle] = key;
+    std::shared_ptr<Client> client = find_or_add(key);
+    if (!client) {
+      ++stats.dropped_full;
+      return;
+    }
+    client->idle_reported = false;
+    const uint64_t seq = request.seq;
+    if (seq != 0 && seq < client->last_seq) {
+      ++stats.stale;
+    } else if (seq != 0 && seq == client->last_seq) {
+      if (client->answered_seq < seq) {
+        ++stats.duplicates;  // being answered now
+      } else {
+        ready.push_back(Incoming{key, true, request, Clock::now()});
+        ++stats.retries;
+        ++stats.requests;
+      }
+    } else if (seq == 0) {
+      refuse(request, objectnav_STATUS_BAD_REQUEST,
+             "request seq 0: sequence numbers start at 1 (set by onav's RpcClient)");
+    } else if (request.protocol_version != msg::kProtocolVersion) {
+      client->last_seq = seq;
+      refuse(request, objectnav_STATUS_VERSION_MISMATCH,
+             "protocol version " + std::to_string(request.protocol_version) + " requested, server " + id +
+                 " speaks version " + std::to_string(msg::kProtocolVersion) +
+                 ": use an onav client of the same protocol version");
+    } else {
+      client->last_seq = seq;
+      ready.push_back(Incoming{key, false, request, Clock::now()});
+      ++stats.requests;
+    }
+    // the last samples of a client that closed or died carry its instance's state
+    if (info.instance_state != dds::InstanceState::kAlive) {
+      instance_keys.erase(info.instance_handle);
+      lose(key, info.instance_state == dds::InstanceState::kDisposed ? LostClient::Reason::kClosed
+                                                                    : LostClient::Reason::kLiveliness);
+    }
+  }
+
+  // takes what DDS has, notices lost clients, sends owed refusals
+  void process(const std::vector<intptr_t>& triggered) {
+    std::lock_guard<std::mutex> lock(mutex);
+    // requests and instance state changes
+    dds::SampleInfo info;
+    while (requests.take(&sample, &info)) handle(sample, info);
+    // reply writers whose readers came or went
+    for (intptr_t token : triggered) {
+      auto key = token_keys.find(token);
+      if (key == token_keys.end()) continue;
+      auto it = clients.find(key->second);
+      if (it == clients.end()) continue;
+      const dds::MatchStatus m = it->second->writer.take_match_status();
+      if (m.current > 0) it->second->matched = true;
+      if (m.current == 0 && m.total > 0) lose(key->second, LostClient::Reason::kUnmatched);
+    }
+    // refusals whose client is matched now, or that waited too long
+    const Clock::time_point now = Clock::now();
+    for (auto it = deferred.begin(); it != deferred.end();) {
+      auto c = clients.find(it->key);
+      const bool gone = c == clients.end();
+      const bool matched = !gone && (c->second->matched || c->second->writer.matched() > 0);
+      const bool expired = seconds_between(it->since, now) > options.match_timeout_s;
+      if (!gone && (matched || expired)) {
+        c->second->writer.write(&it->reply);
+        c->second->answered_seq = std::max(c->second->answered_seq, it->reply.seq);
+        c->second->last_reply = now;
+        ++stats.replies;
+        if (!matched) ++stats.unmatched_replies;
+      }
+      if (gone || matched || expired) {
+        it = deferred.erase(it);
+      } else {
+        ++it;
+      }
+    }
+    // clients that went quiet after their last reply
+    if (options.idle_timeout_s > 0) {
+      for (auto& [key, client] : clients) {
+        if (!client->idle_reported && client->answered_seq == client->last_seq && client->answered_seq > 0 &&
+            seconds_between(client->last_reply, now) > options.idle_timeout_s) {
+          client->idle_reported = true;
+          lost.push_back(LostClient{key, LostClient::Reason::kIdle});
+        }
+      }
+    }
+  }
+};
+
+RpcServer::RpcServer(uint32_t domain, Options options) : impl_(std::make_unique<Impl>(domain, std::move(options))) {
+  static std::atomic<int> counter{0};
+  impl_->id = impl_->options.server_id.empty()
+                  ? host_name() + "-" + std::to_string(::getpid()) + "-" + std::to_string(counter++)
+                  : impl_->options.server_id;
+}
+
+RpcServer::~RpcServer() = default;
+
+bool RpcServer::next(Incoming* incoming, double timeout_s) {
+  const Clock::time_point deadline = after(Clock::now(), std::max(0.0, timeout_s));
+  std::vector<intptr_t> triggered;
+  for (;;) {
+    impl_->process(triggered);
+    if (!impl_->ready.empty()) {
+      *incoming = std::move(impl_->ready.front());
+      impl_->ready.pop_front();
+      return true;
+    }
+    const Clock::time_point now = Clock::now();
+    if (now >= deadline) return false;
+    // owed refusals and idle clients need a look even when DDS stays quiet
+    double wait = seconds_between(now, deadline);
+    {
+      std::lock_guard<std::mutex> lock(impl_->mutex);
+      if (!impl_->deferred.empty()) wait = std::min(wait, 0.05);
+    }
+    if (impl_->options.idle_timeout_s > 0) wait = std::min(wait, std::max(0.01, impl_->options.idle_timeout_s / 4));
+    impl_->waitset.wait(wait, &triggered);
+  }
+}
+
+std::vector<LostClient> RpcServer::take_lost() {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  std::vector<LostClient> out;
+  out.swap(impl_->lost);
+  return out;
+}
+
+void RpcServer::reply(const Incoming& request, objectnav_Reply* reply) {
+  std::shared_ptr<Impl::Client> client;
+  bool matched = false;
+  {
+    std::lock_guard<std::mutex> lock(impl_->mutex);
+    auto it = impl_->clients.find(request.client);
+    if (it == impl_->clients.end()) return;  // lost meanwhile: nobody to answer
+    client = it->second;
+    matched = client->matched;
+  }
+  // the header
+  msg::set(reply->client, request.client);
+  reply->seq = request.request.seq;
+  reply->call = request.request.call;
+  reply->protocol_version = msg::kProtocolVersion;
+  msg::set(reply->server, impl_->id);
+  // the first reply to a client waits until its reader has matched (or it would be lost)
+  if (!matched) {
+    const Clock::time_point deadline = after(Clock::now(), impl_->options.match_timeout_s);
+    while (!(matched = client->writer.matched() > 0) && Clock::now() < deadline) {
+      std::this_thread::sleep_for(std::chrono::microseconds(500));
+    }
+  }
+  client->writer.write(reply);
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  if (matched) client->matched = true;
+  client->answered_seq = std::max(client->answered_seq, request.request.seq);
+  client->last_reply = Clock::now();
+  ++impl_->stats.replies;
+  if (!matched) ++impl_->stats.unmatched_replies;
+}
+
+const std::string& RpcServer::id() const { return impl_->id; }
+uint32_t RpcServer::domain() const { return impl_->participant.domain(); }
+
+size_t RpcServer::clients() const {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  return impl_->clients.size();
+}
+
+ServerStats RpcServer::stats() const {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  return impl_->stats;
+}
+
+// ---------------------------------------------------------------------------------- client
+
+struct RpcClient::Impl {
+  Options options;
+  std::string key;
+  dds::Participant participant;
+  dds::Topic request_topic;
+  dds::Topic reply_topic;
+  dds::Writer requests;
+  dds::Subscriber subscriber;
+  dds::Reader replies;
+  dds::ReadCondition reply_ready;
+  dds::WaitSet on_reply;
+  dds::WaitSet on_match;
+  uint64_t seq = 0;
+  ClientStats stats;
+
+  Impl(uint32_t domain, Options o, std::string k)
+      : options(std::move(o)),
+        key(std::move(k)),
+        participant(domain),
+        request_topic(participant, request_topic_name(options.service), objectnav_Request_desc),
+        reply_topic(participant, reply_topic_name(options.service), objectnav_Reply_desc),
+        requests(participant, request_topic, request_writer_qos(options)),
+        subscriber(participant, partition_qos(reply_partition(options.service, key))),
+        replies(subscriber, reply_topic, reply_qos()),
+        reply_ready(replies),
+        on_reply(participant),
+        on_match(participant) {
+    on_reply.attach(reply_ready, 1);
+    on_match.attach(requests, 2);
+  }
+
+  bool wait_for_server(Clock::time_point deadline) {
+    std::vector<intptr_t> triggered;
+    for (;;) {
+      (void)requests.take_match_status();  // clears the trigger
+      if (requests.matched() > 0) return true;
+      const Clock::time_point now = Clock::now();
+      if (now >= deadline) return false;
+      on_match.wait(seconds_between(now, deadline), &triggered);
+    }
+  }
+};
+
+RpcClient::RpcClient(uint32_t domain, Options options) {
+  const std::string key = host_name() + "-" + std::to_string(::getpid()) + "-" + random_hex(12);
+  impl_ = std::make_unique<Impl>(domain, std::move(options), key);
+}
+
+RpcClient::~RpcClient() = default;
+
+bool RpcClient::wait_for_server(double timeout_s) {
+  return impl_->wait_for_server(after(Clock::now(), std::max(0.0, timeout_s)));
+}
+
+void RpcClient::call(objectnav_Request* request, msg::OwnedReply* reply, double timeout_s) {
+  Impl& m = *impl_;
+  const Clock::time_point t0 = Clock::now();
+  const Clock::time_point deadline = after(t0, std::max(0.0, timeout_s));
+  msg::set(request->client, m.key);
+  request->seq = ++m.seq;
+  request->protocol_version = msg::kProtocolVersion;
+  ++m.stats.calls;
+
+  const auto no_answer = [&](const std::string& why) {
+    return Error("no server answered on domain " + std::to_string(m.participant.domain()) + " within " +
+                 format_seconds(timeout_s) + " s (" + msg::call_name(request->call) + ", seq " +
+                 std::to_string(request->seq) + ", service '" + m.options.service + "'; " + why + ")");
+  };
+  if (!m.wait_for_server(deadline)) {
+    throw no_answer(
+        "no server's request reader matched: is onav-server running on this domain, with the same "
+        "CYCLONEDDS_URI" +
+        (dds::ensure_config().empty() ? std::string() : " (" + dds::ensure_config() + ")") + "?");
+  }
+  m.requests.write(request);
+  // re-send with backoff: 50 ms, 100 ms, ... up to retry_interval_s
+  double backoff = std::min(0.05, m.options.retry_interval_s);
+  Clock::time_point resend = after(Clock::now(), backoff);
+  const std::string_view server = msg::get(request->server);
+  std::vector<intptr_t> triggered;
+  dds::SampleInfo info;
+  for (;;) {
+    while (m.replies.take(&reply->get(), &info)) {
+      if (!info.valid) continue;
+      if (msg::get(reply->get().client) != m.key) {
+        ++m.stats.foreign_replies;
+      } else if (reply->get().seq != request->seq ||
+                 (!server.empty() && msg::get(reply->get().server) != server)) {
+        ++m.stats.stale_replies;
+      } else {
+        return;
+      }
+    }
+    Clock::time_point now = Clock::now();
+    if (now >= deadline) {
+      throw no_answer(std::to_string(m.requests.matched()) + " server(s) matched, " +
+                      std::to_string(m.stats.resent) + " request(s) re-sent so far by this client");
+    }
+    if (now >= resend) {
+      if (m.requests.matched() > 0) {
+        m.requests.write(request);
+        ++m.stats.resent;
+      }
+      backoff = std::min(backoff * 2, m.options.retry_interval_s);
+      resend = after(now, backoff);
+    }
+    m.on_reply.wait(seconds_between(now, std::min(deadline, resend)), &triggered);
+  }
+}
+
+const std::string& RpcClient::key() const { return impl_->key; }
+uint32_t RpcClient::domain() const { return impl_->participant.domain(); }
+uint64_t RpcClient::last_seq() const { return impl_->seq; }
+ClientStats RpcClient::stats() const { return impl_->stats; }
+
+}  // namespace onav::rpc

@@ -1,0 +1,337 @@
+#include "server/service/results.h"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <system_error>
+
+#include "common/check.h"
+#include "server/service/json_io.h"
+#include "server/task/evaluation.h"
+
+namespace onav::service {
+
+namespace fs = std::filesystem;
+using json_io::json;
+
+namespace {
+
+constexpr int kResultsVersion = 1;
+constexpr int kTraceVersion = 1;
+
+[[noreturn]] void throw_errno(const fs::path& path, const std::string& what, int err) {
+  throw Error(path.string() + ": " + what + " (" + std::error_code(err, std::generic_category()).message() + ")");
+}
+
+// Writes `content` to `path` atomically: `<path>.tmp<pid>` beside it (folders created),
+// fsync, rename over `path`, fsync of the folder. A crash leaves the old file or the new one.
+void write_atomically(const fs::path& path, const std::string& content) {
+  const fs::path dir = path.has_parent_path() ? path.parent_path() : fs::path(".");
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) throw Error(path.string() + ": cannot create the directory " + dir.string() + " (" + ec.message() + ")");
+  const fs::path tmp = path.string() + ".tmp" + std::to_string(::getpid());
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) throw_errno(path, "cannot write", errno);
+  size_t done = 0;
+  int err = 0;
+  while (done < content.size() && err == 0) {
+    const ssize_t n = ::write(fd, content.data() + done, content.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) err = n < 0 ? errno : ENOSPC;
+    else done += static_cast<size_t>(n);
+  }
+  if (err == 0 && ::fsync(fd) != 0) err = errno;
+  if (::close(fd) != 0 && err == 0) err = errno;
+  if (err == 0 && ::rename(tmp.c_str(), path.c_str()) != 0) err = errno;
+  if (err != 0) {
+    ::unlink(tmp.c_str());
+    throw_errno(path, "cannot write", err);
+  }
+  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (dfd >= 0) {
+    ::fsync(dfd);
+    ::close(dfd);
+  }
+}
+
+json stat_json(const task::Stat& s) {
+  return {{"mean", json_io::number(s.mean)}, {"ci95", json_io::number(s.ci95)}, {"n", s.n}};
+}
+
+json config_json(const task::TaskConfig& c) {
+  using json_io::number;
+  const task::Rules& r = c.rules;
+  const task::SensorSpec& s = c.sensors;
+  return {{"mode", std::string(task::mode_name(c.mode))},
+          {"rules",
+           {{"max_steps", r.max_steps},
+            {"success_distance", number(r.success_distance)},
+            {"num_actions", r.num_actions},
+            {"forward_step", number(r.forward_step)},
+            {"turn_angle", number(r.turn_angle)},
+            {"tilt_angle", number(r.tilt_angle)},
+            {"sliding", r.sliding}}},
+          {"sensors",
+           {{"width", s.width},
+            {"height", s.height},
+            {"hfov", number(s.hfov)},
+            {"min_depth", number(s.min_depth)},
+            {"max_depth", number(s.max_depth)},
+            {"gps_3d", s.gps_3d},
+            {"semantics", s.semantics}}}};
+}
+
+// The scores of a group of episodes (a category, a scene).
+struct Group {
+  std::vector<double> success, spl, softspl;
+  json to_json() const {
+    return {{"n", success.size()},
+            {"success", stat_json(task::stat_of(success))},
+            {"spl", stat_json(task::stat_of(spl))},
+            {"softspl", stat_json(task::stat_of(softspl))}};
+  }
+};
+
+std::string format_duration(double seconds) {
+  const long s = std::lround(std::max(0.0, seconds));
+  char buf[64];
+  if (s < 60) std::snprintf(buf, sizeof buf, "%lds", s);
+  else if (s < 3600) std::snprintf(buf, sizeof buf, "%ldm%02lds", s / 60, s % 60);
+  else if (s < 86400) std::snprintf(buf, sizeof buf, "%ldh%02ldm", s / 3600, (s % 3600) / 60);
+  else std::snprintf(buf, sizeof buf, "%ldd%02ldh", s / 86400, (s % 86400) / 3600);
+  return buf;
+}
+
+json quaternion_json(const Eigen::Quaternionf& q) {
+  using json_io::number;
+  return json::array({number(q.x()), number(q.y()), number(q.z()), number(q.w())});
+}
+
+json step_json(const task::TraceStep& t) {
+  using json_io::number;
+  return {{"step", t.step},
+          {"action", std::string(task::action_name(t.action))},
+          {"position", json_io::vec3(t.position)},
+          {"yaw", number(t.yaw)},
+          {"pitch", number(t.pitch)},
+          {"collided", t.collided},
+          {"distance_to_goal", number(t.distance_to_goal)},
+          {"sge", number(t.sge)},
+          {"voxel_visits", t.voxel_visits},
+          {"voxels", t.voxels},
+          {"cells", t.cells}};
+}
+
+task::Action action_from_name(const std::string& name, const std::string& where) {
+  std::string names;
+  for (int a = 0; a < 6; ++a) {
+    const std::string_view n = task::action_name(static_cast<task::Action>(a));
+    if (n == name) return static_cast<task::Action>(a);
+    names += (a > 0 ? ", " : "") + std::string(n);
+  }
+  throw Error(where + "action \"" + name + "\" is not one of " + names);
+}
+
+task::EpisodeSpec header_from_json(const json& h) {
+  using namespace json_io;
+  if (!h.is_object()) throw Error("the header must be a JSON object, got " + type_of(h));
+  const json& format = field(h, "format", "");
+  if (format != "onav-trace") throw Error("not an onav trace (format is " + format.dump() + ", not \"onav-trace\")");
+  const int64_t version = get_int(h, "format_version", "");
+  if (version != kTraceVersion) {
+    throw Error("format_version " + std::to_string(version) + " is not " + std::to_string(kTraceVersion));
+  }
+  task::EpisodeSpec e;
+  e.episode_id = get_string(h, "episode_id", "");
+  e.scene_id = get_string(h, "scene_id", "");
+  const json& start = field(h, "start", "");
+  e.start.position = get_vec3(start, "position", "start.");
+  const json& q = field(start, "rotation", "start.");
+  if (!q.is_array() || q.size() != 4) throw Error("start.rotation must be 4 numbers [x, y, z, w]");
+  e.start.rotation = Eigen::Quaternionf(
+      static_cast<float>(to_double(q[3], "start.rotation")), static_cast<float>(to_double(q[0], "start.rotation")),
+      static_cast<float>(to_double(q[1], "start.rotation")), static_cast<float>(to_double(q[2], "start.rotation")));
+  e.goal_category = get_int32(h, "goal_category", "");
+  const json& ids = field(h, "goal_object_ids", "");
+  if (!ids.is_array()) throw Error("goal_object_ids must be an array, got " + type_of(ids));
+  for (const json& id : ids) {
+    if (!id.is_number_integer() || id.get<int64_t>() < 0 || id.get<int64_t>() > UINT32_MAX) {
+      throw Error("goal_object_ids: " + id.dump() + " is not an instance id (0 .. 2^32 - 1)");
+    }
+    e.goal_object_ids.push_back(id.get<uint32_t>());
+  }
+  const json& vps = field(h, "view_points", "");
+  if (!vps.is_array()) throw Error("view_points must be an array, got " + type_of(vps));
+  for (size_t k = 0; k < vps.size(); ++k) e.view_points.push_back(to_vec3(vps[k], "view_points[" + std::to_string(k) + "]"));
+  return e;
+}
+
+task::TraceStep step_from_json(const json& j) {
+  using namespace json_io;
+  if (!j.is_object()) throw Error("a step must be a JSON object, got " + type_of(j));
+  task::TraceStep t;
+  t.step = get_int32(j, "step", "");
+  t.action = action_from_name(get_string(j, "action", ""), "");
+  t.position = get_vec3(j, "position", "");
+  t.yaw = get_float(j, "yaw", "");
+  t.pitch = get_float(j, "pitch", "");
+  t.collided = get_bool(j, "collided", "");
+  t.distance_to_goal = get_float(j, "distance_to_goal", "");
+  t.sge = get_float(j, "sge", "");
+  t.voxel_visits = get_int32(j, "voxel_visits", "");
+  t.voxels = get_int32(j, "voxels", "");
+  t.cells = get_int32(j, "cells", "");
+  return t;
+}
+
+}  // namespace
+
+void write_results(const fs::path& path, const RunIdentity& identity, const std::vector<EpisodeRecord>& records) {
+  // per-episode values; an episode cut short (failed) scores 0 on success, spl and softspl
+  std::vector<double> success, spl, softspl, distance;
+  size_t infinite = 0, failed = 0;
+  int64_t anomalies = 0;
+  double wall_total = 0, wall_max = 0;
+  std::map<std::string, Group> by_category, by_scene;
+  std::map<std::string, size_t> failure_modes, agents, servers;
+  for (const EpisodeRecord& r : records) {
+    const double s = r.failed ? 0.0 : r.metrics.success;
+    const double p = r.failed ? 0.0 : r.metrics.spl;
+    const double q = r.failed ? 0.0 : r.metrics.softspl;
+    success.push_back(s);
+    spl.push_back(p);
+    softspl.push_back(q);
+    if (std::isfinite(r.metrics.distance_to_goal)) distance.push_back(r.metrics.distance_to_goal);
+    else ++infinite;
+    for (Group* g : {&by_category[r.category], &by_scene[r.scene_id]}) {
+      g->success.push_back(s);
+      g->spl.push_back(p);
+      g->softspl.push_back(q);
+    }
+    failed += r.failed ? 1 : 0;
+    std::string mode = r.failure_mode;
+    if (mode.empty()) mode = r.failed ? "failed" : "unknown";
+    ++failure_modes[mode];
+    ++agents[r.agent];
+    ++servers[r.server];
+    anomalies += r.metrics.anomalies;
+    wall_total += r.wall_seconds;
+    wall_max = std::max(wall_max, r.wall_seconds);
+  }
+
+  json j;
+  j["format"] = "onav-results";
+  j["format_version"] = kResultsVersion;
+  j["identity"] = {{"dataset_path", identity.dataset_path},
+                   {"dataset_hash", identity.dataset_hash},
+                   {"server_version", identity.server_version},
+                   {"mode", identity.mode},
+                   {"agent", identity.agent},
+                   {"config", config_json(identity.config)}};
+  j["episodes"] = records.size();
+  j["split_episodes"] = identity.split_episodes;
+  j["complete"] = records.size() == identity.split_episodes;
+  j["failed_episodes"] = failed;
+  j["success"] = stat_json(task::stat_of(success));
+  j["spl"] = stat_json(task::stat_of(spl));
+  j["softspl"] = stat_json(task::stat_of(softspl));
+  j["distance_to_goal"] = stat_json(task::stat_of(distance));
+  j["distance_to_goal"]["infinite"] = infinite;
+  j["by_category"] = json::object();
+  for (const auto& [k, g] : by_category) j["by_category"][k] = g.to_json();
+  j["by_scene"] = json::object();
+  for (const auto& [k, g] : by_scene) j["by_scene"][k] = g.to_json();
+  j["failure_modes"] = failure_modes;
+  j["agents"] = agents;
+  j["servers"] = servers;
+  j["anomalies"] = anomalies;
+  j["wall_seconds"] = {{"total", json_io::number(wall_total)},
+                       {"mean", json_io::number(records.empty() ? 0.0 : wall_total / static_cast<double>(records.size()))},
+                       {"max", json_io::number(wall_max)}};
+  write_atomically(path, j.dump(1, ' ', false, json::error_handler_t::replace) + "\n");
+}
+
+std::string progress_line(size_t done, size_t total, double mean_success, double mean_spl, double elapsed_seconds) {
+  char buf[160];
+  std::snprintf(buf, sizeof buf, "%zu/%zu episodes", done, total);
+  std::string line = buf;
+  if (done == 0) return line;
+  std::snprintf(buf, sizeof buf, ", success %.3f spl %.3f", mean_success, mean_spl);
+  line += buf;
+  if (!(elapsed_seconds > 0)) return line;
+  // the rate so far, per second or, when slow, per minute
+  const double rate = static_cast<double>(done) / elapsed_seconds;
+  if (rate >= 0.1) std::snprintf(buf, sizeof buf, ", %.1f episodes/s", rate);
+  else std::snprintf(buf, sizeof buf, ", %.1f episodes/min", rate * 60);
+  line += buf;
+  const double remaining = done >= total ? 0.0 : static_cast<double>(total - done) / rate;
+  return line + ", ETA " + format_duration(remaining);
+}
+
+void write_trace(const fs::path& path, const task::EpisodeSpec& episode, const std::vector<task::TraceStep>& trace) {
+  json view_points = json::array();
+  for (const Eigen::Vector3f& v : episode.view_points) view_points.push_back(json_io::vec3(v));
+  const json header = {{"format", "onav-trace"},
+                       {"format_version", kTraceVersion},
+                       {"episode_id", episode.episode_id},
+                       {"scene_id", episode.scene_id},
+                       {"start", {{"position", json_io::vec3(episode.start.position)},
+                                  {"rotation", quaternion_json(episode.start.rotation)}}},
+                       {"goal_category", episode.goal_category},
+                       {"goal_object_ids", episode.goal_object_ids},
+                       {"view_points", view_points},
+                       {"steps", trace.size()}};
+  std::string text = header.dump(-1, ' ', false, json::error_handler_t::replace) + "\n";
+  for (const task::TraceStep& t : trace) text += step_json(t).dump() + "\n";
+  write_atomically(path, text);
+}
+
+TraceFile read_trace(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(path.string() + ": cannot open (" + std::error_code(errno, std::generic_category()).message() + ")");
+  TraceFile file;
+  std::string line;
+  int line_no = 0;
+  int64_t expected_steps = -1;
+  while (std::getline(in, line)) {
+    ++line_no;
+    const std::string where = path.string() + ":" + std::to_string(line_no) + ": ";
+    try {
+      json j;
+      try {
+        j = json::parse(line);
+      } catch (const json::parse_error& e) {
+        throw Error(std::string("invalid JSON: ") + e.what());
+      }
+      if (line_no == 1) {
+        file.episode = header_from_json(j);
+        expected_steps = json_io::get_int(j, "steps", "");
+        continue;
+      }
+      task::TraceStep t = step_from_json(j);
+      const int expected = static_cast<int>(file.steps.size()) + 1;
+      if (t.step != expected) {
+        throw Error("step " + std::to_string(t.step) + " where step " + std::to_string(expected) + " was due");
+      }
+      file.steps.push_back(t);
+    } catch (const Error& e) {
+      throw Error(where + e.what());
+    }
+  }
+  if (in.bad()) throw Error(path.string() + ": cannot read");
+  if (line_no == 0) throw Error(path.string() + ": empty (no header line)");
+  if (expected_steps != static_cast<int64_t>(file.steps.size())) {
+    throw Error(path.string() + ": the header says " + std::to_string(expected_steps) + " steps, the file has " +
+                std::to_string(file.steps.size()));
+  }
+  return file;
+}
+
+}  // namespace onav::service
