@@ -31,5 +31,6 @@ enable_testing()
 find_package(GTest REQUIRED)
 
 add_subdirectory(common)
+add_subdirectory(idl)
 add_subdirectory(server)
 add_subdirectory(tests)

@@ -53,6 +53,7 @@ fs::path scene_file(const fs::path& scenes, const std::string& scene_id) {
   if (fs::exists(full)) return full;
   const fs::path base = scenes / fs::path(scene_id).filename();
   if (fs::exists(base)) return base;
+  if (base == full) throw Error("scene " + scene_id + ": " + full.string() + " does not exist");
   throw Error("scene " + scene_id + ": neither " + full.string() + " nor " + base.string() + " exists");
 }
 
@@ -119,102 +120,145 @@ std::string metres(float d) {
   return buf;
 }
 
-int run(const Args& args) {
-  if (args.width < 64 || args.height < 64) throw Error("--width and --height must be at least 64");
-  if (!(args.fps > 0)) throw Error("--fps must be positive");
-  if (args.codec.size() != 4) throw Error("--codec must be a four-character code (mp4v, avc1, MJPG), not \"" + args.codec + "\"");
-
-  const service::TraceFile trace = service::read_trace(args.trace);
-  const task::EpisodeSpec& episode = trace.episode;
-  const std::shared_ptr<const sim::Scene> scene = sim::load_scene(scene_file(args.scenes, episode.scene_id));
-  sim::Renderer renderer;
-
-  // the poses of every frame: the start (pitch 0), then each step's
-  std::vector<Eigen::Vector3f> positions = {episode.start.position};
-  std::vector<float> yaws = {sim::yaw_of(episode.start.rotation)}, pitches = {0};
-  for (const task::TraceStep& s : trace.steps) {
-    positions.push_back(s.position);
-    yaws.push_back(s.yaw);
-    pitches.push_back(s.pitch);
+// The frames of one trace: frame 0 at the start pose, frame k after step k.
+class FrameDrawer {
+ public:
+  FrameDrawer(const Args& args, const service::TraceFile& trace, const sim::Scene& scene)
+      : args_(args), trace_(trace), scene_(scene), goal_(sim::goal_category_name(trace.episode.goal_category)) {
+    // the poses of every frame: the start (pitch 0), then each step's
+    positions_ = {trace.episode.start.position};
+    yaws_ = {sim::yaw_of(trace.episode.start.rotation)};
+    pitches_ = {0};
+    for (const task::TraceStep& s : trace.steps) {
+      positions_.push_back(s.position);
+      yaws_.push_back(s.yaw);
+      pitches_.push_back(s.pitch);
+    }
+    camera_.width = args.width;
+    camera_.height = args.height;
+    const Eigen::Vector3f extent = scene.bounds().sizes();
+    map_options_.metres_per_pixel = std::clamp(std::max(extent.x(), extent.z()) / kMapPixels, 0.01f, 0.1f);
+    text_scale_ = 0.55 * args.height / 480.0;
   }
 
-  // the frame: the view, the map panel beside it, both even-sized for the encoders
-  const int panel_w = args.width;
-  const cv::Size frame_size((args.width + panel_w + 1) / 2 * 2, (args.height + 1) / 2 * 2);
-  const int fourcc = cv::VideoWriter::fourcc(args.codec[0], args.codec[1], args.codec[2], args.codec[3]);
-  cv::VideoWriter writer(args.out.string(), cv::CAP_FFMPEG, fourcc, args.fps, frame_size);
-  if (!writer.isOpened()) {
-    throw Error(args.out.string() + ": cannot open a video writer: codec " + args.codec +
-                " is unavailable in this OpenCV build (FFmpeg) or the file cannot be written");
+  size_t count() const { return positions_.size(); }
+  // the view, the map panel (as large) beside it, both even-sized for the encoders
+  cv::Size size() const { return {(2 * args_.width + 1) / 2 * 2, (args_.height + 1) / 2 * 2}; }
+
+  cv::Mat draw(size_t k, sim::Renderer* renderer) {
+    cv::Mat frame(size(), CV_8UC3, cv::Scalar(0, 0, 0));
+    view(k, renderer).copyTo(frame(cv::Rect(0, 0, args_.width, args_.height)));
+    panel(k).copyTo(frame(cv::Rect(args_.width, 0, args_.width, args_.height)));
+    return frame;
   }
 
-  sim::CameraSpec camera;
-  camera.width = args.width;
-  camera.height = args.height;
-  sim::Frame rendered;
-  const Eigen::Vector3f extent = scene->bounds().sizes();
-  sim::TopDownOptions map_options;
-  map_options.metres_per_pixel = std::clamp(std::max(extent.x(), extent.z()) / kMapPixels, 0.01f, 0.1f);
-  std::map<int, std::optional<MapFrame>> frames_by_level;
-  const std::string goal(sim::goal_category_name(episode.goal_category));
-  const double text_scale = 0.55 * args.height / 480.0;
-
-  for (size_t k = 0; k < positions.size(); ++k) {
-    // the first-person view
+ private:
+  // the first-person view with the step's text
+  cv::Mat view(size_t k, sim::Renderer* renderer) {
     sim::AgentPose pose;
-    pose.position = positions[k];
-    pose.rotation = sim::yaw_rotation(yaws[k]);
-    renderer.render(*scene, sim::camera_pose(pose, pitches[k]), camera, sim::kRgb, &rendered);
+    pose.position = positions_[k];
+    pose.rotation = sim::yaw_rotation(yaws_[k]);
+    renderer->render(scene_, sim::camera_pose(pose, pitches_[k]), camera_, sim::kRgb, &rendered_);
     cv::Mat view;
-    cv::cvtColor(cv::Mat(rendered.height, rendered.width, CV_8UC3, rendered.rgb.data()), view, cv::COLOR_RGB2BGR);
-    const task::TraceStep* step = k > 0 ? &trace.steps[k - 1] : nullptr;
+    cv::cvtColor(cv::Mat(rendered_.height, rendered_.width, CV_8UC3, rendered_.rgb.data()), view, cv::COLOR_RGB2BGR);
+    const task::TraceStep* step = k > 0 ? &trace_.steps[k - 1] : nullptr;
     std::vector<std::pair<std::string, cv::Scalar>> lines = {
-        {"step " + std::to_string(k) + " / " + std::to_string(trace.steps.size()) + "  " +
+        {"step " + std::to_string(k) + " / " + std::to_string(trace_.steps.size()) + "  " +
              (step != nullptr ? std::string(task::action_name(step->action)) : std::string("start")),
          kText},
         {"distance to goal " + (step != nullptr ? metres(step->distance_to_goal) : std::string("-")), kText}};
     if (step != nullptr && step->collided) lines.emplace_back("collided", kCollided);
-    put_lines(lines, text_scale, &view);
+    put_lines(lines, text_scale_, &view);
+    return view;
+  }
 
-    // the map of the agent's level: the path so far, the goal's view points, the agent
-    map_options.level = std::clamp(scene->level_at(positions[k].y()), 0,
-                                   std::max(0, static_cast<int>(scene->levels().size()) - 1));
-    auto it = frames_by_level.find(map_options.level);
-    if (it == frames_by_level.end()) {
-      it = frames_by_level.emplace(map_options.level, calibrate(*scene, map_options, positions[k])).first;
-      if (!it->second) Log::standard().warning("level " + std::to_string(map_options.level) + ": cannot place the agent on the map; no arrow");
-    }
-    map_options.path.assign(positions.begin(), positions.begin() + static_cast<long>(k) + 1);
-    cv::Mat map = topdown(*scene, map_options);
-    if (const std::optional<MapFrame>& f = it->second) {
-      for (const Eigen::Vector3f& v : episode.view_points) {
-        if (scene->level_at(v.y()) == map_options.level) cv::circle(map, f->pixel(v), 2, kViewPoint, cv::FILLED, cv::LINE_AA);
+  // the map of the agent's level (the path so far, the goal's view points, the agent as an
+  // arrow), fitted into the panel
+  cv::Mat panel(size_t k) {
+    const int levels = static_cast<int>(scene_.levels().size());
+    map_options_.level = std::clamp(scene_.level_at(positions_[k].y()), 0, std::max(0, levels - 1));
+    auto it = frames_.find(map_options_.level);
+    if (it == frames_.end()) {
+      it = frames_.emplace(map_options_.level, calibrate(scene_, map_options_, positions_[k])).first;
+      if (!it->second) {
+        Log::standard().warning("level " + std::to_string(map_options_.level) +
+                                ": cannot place the agent on the map; no arrow");
       }
-      const Eigen::Vector3f forward(-std::sin(yaws[k]), 0, -std::cos(yaws[k]));
-      cv::arrowedLine(map, f->pixel(positions[k]), f->pixel(positions[k] + kArrowMetres * forward), kArrow, 3,
+    }
+    map_options_.path.assign(positions_.begin(), positions_.begin() + static_cast<long>(k) + 1);
+    cv::Mat map = topdown(scene_, map_options_);
+    if (const std::optional<MapFrame>& f = it->second) {
+      for (const Eigen::Vector3f& v : trace_.episode.view_points) {
+        if (scene_.level_at(v.y()) == map_options_.level) cv::circle(map, f->pixel(v), 2, kViewPoint, cv::FILLED, cv::LINE_AA);
+      }
+      const Eigen::Vector3f forward(-std::sin(yaws_[k]), 0, -std::cos(yaws_[k]));
+      cv::arrowedLine(map, f->pixel(positions_[k]), f->pixel(positions_[k] + kArrowMetres * forward), kArrow, 3,
                       cv::LINE_AA, 0, 0.4);
     }
-    cv::Mat panel(args.height, panel_w, CV_8UC3, kPanel);
-    const double s = std::min(static_cast<double>(panel_w) / map.cols, static_cast<double>(args.height) / map.rows);
+    const int w = args_.width, h = args_.height;
+    cv::Mat panel(h, w, CV_8UC3, kPanel);
+    const double s = std::min(static_cast<double>(w) / map.cols, static_cast<double>(h) / map.rows);
     const cv::Size fitted(std::max(1, static_cast<int>(map.cols * s)), std::max(1, static_cast<int>(map.rows * s)));
     cv::Mat scaled;
     cv::resize(map, scaled, fitted, 0, 0, s < 1 ? cv::INTER_AREA : cv::INTER_LINEAR);
-    scaled.copyTo(panel(cv::Rect((panel_w - fitted.width) / 2, (args.height - fitted.height) / 2, fitted.width, fitted.height)));
-    put_lines({{"episode " + episode.episode_id + "  goal " + goal + "  level " + std::to_string(map_options.level), kText}},
-              text_scale * 0.8, &panel);
+    scaled.copyTo(panel(cv::Rect((w - fitted.width) / 2, (h - fitted.height) / 2, fitted.width, fitted.height)));
+    put_lines({{"episode " + trace_.episode.episode_id + "  goal " + goal_ + "  level " +
+                    std::to_string(map_options_.level),
+                kText}},
+              text_scale_ * 0.8, &panel);
+    return panel;
+  }
 
-    cv::Mat frame(frame_size, CV_8UC3, cv::Scalar(0, 0, 0));
-    view.copyTo(frame(cv::Rect(0, 0, args.width, args.height)));
-    panel.copyTo(frame(cv::Rect(args.width, 0, panel_w, args.height)));
-    writer.write(frame);
+  const Args& args_;
+  const service::TraceFile& trace_;
+  const sim::Scene& scene_;
+  const std::string goal_;
+  std::vector<Eigen::Vector3f> positions_;
+  std::vector<float> yaws_, pitches_;
+  sim::CameraSpec camera_;
+  sim::Frame rendered_;
+  sim::TopDownOptions map_options_;
+  std::map<int, std::optional<MapFrame>> frames_;  // by level
+  double text_scale_ = 1;
+};
+
+int run(const Args& args) {
+  if (args.width < 64 || args.height < 64) throw Error("--width and --height must be at least 64");
+  if (!(args.fps > 0)) throw Error("--fps must be positive");
+  if (args.codec.size() != 4) {
+    throw Error("--codec must be a four-character code (mp4v, avc1, MJPG), not \"" + args.codec + "\"");
+  }
+  const service::TraceFile trace = service::read_trace(args.trace);
+  const std::shared_ptr<const sim::Scene> scene = sim::load_scene(scene_file(args.scenes, trace.episode.scene_id));
+  const fs::path out_dir = args.out.has_parent_path() ? args.out.parent_path() : fs::path(".");
+  if (!fs::is_directory(out_dir)) {
+    throw Error(args.out.string() + ": the directory " + out_dir.string() + " does not exist");
+  }
+  sim::Renderer renderer;
+  FrameDrawer drawer(args, trace, *scene);
+
+  const int fourcc = cv::VideoWriter::fourcc(args.codec[0], args.codec[1], args.codec[2], args.codec[3]);
+  cv::VideoWriter writer(args.out.string(), cv::CAP_FFMPEG, fourcc, args.fps, drawer.size());
+  if (!writer.isOpened()) {
+    throw Error(args.out.string() + ": cannot open a video writer: codec " + args.codec +
+                " is unavailable in this OpenCV build (FFmpeg)");
+  }
+  // a video cut short by an error is removed, not left looking whole
+  try {
+    for (size_t k = 0; k < drawer.count(); ++k) writer.write(drawer.draw(k, &renderer));
+  } catch (...) {
+    writer.release();
+    std::error_code ignored;
+    fs::remove(args.out, ignored);
+    throw;
   }
   writer.release();
 
   std::error_code ec;
   const uintmax_t bytes = fs::file_size(args.out, ec);
   if (ec || bytes == 0) throw Error(args.out.string() + ": the video is empty after writing");
-  std::printf("%s: %zu frames, %dx%d, %.3g fps, %s, %ju bytes\n", args.out.c_str(), positions.size(),
-              frame_size.width, frame_size.height, args.fps, args.codec.c_str(), bytes);
+  std::printf("%s: %zu frames, %dx%d, %.3g fps, %s, %ju bytes\n", args.out.c_str(), drawer.count(),
+              drawer.size().width, drawer.size().height, args.fps, args.codec.c_str(), bytes);
   return 0;
 }
 
