@@ -97,6 +97,16 @@ int yaw_quarter_of_side(int side) {
   }
 }
 
+// a box on a wall line: [a, b] along it, [y0, y1] in height, `half` either side of it
+void add_line_box(const WallLine& line, float a, float b, float y0, float y1, float half,
+                  const Color3& color, Mesh* mesh) {
+  if (line.along_x) {
+    add_box(Eigen::AlignedBox3f(Eigen::Vector3f(a, y0, line.c - half), Eigen::Vector3f(b, y1, line.c + half)), color, mesh);
+  } else {
+    add_box(Eigen::AlignedBox3f(Eigen::Vector3f(line.c - half, y0, a), Eigen::Vector3f(line.c + half, y1, b)), color, mesh);
+  }
+}
+
 // exact rotation by k quarter turns about +y (local +z -> (sin, 0, cos))
 Eigen::Vector3f rotate_quarter(const Eigen::Vector3f& v, int k) {
   switch (((k % 4) + 4) % 4) {
@@ -241,13 +251,7 @@ void HouseBuilder::add_wall_line(const WallLine& line, std::vector<Opening> open
   // a piece of the wall over [a, b] along the line and [y0, y1] above the floor
   auto piece = [&](float a, float b, float y0, float y1) {
     if (b - a < 1e-3f || y1 - y0 < 1e-3f) return;
-    if (line.along_x) {
-      add_box(Eigen::AlignedBox3f(Eigen::Vector3f(a, floor_y + y0, line.c - t),
-                                  Eigen::Vector3f(b, floor_y + y1, line.c + t)), color, &mesh);
-    } else {
-      add_box(Eigen::AlignedBox3f(Eigen::Vector3f(line.c - t, floor_y + y0, a),
-                                  Eigen::Vector3f(line.c + t, floor_y + y1, b)), color, &mesh);
-    }
+    add_line_box(line, a, b, floor_y + y0, floor_y + y1, t, color, &mesh);
   };
   // exterior walls reach past the corners to close them
   float at = line.exterior ? line.lo - t : line.lo;
@@ -268,11 +272,7 @@ void HouseBuilder::add_window_frame(const WallLine& line, const Opening& o, floa
   const Color3 c = rng_.vary(Color3(240, 240, 236), 0.03f);
   const float t = kWallThickness / 2 + 0.015f, f = 0.05f;
   auto bar = [&](float a, float b, float y0, float y1) {
-    if (line.along_x) {
-      add_box(Eigen::AlignedBox3f(Eigen::Vector3f(a, floor_y + y0, line.c - t), Eigen::Vector3f(b, floor_y + y1, line.c + t)), c, &mesh);
-    } else {
-      add_box(Eigen::AlignedBox3f(Eigen::Vector3f(line.c - t, floor_y + y0, a), Eigen::Vector3f(line.c + t, floor_y + y1, b)), c, &mesh);
-    }
+    add_line_box(line, a, b, floor_y + y0, floor_y + y1, t, c, &mesh);
   };
   bar(o.lo, o.lo + f, o.bottom, o.top);
   bar(o.hi - f, o.hi, o.bottom, o.top);
@@ -288,11 +288,7 @@ void HouseBuilder::add_door_frame(const WallLine& line, const Opening& o, float 
   const Color3 c = rng_.vary(Color3(228, 222, 210), 0.04f);
   const float t = kWallThickness / 2 + 0.015f, f = 0.05f;
   auto bar = [&](float a, float b, float y0, float y1) {
-    if (line.along_x) {
-      add_box(Eigen::AlignedBox3f(Eigen::Vector3f(a, floor_y + y0, line.c - t), Eigen::Vector3f(b, floor_y + y1, line.c + t)), c, &mesh);
-    } else {
-      add_box(Eigen::AlignedBox3f(Eigen::Vector3f(line.c - t, floor_y + y0, a), Eigen::Vector3f(line.c + t, floor_y + y1, b)), c, &mesh);
-    }
+    add_line_box(line, a, b, floor_y + y0, floor_y + y1, t, c, &mesh);
   };
   // jambs outside the opening, so the clear width stays the door's
   bar(o.lo - f, o.lo, 0, o.top + f);
@@ -679,7 +675,7 @@ bool HouseBuilder::connected(const RoomState& room, const Rect& candidate,
                              const Eigen::Vector2f& approach) const {
   // a grid of the room's floor; blocked where a footprint, grown by the agent's radius and a
   // margin, covers a cell; every portal and every object's approach must stay in one component
-  constexpr float cell = 0.1f, grow = 0.26f;
+  constexpr float cell = 0.1f, grow = 0.28f;
   const Rect inner = room.rect.inset(kWallThickness / 2 + grow);
   const int nx = std::max(1, static_cast<int>(inner.w() / cell)), nz = std::max(1, static_cast<int>(inner.d() / cell));
   std::vector<uint8_t> blocked(static_cast<size_t>(nx * nz), 0);
@@ -721,6 +717,28 @@ bool HouseBuilder::connected(const RoomState& room, const Rect& candidate,
   }
   for (const Eigen::Vector2f& t : targets) {
     if (!seen[static_cast<size_t>(cell_of(t))]) return false;
+  }
+  // no pocket of free floor cut off either (a corner behind a plant): any unreached free
+  // component larger than 0.3 m^2 refuses the candidate
+  constexpr size_t kMaxPocketCells = 30;
+  for (size_t start = 0; start < blocked.size(); ++start) {
+    if (blocked[start] || seen[start]) continue;
+    size_t cells = 0;
+    std::vector<int> pocket = {static_cast<int>(start)};
+    seen[start] = 1;
+    for (size_t q = 0; q < pocket.size(); ++q) {
+      ++cells;
+      const int c = pocket[q], i = c % nx, j = c / nx;
+      const std::array<std::pair<int, int>, 4> next = {{{i + 1, j}, {i - 1, j}, {i, j + 1}, {i, j - 1}}};
+      for (const auto& [a, b] : next) {
+        if (a < 0 || b < 0 || a >= nx || b >= nz) continue;
+        const int n = b * nx + a;
+        if (blocked[static_cast<size_t>(n)] || seen[static_cast<size_t>(n)]) continue;
+        seen[static_cast<size_t>(n)] = 1;
+        pocket.push_back(n);
+      }
+    }
+    if (cells > kMaxPocketCells) return false;
   }
   return true;
 }

@@ -95,7 +95,7 @@ TEST(HouseGenerator, SomeSeedsHaveTwoStoreysWithStairs) {
 
 // Every room of every generated house is reachable from every other on the navmesh.
 TEST(HouseGenerator, EveryRoomIsReachableFromEveryOther) {
-  for (uint64_t seed = 0; seed < 10; ++seed) {
+  for (uint64_t seed = 0; seed < 24; ++seed) {
     const std::shared_ptr<const Scene> scene = Scene::build(generate_house(seed));
     NavQuery nav(scene->navmesh());
     // a navigable point on the floor of each room
@@ -121,6 +121,36 @@ TEST(HouseGenerator, EveryRoomIsReachableFromEveryOther) {
                                     << scene->rooms()[r].type << ") unreachable from room 0 ("
                                     << scene->rooms()[0].type << ")";
     }
+  }
+}
+
+}  // namespace
+}  // namespace onav::sim
+
+namespace onav::sim {
+namespace {
+
+// Not just a point per room: nearly all of the floor is one island (furniture tops apart).
+TEST(HouseGenerator, TheFloorIsOneIsland) {
+  for (uint64_t seed = 0; seed < 12; ++seed) {
+    const std::shared_ptr<const Scene> scene = Scene::build(generate_house(seed));
+    NavQuery nav(scene->navmesh());
+    const int main_island = scene->navmesh().largest_island();
+    size_t floor = 0, on_main = 0;
+    for (const Room& room : scene->rooms()) {
+      const float y = scene->levels()[static_cast<size_t>(room.level)].floor_y;
+      const Eigen::AlignedBox3f& b = room.bounds;
+      for (float x = b.min().x() + 0.1f; x < b.max().x(); x += 0.2f) {
+        for (float z = b.min().z() + 0.1f; z < b.max().z(); z += 0.2f) {
+          const Eigen::Vector3f p(x, y, z);
+          if (!nav.is_navigable(p, 0.05f)) continue;
+          ++floor;
+          on_main += nav.island_of(p) == main_island;
+        }
+      }
+    }
+    EXPECT_GE(static_cast<double>(on_main), 0.98 * static_cast<double>(floor))
+        << scene->name() << ": " << floor - on_main << " of " << floor << " floor samples off the main island";
   }
 }
 
