@@ -161,6 +161,8 @@ Writer::Writer(const Entity& parent, const Topic& topic, const Qos& spec)
 
 void Writer::write(const void* sample) const { check(dds_write(handle(), sample), "dds_write"); }
 
+void Writer::dispose(const void* key_sample) const { check(dds_dispose(handle(), key_sample), "dds_dispose"); }
+
 MatchStatus Writer::take_match_status() const {
   dds_publication_matched_status_t s;
   check(dds_get_publication_matched_status(handle(), &s), "dds_get_publication_matched_status");

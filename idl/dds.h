@@ -119,6 +119,8 @@ class Writer : public Entity {
   Writer(const Entity& parent, const Topic& topic, const Qos& qos);
   // Writes one sample (the generated C struct). Sequences are read during the call only.
   void write(const void* sample) const;
+  // Disposes the instance of `key_sample`'s key (readers see it NOT_ALIVE_DISPOSED).
+  void dispose(const void* key_sample) const;
   // Resets the status flag (and so an attached WaitSet's trigger).
   MatchStatus take_match_status() const;
   // Number of matched readers now, leaving the status alone.

@@ -88,10 +88,13 @@ std::string reply_topic_name(const std::string& service) {
   return "onav_" + service + "_reply";
 }
 
+// a client's requests: its instance is disposed only by a clean close (~RpcClient), so the
+// server tells a close (DISPOSED) from a loss of liveliness (NO_WRITERS)
 dds::Qos request_writer_qos(const Options& options) {
   dds::Qos q;
   q.history = dds::Qos::History::kKeepAll;
   q.liveliness_lease_s = options.liveliness_lease_s;
+  q.autodispose = false;
   return q;
 }
 
@@ -142,6 +145,7 @@ struct RpcServer::Impl {
     dds::Writer writer;
     uint64_t last_seq = 0;      // the newest seq handed on (or refused)
     uint64_t answered_seq = 0;  // the newest seq answered
+    bool answer_unmatched = false;  // that answer was written before the reader matched
     bool matched = false;       // the client's reader has matched the writer
     Clock::time_point last_reply;
     bool idle_reported = false;
@@ -191,7 +195,7 @@ struct RpcServer::Impl {
   }
 
   // forgets a client (caller holds the mutex); its writer is deleted with the last reference
-  void lose(const std::string& key, LostClient::Reason reason) {
+  void lose(std::string key, LostClient::Reason reason) {
     auto it = clients.find(key);
     if (it == clients.end()) return;
     waitset.detach(it->second->writer);
@@ -266,12 +270,20 @@ struct RpcServer::Impl {
     if (seq != 0 && seq < client->last_seq) {
       ++stats.stale;
     } else if (seq != 0 && seq == client->last_seq) {
-      if (client->answered_seq < seq) {
-        ++stats.duplicates;  // being answered now
-      } else {
+      // a repeat: while it is being answered, or queued while it was, it needs nothing (the
+      // reliable reply reaches the matched reader); one that comes retry_interval_s after the
+      // answer, or after an answer written before the reader matched, means the reply was lost
+      const bool lost_reply =
+          client->answered_seq == seq &&
+          (client->answer_unmatched || seconds_between(client->last_reply, Clock::now()) > options.retry_interval_s);
+      if (lost_reply) {
+        client->answer_unmatched = false;
+        client->last_reply = Clock::now();  // one flagged repeat per retry interval
         ready.push_back(Incoming{key, true, request, Clock::now()});
         ++stats.retries;
         ++stats.requests;
+      } else {
+        ++stats.duplicates;
       }
     } else if (seq == 0) {
       refuse(request, objectnav_STATUS_BAD_REQUEST,
@@ -321,6 +333,7 @@ struct RpcServer::Impl {
       if (!gone && (matched || expired)) {
         c->second->writer.write(&it->reply);
         c->second->answered_seq = std::max(c->second->answered_seq, it->reply.seq);
+        c->second->answer_unmatched = !matched;
         c->second->last_reply = now;
         ++stats.replies;
         if (!matched) ++stats.unmatched_replies;
@@ -410,6 +423,7 @@ void RpcServer::reply(const Incoming& request, objectnav_Reply* reply) {
   std::lock_guard<std::mutex> lock(impl_->mutex);
   if (matched) client->matched = true;
   client->answered_seq = std::max(client->answered_seq, request.request.seq);
+  client->answer_unmatched = !matched;
   client->last_reply = Clock::now();
   ++impl_->stats.replies;
   if (!matched) ++impl_->stats.unmatched_replies;
@@ -459,6 +473,19 @@ struct RpcClient::Impl {
         on_match(participant) {
     on_reply.attach(reply_ready, 1);
     on_match.attach(requests, 2);
+  }
+
+  // a clean close: dispose this client's request instance (the server reports kClosed), then
+  // delete the request writer before the reply reader
+  ~Impl() {
+    try {
+      objectnav_Request r = msg::make_request(0);
+      msg::set(r.client, key);
+      requests.dispose(&r);
+    } catch (const Error&) {
+      // closing anyway; the server notices by liveliness instead
+    }
+    requests.reset();
   }
 
   bool wait_for_server(Clock::time_point deadline) {

@@ -172,8 +172,8 @@ class FrameDrawer {
     return view;
   }
 
-  // the map of the agent's level (the path so far, the goal's view points, the agent as an
-  // arrow), fitted into the panel
+  // the map of the agent's level (the path so far on that level, the goal's view points, the
+  // agent as an arrow), fitted into the panel
   cv::Mat panel(size_t k) {
     const int levels = static_cast<int>(scene_.levels().size());
     map_options_.level = std::clamp(scene_.level_at(positions_[k].y()), 0, std::max(0, levels - 1));
@@ -185,7 +185,10 @@ class FrameDrawer {
                                 ": cannot place the agent on the map; no arrow");
       }
     }
-    map_options_.path.assign(positions_.begin(), positions_.begin() + static_cast<long>(k) + 1);
+    map_options_.path.clear();
+    for (size_t i = 0; i <= k; ++i) {
+      if (scene_.level_at(positions_[i].y()) == map_options_.level) map_options_.path.push_back(positions_[i]);
+    }
     cv::Mat map = topdown(scene_, map_options_);
     if (const std::optional<MapFrame>& f = it->second) {
       for (const Eigen::Vector3f& v : trace_.episode.view_points) {

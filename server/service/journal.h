@@ -53,8 +53,10 @@ class Journal {
   // there (a torn last line from a crash is ignored and reported by torn_lines()). Throws
   // onav::Error naming the file when the directory cannot be made or a complete line is not
   // a valid record. `log` gets torn lines, duplicates and stale claims taken over.
-  // A Journal belongs to one process: after fork(), each process opens its own.
+  // A Journal belongs to one process and one thread at a time: after fork(), each process
+  // opens its own.
   explicit Journal(const std::filesystem::path& run_dir, const Log& log = Log::standard());
+  // Releases the claims still held (their episodes will be run again).
   ~Journal();
   Journal(const Journal&) = delete;
   Journal& operator=(const Journal&) = delete;
@@ -64,14 +66,18 @@ class Journal {
   // Whether an episode is already recorded (by any server sharing the directory: re-reads
   // lines appended by others since the last call).
   bool recorded(const std::string& key);
-  // Atomically claims an unrecorded episode for this server: true when the claim is ours.
-  // A claim whose owner (host:pid) is this host and no longer alive is taken over.
+  // Atomically claims an unrecorded episode for this server: true when the claim is ours
+  // (claiming one already held is true again). A claim whose owner (host:pid) is this host and
+  // no longer alive is taken over, as is one naming this process that no Journal of it holds
+  // (left by an earlier process with the same pid) and an ownerless one older than 60 s;
+  // another host's claim never is. Throws onav::Error when the claim file cannot be made.
   bool claim(const std::string& key);
   // Releases a claim without recording (the episode will be run again, e.g. after SIGTERM).
+  // Does nothing for a claim this Journal does not hold.
   void release(const std::string& key);
   // Appends the record (one line, O_APPEND, fsync) and drops the claim. Throws onav::Error
   // when the write fails (nothing is half-written: the line is written whole or the torn
-  // tail is ignored on reading).
+  // tail is ignored on reading). A torn last line left by a crash is cut off first.
   void append(const EpisodeRecord& record);
 
   // Every record in the journal, in order (re-read from disk). A key recorded twice (which

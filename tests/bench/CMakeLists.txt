@@ -1,2 +1,30 @@
-onav_executable(onav-bench SOURCES onav_bench.cpp bench_sim.cpp bench_task.cpp
-  DEPS onav_sim onav_task CLI11::CLI11 nlohmann_json::nlohmann_json)
+onav_executable(onav-bench SOURCES onav_bench.cpp bench_sim.cpp bench_task.cpp bench_dds.cpp
+  DEPS onav_sim onav_task onav_idl CLI11::CLI11 nlohmann_json::nlohmann_json)
+
+# The dds suite's gRPC comparison: built where libgrpc++-dev and protobuf-compiler-grpc are
+# installed (scripts/setup installs them); without them onav-bench dds says so and skips it.
+find_package(Protobuf QUIET)
+find_package(gRPC CONFIG QUIET)
+find_program(ONAV_GRPC_CPP_PLUGIN grpc_cpp_plugin)
+if(TARGET onav-bench AND Protobuf_FOUND AND Protobuf_PROTOC_EXECUTABLE AND TARGET gRPC::grpc++
+   AND ONAV_GRPC_CPP_PLUGIN)
+  set(_proto ${CMAKE_CURRENT_SOURCE_DIR}/bench_dds_grpc.proto)
+  set(_out ${PROJECT_BINARY_DIR}/tests/bench)
+  set(_gen ${_out}/bench_dds_grpc.pb.cc ${_out}/bench_dds_grpc.pb.h
+           ${_out}/bench_dds_grpc.grpc.pb.cc ${_out}/bench_dds_grpc.grpc.pb.h)
+  add_custom_command(OUTPUT ${_gen}
+    COMMAND ${Protobuf_PROTOC_EXECUTABLE} -I${PROJECT_SOURCE_DIR} --cpp_out=${PROJECT_BINARY_DIR}
+            --grpc_out=${PROJECT_BINARY_DIR} --plugin=protoc-gen-grpc=${ONAV_GRPC_CPP_PLUGIN} ${_proto}
+    DEPENDS ${_proto} VERBATIM)
+  # generated code: without our warnings
+  add_library(onav_bench_grpc_gen STATIC ${_gen})
+  target_compile_options(onav_bench_grpc_gen PRIVATE -w)
+  target_include_directories(onav_bench_grpc_gen PUBLIC ${PROJECT_BINARY_DIR})
+  target_link_libraries(onav_bench_grpc_gen PUBLIC gRPC::grpc++ protobuf::libprotobuf)
+  target_sources(onav-bench PRIVATE bench_dds_grpc.cpp)
+  target_link_libraries(onav-bench PRIVATE onav_bench_grpc_gen)
+  target_compile_definitions(onav-bench PRIVATE ONAV_BENCH_GRPC=1)
+  message(STATUS "onav-bench dds: with the gRPC comparison")
+else()
+  message(STATUS "onav-bench dds: without the gRPC comparison (libgrpc++-dev protobuf-compiler-grpc missing)")
+endif()

@@ -4,8 +4,11 @@
 #pragma once
 
 #include <chrono>
+#include <cstddef>
+#include <cstdint>
 #include <functional>
 #include <string>
+#include <vector>
 
 namespace onav::bench {
 
@@ -30,5 +33,13 @@ inline double seconds_since(Clock::time_point t0) {
 // The suites.
 int run_sim(const Options& options);
 int run_task(const Options& options);
+int run_dds(const Options& options);
+
+// The dds suite's gRPC comparison (bench_dds_grpc.cpp, built with ONAV_BENCH_GRPC where gRPC is
+// installed): a unary service answering each call with a width x height observation, run
+// until the process is ended (writes its port and a newline to ready_fd once it listens); and
+// the client side: round trips in milliseconds, empty when a call failed.
+int grpc_serve(int width, int height, int ready_fd);
+std::vector<double> grpc_round_trips(int port, int warmup, int rounds, size_t expect_bytes);
 
 }  // namespace onav::bench

@@ -36,7 +36,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   onav::bench::Options options;
   std::map<std::string, int (*)(const onav::bench::Options&)> suites = {
-      {"sim", onav::bench::run_sim}, {"task", onav::bench::run_task}};
+      {"sim", onav::bench::run_sim}, {"task", onav::bench::run_task}, {"dds", onav::bench::run_dds}};
   for (const auto& [name, run] : suites) {
     CLI::App* sub = app.add_subcommand(name, "the " + name + " suite");
     sub->add_flag("--quick", options.quick, "a short run (under a minute)");

@@ -225,8 +225,9 @@ TEST(Rpc, LargeObservationArrivesIntact) {
 }
 
 TEST(Rpc, RetriesOnTheSameSeqAreAnsweredOnce) {
-  rpc::Options options = test_options("retry");
-  options.retry_interval_s = 0.05;  // re-send quickly: the server below takes 0.5 s
+  const rpc::Options options = test_options("retry");
+  rpc::Options quick = options;
+  quick.retry_interval_s = 0.05;  // the client re-sends quickly: the server below takes 0.5 s
   std::atomic<int> acted{0};
   ServerThread server(options, [&](const rpc::Incoming& in, objectnav_Reply* reply) {
     if (!in.retry) {
@@ -235,18 +236,19 @@ TEST(Rpc, RetriesOnTheSameSeqAreAnsweredOnce) {
     }
     reply->num_episodes = 11;
   });
-  rpc::RpcClient client(test_domain(), options);
+  rpc::RpcClient client(test_domain(), quick);
   objectnav_Request req = msg::make_request(objectnav_CALL_RESET);
   msg::OwnedReply reply;
   client.call(&req, &reply, 10);
   EXPECT_EQ(reply->num_episodes, 11u);
   EXPECT_EQ(reply->seq, 1u);
   EXPECT_GE(client.stats().resent, 2u);
-  // the handler acted once; the repeats that came while it worked were dropped
+  // the handler saw it once; the repeats that came while it worked were dropped
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
   EXPECT_EQ(acted.load(), 1);
+  EXPECT_EQ(server.seen().size(), 1u);
   EXPECT_GE(server.server().stats().duplicates, 1u);
-  for (const rpc::Incoming& in : server.seen()) EXPECT_EQ(in.request.seq, 1u);
+  EXPECT_EQ(server.server().stats().replies, 1u);
   // the next call gets its own reply, not a late answer to a repeat of the first
   objectnav_Request next = msg::make_request(objectnav_CALL_EPISODE_OVER);
   client.call(&next, &reply, 10);
@@ -255,7 +257,8 @@ TEST(Rpc, RetriesOnTheSameSeqAreAnsweredOnce) {
 }
 
 TEST(Rpc, RepeatOfAnAnsweredRequestIsFlaggedRetry) {
-  const rpc::Options options = test_options("repeat");
+  rpc::Options options = test_options("repeat");
+  options.retry_interval_s = 0.2;  // the server takes a repeat this long after its answer as a lost reply
   ServerThread server(options, answer_hello);
   rpc::RpcClient client(test_domain(), options);
   objectnav_Request req = msg::make_request(objectnav_CALL_HELLO);
@@ -269,7 +272,7 @@ TEST(Rpc, RepeatOfAnAnsweredRequestIsFlaggedRetry) {
   dds::Writer writer(raw, topic, qos);
   const Clock::time_point t0 = Clock::now();
   while (writer.matched() == 0 && since(t0) < 5) std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  std::this_thread::sleep_for(std::chrono::milliseconds(200));  // let the reader see the writer
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // let the reader see the writer
   writer.write(&req);
   while (server.seen().size() < 2 && since(t0) < 5) std::this_thread::sleep_for(std::chrono::milliseconds(5));
   ASSERT_EQ(server.seen().size(), 2u);
@@ -283,6 +286,14 @@ TEST(Rpc, RepeatOfAnAnsweredRequestIsFlaggedRetry) {
   const Clock::time_point t1 = Clock::now();
   while (server.server().stats().stale == 0 && since(t1) < 5) std::this_thread::sleep_for(std::chrono::milliseconds(5));
   EXPECT_EQ(server.server().stats().stale, 1u);
+  // a repeat right after its answer is taken as sent before the reply arrived: dropped
+  const uint64_t duplicates = server.server().stats().duplicates;
+  writer.write(&step);
+  const Clock::time_point t2 = Clock::now();
+  while (server.server().stats().duplicates == duplicates && since(t2) < 5) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  EXPECT_EQ(server.server().stats().duplicates, duplicates + 1);
   EXPECT_EQ(server.seen().size(), 3u);
 }
 
@@ -430,8 +441,8 @@ TEST(Rpc, KilledClientIsReportedLost) {
   ASSERT_EQ(server.lost().size(), 1u) << "not reported within " << took << " s";
   EXPECT_EQ(server.lost()[0].client, key);
   EXPECT_EQ(server.lost()[0].reason, rpc::LostClient::Reason::kLiveliness);
-  // the lease is 2 s
-  EXPECT_LT(took, 4.0);
+  // the lease is 2 s (Cyclone notices its expiry about 1 s late)
+  EXPECT_LT(took, 4.5);
   std::printf("killed client reported lost after %.2f s (%s)\n", took,
               rpc::reason_name(server.lost()[0].reason).c_str());
 }

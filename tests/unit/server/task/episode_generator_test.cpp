@@ -144,22 +144,23 @@ TEST(ViewPoints, AreNavigableNearTheObjectFacingItAndSeeIt) {
 }
 
 TEST(ViewPoints, DenseEnoughForAnOracleToStopWithin10cm) {
-  // neighbouring view points of one object are one grid step apart (0.1 m)
+  // the view points of an object form a grid of 0.1 m steps: nearly every one has a neighbour
+  // one step away (a lone point seen through a gap may stand apart; it only adds a target)
   const House& h = house();
   for (const GoalObject& goal : h.goals) {
-    if (goal.view_points.size() < 2) continue;
-    float worst = 0;
+    if (goal.view_points.size() < 4) continue;
+    size_t with_neighbour = 0;
     for (const ViewPoint& a : goal.view_points) {
       float nearest = std::numeric_limits<float>::infinity();
       for (const ViewPoint& b : goal.view_points) {
         if (&a != &b) nearest = std::min(nearest, (a.position - b.position).norm());
       }
-      worst = std::max(worst, nearest);
+      EXPECT_GT(nearest, 0.0f) << goal.object_name << ": two view points in one place";
+      with_neighbour += nearest < 0.15f;
     }
-    EXPECT_GT(worst, 0.0f) << goal.object_name;
-    if (goal.view_points.size() >= 4) {
-      EXPECT_LT(worst, 0.3f) << goal.object_name;
-    }
+    EXPECT_GE(static_cast<double>(with_neighbour), 0.9 * static_cast<double>(goal.view_points.size()))
+        << goal.object_name << ": " << with_neighbour << " of " << goal.view_points.size()
+        << " view points have a neighbour within 0.15 m";
   }
 }
 

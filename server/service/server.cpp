@@ -1,0 +1,150 @@
+#include "server/service/server.h"
+
+#include <signal.h>
+
+#include <atomic>
+#include <chrono>
+#include <csignal>
+
+#include "common/check.h"
+#include "idl/dds.h"
+#include "idl/rpc.h"
+
+#ifndef ONAV_VERSION
+#define ONAV_VERSION "unknown"
+#endif
+
+namespace onav::service {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+volatile std::sig_atomic_t g_signal = 0;
+
+void on_signal(int signo) { g_signal = signo; }
+
+double seconds_between(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
+
+// SIGINT and SIGTERM set g_signal while it lives; the previous handlers come back after
+class SignalScope {
+ public:
+  SignalScope() {
+    g_signal = 0;
+    struct sigaction sa = {};
+    sa.sa_handler = on_signal;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, &old_int_);
+    sigaction(SIGTERM, &sa, &old_term_);
+  }
+  ~SignalScope() {
+    sigaction(SIGINT, &old_int_, nullptr);
+    sigaction(SIGTERM, &old_term_, nullptr);
+  }
+  SignalScope(const SignalScope&) = delete;
+  SignalScope& operator=(const SignalScope&) = delete;
+
+ private:
+  struct sigaction old_int_ = {}, old_term_ = {};
+};
+
+std::string counters_line(const HandlerCounters& c, const rpc::ServerStats& t) {
+  return std::to_string(c.requests) + " requests (" + std::to_string(c.ok) + " ok, " +
+         std::to_string(c.bad_request) + " bad, " + std::to_string(c.unknown_session) + " unknown session, " +
+         std::to_string(c.version_mismatch + t.refused) + " refused, " + std::to_string(c.server_full) +
+         " full, " + std::to_string(c.errors) + " errors, " + std::to_string(c.replayed) + " replayed), " +
+         std::to_string(c.sessions_opened) + " sessions, " + std::to_string(c.episodes_recorded) +
+         " episodes recorded (" + std::to_string(c.episodes_failed) + " failed); transport: " +
+         std::to_string(t.duplicates) + " duplicates, " + std::to_string(t.stale) + " stale, " +
+         std::to_string(t.malformed) + " malformed, " + std::to_string(t.clients_lost) + " clients lost";
+}
+
+}  // namespace
+
+const char* version() { return ONAV_VERSION; }
+
+int run_server(const ServerOptions& options, const Log& log) {
+  const Clock::time_point start = Clock::now();
+  SignalScope signals;
+
+  // the split and the run directory first: their errors are the user's most likely ones;
+  // one identity ("<host>:<pid>") in replies, claims and records
+  sim::RendererOptions render_options;
+  render_options.cuda_device = options.cuda_device;
+  sim::Renderer renderer(render_options, log);
+  ServiceOptions service = options.service;
+  service.server_id = Journal::server_identity();
+  RequestHandler handler(service, &renderer, log);
+  const std::string config = dds::ensure_config();
+  rpc::Options transport;
+  transport.server_id = service.server_id;
+  rpc::RpcServer server(options.domain, transport);
+  log.info("onav-server " + std::string(version()) + " (" + server.id() + "): " +
+           std::to_string(handler.split_episodes()) + " episodes of " + service.split.string() + ", mode " +
+           std::string(task::mode_name(handler.config().mode)) + ", " +
+           std::to_string(handler.config().rules.num_actions) + " actions, run directory " +
+           handler.journal().run_dir().string() + ", DDS domain " + std::to_string(options.domain) +
+           (config.empty() ? " (Cyclone's defaults)" : " (" + config + ")"));
+
+  bool complete = false;
+  Clock::time_point completed_at;
+  Clock::time_point next_progress = start;
+  Clock::time_point next_complete_check = start;
+  rpc::Incoming incoming;
+  while (g_signal == 0) {
+    // one request
+    if (server.next(&incoming, 0.05)) {
+      objectnav_Reply reply = msg::make_reply(objectnav_STATUS_OK);
+      handler.handle(incoming, &reply);
+      try {
+        server.reply(incoming, &reply);
+      } catch (const Error& e) {
+        log.error("reply to client " + incoming.client + " not sent: " + e.what());
+      }
+    }
+    const Clock::time_point now = Clock::now();
+
+    // agents that died or stopped answering
+    for (const rpc::LostClient& lost : server.take_lost()) {
+      handler.client_lost(lost.client, "agent lost: " + rpc::reason_name(lost.reason));
+    }
+    handler.check_deadlines(now);
+
+    // the end of the run
+    if (!complete && now >= next_complete_check) {
+      next_complete_check = now + std::chrono::milliseconds(250);
+      if (handler.complete()) {
+        complete = true;
+        completed_at = now;
+        handler.write_results();
+        log.info(handler.progress(seconds_between(start, now)));
+        log.info("every episode is recorded: wrote " + (handler.journal().run_dir() / "results.json").string());
+      }
+    }
+    if (complete && !options.serve_forever &&
+        (handler.sessions() == 0 || seconds_between(completed_at, now) > options.linger_s)) {
+      break;
+    }
+    if (now >= next_progress) {
+      next_progress = now + std::chrono::duration_cast<Clock::duration>(
+                                std::chrono::duration<double>(options.progress_interval_s));
+      if (!complete) log.info(handler.progress(seconds_between(start, now)));
+    }
+  }
+
+  log.info(counters_line(handler.counters(), server.stats()));
+  if (g_signal != 0) {
+    const int signo = g_signal;
+    const size_t in_flight = handler.in_flight();
+    handler.release_in_flight();
+    log.info(std::string("stopped by ") + (signo == SIGINT ? "SIGINT" : "SIGTERM") + ": " +
+             std::to_string(in_flight) + " episode(s) in flight given back, the journal is intact; " +
+             handler.progress(seconds_between(start, Clock::now())));
+    return 128 + signo;
+  }
+  return 0;
+}
+
+}  // namespace onav::service
