@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <mutex>
@@ -117,6 +118,24 @@ std::string ensure_config() {
     ::setenv("CYCLONEDDS_URI", in_force.c_str(), 1);
   });
   return in_force;
+}
+
+size_t socket_receive_buffer_max() {
+  std::FILE* f = std::fopen("/proc/sys/net/core/rmem_max", "r");
+  if (f == nullptr) return 0;
+  unsigned long long v = 0;
+  const bool ok = std::fscanf(f, "%llu", &v) == 1;
+  std::fclose(f);
+  return ok ? static_cast<size_t>(v) : 0;
+}
+
+std::string receive_buffer_warning(size_t sample_bytes) {
+  const size_t cap = socket_receive_buffer_max();
+  if (cap == 0 || cap >= sample_bytes) return "";
+  return "net.core.rmem_max is " + std::to_string(cap) + " B: the kernel grants Cyclone a socket receive buffer of " +
+         std::to_string(2 * cap) + " B at most, under twice a " + std::to_string(sample_bytes) +
+         " B observation; large replies may lose packets and stall ~200 ms. As root on the host (containers "
+         "share it): sysctl -w net.core.rmem_max=4194304";
 }
 
 int32_t check(int32_t rc, const std::string& call) {

@@ -9,6 +9,7 @@
 // unset; every Participant calls it, so onav programs work on one host out of the box.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -28,6 +29,14 @@ std::string default_config_path();
 // exists); returns the value in force afterwards (empty: Cyclone's built-in defaults). The
 // first call decides; later calls return the same value. Thread-safe.
 std::string ensure_config();
+
+// The kernel's cap on socket receive buffers (net.core.rmem_max, bytes); 0 when unreadable.
+size_t socket_receive_buffer_max();
+
+// Empty when this host's sockets can buffer a burst of `sample_bytes` twice over (Linux grants
+// 2 x min(request, rmem_max); the shipped configuration requests 4 MiB); else a warning that
+// names net.core.rmem_max, what it allows, and the fix. For a server or client to log at start.
+std::string receive_buffer_warning(size_t sample_bytes);
 
 // Throws onav::Error "`call`: <Cyclone's text for rc>" when rc < 0; returns rc otherwise.
 int32_t check(int32_t rc, const std::string& call);

@@ -39,8 +39,5 @@
            sysctl -w net.core.rmem_max=8388608 for more headroom with several agents -->
       <SocketReceiveBufferSize min="default" max="4MiB"/>
     </Internal>
-    <Sizing>
-      <ReceiveBufferSize>8MiB</ReceiveBufferSize>
-    </Sizing>
   </Domain>
 </CycloneDDS>

@@ -17,9 +17,9 @@
       <AllowMulticast>false</AllowMulticast>
       <!-- large samples (an observation is 2,150,400 B at 480x640): UDP datagrams of up to
            65,500 B (one datagram fits lo's 64 KiB MTU) carrying fragments of 60,000 B, so a
-           2 MB sample is 36 datagrams instead of ~150 of 14,720 B with 1,344 B fragments: fewer
-           packets to lose when the receiver's socket buffer fills, fewer to acknowledge and
-           repair. Defaults: 14720 B and 1344 B. -->
+           2 MB sample is 36 datagrams and 36 fragments instead of 160 datagrams of 14,720 B
+           holding 1,600 fragments of 1,344 B (Cyclone's defaults): fewer system calls and
+           fewer fragments to track. Halves the round trip (1.55 -> 0.69 ms at 480x640). -->
       <MaxMessageSize>65500B</MaxMessageSize>
       <FragmentSize>60000B</FragmentSize>
     </General>
@@ -33,18 +33,17 @@
       </Peers>
     </Discovery>
     <Internal>
-      <!-- the kernel's receive buffer for each socket: a reply arrives as one burst, and
-           packets that do not fit are dropped (RcvbufErrors) and repaired only after a NACK
-           delay (~100-200 ms stalls). Linux caps the request at net.core.rmem_max (4 MiB on
-           Debian's default here) and doubles it for its bookkeeping, so 4 MiB gives 8 MiB
-           effective, room for three 2 MB bursts. min="default" accepts whatever the kernel
-           grants (an explicit min above rmem_max would make participant creation fail). -->
+      <!-- the kernel's receive buffer of each socket. A reply arrives as one burst of
+           datagrams; those that do not fit are dropped (netstat -su: RcvbufErrors). The costly
+           case is a buffer a little smaller than the burst (Cyclone's default: 1 MiB requested,
+           2 MiB granted, against 2.15 MB): the tail of the sample and its heartbeat are lost
+           and repair waits for the next heartbeat and the NACK delay, ~200 ms. Linux caps the
+           request at net.core.rmem_max and doubles it for its bookkeeping: 4 MiB gives 8 MiB
+           where rmem_max >= 4 MiB, room for a 3.4 MB gt-mode observation twice over.
+           min="default" accepts whatever the kernel grants, so a host with a lower rmem_max
+           still starts (an explicit min above 2 x rmem_max fails participant creation with a
+           bare "Error"); onav warns about it (dds::receive_buffer_warning()). -->
       <SocketReceiveBufferSize min="default" max="4MiB"/>
     </Internal>
-    <Sizing>
-      <!-- Cyclone's own buffer for reassembling received fragments; with the default 1 MiB a
-           2 MB sample spans several buffers and is slowed down -->
-      <ReceiveBufferSize>8MiB</ReceiveBufferSize>
-    </Sizing>
   </Domain>
 </CycloneDDS>

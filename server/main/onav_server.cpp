@@ -6,10 +6,9 @@
 //   onav-server --print-results RUN_DIR      the results table of a finished run
 // Exit status: 0 when every episode is recorded (results.json written), 1 on an error at start,
 // 128 + the signal on SIGINT / SIGTERM (the episodes in flight are given back).
+#include <CLI/CLI.hpp>
 #include <cstdio>
 #include <fstream>
-
-#include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
 #include "common/check.h"
@@ -54,8 +53,7 @@ int print_results(fs::path path) {
                   stat_text(g.at("softspl")).c_str());
     }
     std::printf("%-18s %4d  %-15s  %-15s  %-15s\n", "all", r.at("episodes").get<int>(),
-                stat_text(r.at("success")).c_str(), stat_text(r.at("spl")).c_str(),
-                stat_text(r.at("softspl")).c_str());
+                stat_text(r.at("success")).c_str(), stat_text(r.at("spl")).c_str(), stat_text(r.at("softspl")).c_str());
     std::printf("\ndistance_to_goal %s m (%d unreachable), %d failed episodes (agent lost, left, hung)\n",
                 stat_text(r.at("distance_to_goal")).c_str(), r.at("distance_to_goal").at("infinite").get<int>(),
                 r.at("failed_episodes").get<int>());
@@ -80,7 +78,8 @@ int main(int argc, char** argv) {
   app.add_option("--print-results", print, "print the results table of RUN_DIR (or a results.json) and exit");
   CLI::Option* split = app.add_option("--split", options.service.split, "the episode file (.json.gz)");
   CLI::Option* scenes = app.add_option("--scenes", options.service.scenes, "the directory scene ids are relative to");
-  CLI::Option* out = app.add_option("--out", options.service.run_dir, "the run directory (journal, results.json, traces)");
+  CLI::Option* out =
+      app.add_option("--out", options.service.run_dir, "the run directory (journal, results.json, traces)");
   app.add_option("--mode", mode, "challenge or gt")->capture_default_str()->check(CLI::IsMember({"challenge", "gt"}));
   app.add_option("--domain", options.domain, "the DDS domain id")->capture_default_str()->check(CLI::Range(0, 230));
   app.add_option("--actions", options.service.num_actions, "the action space: 4 or 6")

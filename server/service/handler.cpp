@@ -70,17 +70,17 @@ struct Refusal {
 
 struct RequestHandler::Session {
   std::string id;
-  std::string client;                      // the transport's key: only it may use the session
-  std::string agent;                       // from hello, printable
+  std::string client;  // the transport's key: only it may use the session
+  std::string agent;   // from hello, printable
   std::unique_ptr<task::Environment> env;
-  bool in_flight = false;                  // an episode is being played
-  size_t index = 0;                        // the split index of the current (or last) episode
-  std::string key;                         // its episode_key
-  bool has_metrics = false;                // an episode ended: `metrics` are its
+  bool in_flight = false;    // an episode is being played
+  size_t index = 0;          // the split index of the current (or last) episode
+  std::string key;           // its episode_key
+  bool has_metrics = false;  // an episode ended: `metrics` are its
   task::EpisodeMetrics metrics;
-  uint32_t episodes = 0;                   // started in this session
+  uint32_t episodes = 0;  // started in this session
   Clock::time_point episode_start;
-  Clock::time_point last_reply;            // the step deadline runs from here
+  Clock::time_point last_reply;  // the step deadline runs from here
 };
 
 RequestHandler::RequestHandler(const ServiceOptions& options, sim::Renderer* renderer, const Log& log)
@@ -187,13 +187,26 @@ void RequestHandler::handle(const rpc::Incoming& in, objectnav_Reply* reply) {
       } else {
         msg::set(reply->session, session->id);
         switch (rq.call) {
-          case objectnav_CALL_NUM_EPISODES: num_episodes(session.get(), reply); break;
-          case objectnav_CALL_RESET: reset(session.get(), reply); break;
-          case objectnav_CALL_EPISODE_OVER: episode_over(session.get(), reply); break;
-          case objectnav_CALL_ACT_ON_ENVIRONMENT: act(session.get(), rq, reply); break;
-          case objectnav_CALL_GET_METRICS: get_metrics(session.get(), reply); break;
-          case objectnav_CALL_GOODBYE: goodbye(session.get(), reply); break;
-          default: ONAV_CHECK(false);
+          case objectnav_CALL_NUM_EPISODES:
+            num_episodes(session.get(), reply);
+            break;
+          case objectnav_CALL_RESET:
+            reset(session.get(), reply);
+            break;
+          case objectnav_CALL_EPISODE_OVER:
+            episode_over(session.get(), reply);
+            break;
+          case objectnav_CALL_ACT_ON_ENVIRONMENT:
+            act(session.get(), rq, reply);
+            break;
+          case objectnav_CALL_GET_METRICS:
+            get_metrics(session.get(), reply);
+            break;
+          case objectnav_CALL_GOODBYE:
+            goodbye(session.get(), reply);
+            break;
+          default:
+            ONAV_CHECK(false);
         }
       }
     }
@@ -219,28 +232,43 @@ void RequestHandler::handle(const rpc::Incoming& in, objectnav_Reply* reply) {
   }
 }
 
-void RequestHandler::fail(const rpc::Incoming& in, int32_t status, const std::string& error,
-                          objectnav_Reply* reply) {
+void RequestHandler::fail(const rpc::Incoming& in, int32_t status, const std::string& error, objectnav_Reply* reply) {
   // nothing of a half-filled reply survives
   const std::string session(msg::get(in.request.session));
   *reply = msg::make_reply(status);
   msg::set(reply->session, session);
   msg::set(reply->error, error);
   switch (status) {
-    case objectnav_STATUS_BAD_REQUEST: ++counters_.bad_request; break;
-    case objectnav_STATUS_UNKNOWN_SESSION: ++counters_.unknown_session; break;
-    case objectnav_STATUS_VERSION_MISMATCH: ++counters_.version_mismatch; break;
-    case objectnav_STATUS_SERVER_FULL: ++counters_.server_full; break;
-    case objectnav_STATUS_NO_MORE_EPISODES: ++counters_.no_more_episodes; break;
-    default: ++counters_.errors; break;
+    case objectnav_STATUS_BAD_REQUEST:
+      ++counters_.bad_request;
+      break;
+    case objectnav_STATUS_UNKNOWN_SESSION:
+      ++counters_.unknown_session;
+      break;
+    case objectnav_STATUS_VERSION_MISMATCH:
+      ++counters_.version_mismatch;
+      break;
+    case objectnav_STATUS_SERVER_FULL:
+      ++counters_.server_full;
+      break;
+    case objectnav_STATUS_NO_MORE_EPISODES:
+      ++counters_.no_more_episodes;
+      break;
+    default:
+      ++counters_.errors;
+      break;
   }
-  const std::string line = "client " + printable(in.client) + (session.empty() ? "" : " session " + printable(session)) +
-                           " seq " + std::to_string(in.request.seq) + " " + msg::call_name(in.request.call) + ": " +
+  const std::string line = "client " + printable(in.client) +
+                           (session.empty() ? "" : " session " + printable(session)) + " seq " +
+                           std::to_string(in.request.seq) + " " + msg::call_name(in.request.call) + ": " +
                            msg::status_name(status) + ": " + error;
   // running out of episodes is the normal end of an agent's loop
-  if (status == objectnav_STATUS_NO_MORE_EPISODES) log_->info(line);
-  else if (status == objectnav_STATUS_ERROR) log_->error(line);
-  else log_->warning(line);
+  if (status == objectnav_STATUS_NO_MORE_EPISODES)
+    log_->info(line);
+  else if (status == objectnav_STATUS_ERROR)
+    log_->error(line);
+  else
+    log_->warning(line);
 }
 
 std::shared_ptr<RequestHandler::Session> RequestHandler::find_session(const rpc::Incoming& in, std::string* why) {
@@ -309,10 +337,10 @@ void RequestHandler::num_episodes(Session*, objectnav_Reply* reply) {
 
 void RequestHandler::reset(Session* s, objectnav_Reply* reply) {
   if (s->in_flight) {
-    refuse(objectnav_STATUS_BAD_REQUEST,
-           "reset while episode " + dataset_.episodes[s->index].episode_id + " is in flight (step " +
-               std::to_string(s->env->metrics().steps) + " of " + std::to_string(config_.rules.max_steps) +
-               "): act until it is done (goodbye ends it as failed)");
+    refuse(objectnav_STATUS_BAD_REQUEST, "reset while episode " + dataset_.episodes[s->index].episode_id +
+                                             " is in flight (step " + std::to_string(s->env->metrics().steps) + " of " +
+                                             std::to_string(config_.rules.max_steps) +
+                                             "): act until it is done (goodbye ends it as failed)");
   }
   // the next episode of the split, in order, that nobody has recorded or claimed
   advance_first_open();
@@ -349,21 +377,23 @@ void RequestHandler::reset(Session* s, objectnav_Reply* reply) {
                 episode.object_category + ")");
     return;
   }
+  const size_t recorded = split_records().size();
   refuse(objectnav_STATUS_NO_MORE_EPISODES,
-         "no episodes left to serve: " + std::to_string(split_records().size()) + " of " +
-             std::to_string(keys_.size()) + " recorded, the others are being run (by this or another server)");
+         recorded == keys_.size()
+             ? "no episodes left: all " + std::to_string(keys_.size()) + " of the split are recorded"
+             : "no episodes left to serve: " + std::to_string(recorded) + " of " + std::to_string(keys_.size()) +
+                   " recorded, the others are being run (by this or another server sharing the run directory)");
 }
 
 void RequestHandler::act(Session* s, const objectnav_Request& request, objectnav_Reply* reply) {
   if (!s->in_flight) {
     refuse(objectnav_STATUS_BAD_REQUEST,
-           s->episodes == 0 ? "act_on_environment before reset: call reset to start an episode"
-                            : "episode " + dataset_.episodes[s->index].episode_id +
-                                  " has ended: call reset for the next episode");
+           s->episodes == 0
+               ? "act_on_environment before reset: call reset to start an episode"
+               : "episode " + dataset_.episodes[s->index].episode_id + " has ended: call reset for the next episode");
   }
   if (request.action < 0 || request.action >= config_.rules.num_actions) {
-    refuse(objectnav_STATUS_BAD_REQUEST, "action " + std::to_string(request.action) +
-                                             " is outside the action space " +
+    refuse(objectnav_STATUS_BAD_REQUEST, "action " + std::to_string(request.action) + " is outside the action space " +
                                              action_space(config_.rules.num_actions));
   }
   const task::StepResult step = s->env->step(static_cast<task::Action>(request.action));
@@ -423,7 +453,8 @@ void RequestHandler::record(Session* s, const std::string& failure_mode, const s
   r.server = server_identity_;
   r.metrics = env.metrics();
   r.failed = !failure_mode.empty();
-  r.failure_mode = r.failed ? failure_mode : std::string(task::failure_mode_name(task::classify_failure(r.metrics, env.trace())));
+  r.failure_mode =
+      r.failed ? failure_mode : std::string(task::failure_mode_name(task::classify_failure(r.metrics, env.trace())));
   r.reason = reason;
   r.action_entropy = task::mean_action_entropy(env.trace());
   r.wall_seconds = seconds_between(s->episode_start, Clock::now());
@@ -470,7 +501,8 @@ void RequestHandler::record_unplayable(size_t index, const Session& s, const std
   r.failed = true;
   r.reason = "the episode cannot be played: " + error;
   in_flight_.erase(key);
-  log_->error("episode " + episode.episode_id + " of " + episode.scene_id + " cannot be played, recorded failed: " + error);
+  log_->error("episode " + episode.episode_id + " of " + episode.scene_id +
+              " cannot be played, recorded failed: " + error);
   try {
     journal_->append(r);
   } catch (const Error&) {
@@ -481,8 +513,8 @@ void RequestHandler::record_unplayable(size_t index, const Session& s, const std
   ++counters_.episodes_failed;
 }
 
-void RequestHandler::close(const std::string& session_id, const std::string& failure_mode,
-                           const std::string& reason, const std::string& why_closed) {
+void RequestHandler::close(const std::string& session_id, const std::string& failure_mode, const std::string& reason,
+                           const std::string& why_closed) {
   auto it = sessions_.find(session_id);
   if (it == sessions_.end()) return;
   std::shared_ptr<Session> s = it->second;
@@ -518,8 +550,7 @@ int RequestHandler::check_deadlines(Clock::time_point now) {
   }
   for (const std::string& id : late) {
     const std::string why = "deadline: no request for " + format_seconds(options_.step_deadline_s) +
-                            " s (--step-deadline) after step " +
-                            std::to_string(sessions_.at(id)->env->metrics().steps);
+                            " s (--step-deadline) after step " + std::to_string(sessions_.at(id)->env->metrics().steps);
     close(id, "deadline", why, why);
   }
   return static_cast<int>(late.size());

@@ -1,9 +1,10 @@
 // The evaluation service's request handler: sessions over task::Environment, the episodes of
 // a split claimed through the run directory's Journal, and the protocol's rules
-// (docs/PROTOCOL.md, "Calls"). It turns one request into one reply and never throws on bad
-// input: every problem is an error reply that names it, a log line and a counter, and changes
-// nothing. The transport (rpc::RpcServer) and the loop around it are server/service/server.h;
-// this class needs no DDS participant, so tests feed it requests directly.
+// (docs/SERVICE.md, "Calls and their order"). It turns one request into one reply and never
+// throws on bad input: every problem is an error reply that names it, a log line and a
+// counter, and changes nothing. The transport (rpc::RpcServer) and the loop around it are
+// server/service/server.h; this class needs no DDS participant, so tests feed it requests
+// directly.
 //
 // This header names the wire types (objectnav_Request / objectnav_Reply, through
 // idl/rpc.h): the handler is the protocol's implementation, and nothing outside
@@ -36,33 +37,33 @@
 namespace onav::service {
 
 struct ServiceOptions {
-  std::filesystem::path split;        // the episode file (.json.gz)
-  std::filesystem::path scenes;       // the directory scene ids are relative to
-  std::filesystem::path run_dir;      // journal, claims, traces, results.json
+  std::filesystem::path split;               // the episode file (.json.gz)
+  std::filesystem::path scenes;              // the directory scene ids are relative to
+  std::filesystem::path run_dir;             // journal, claims, traces, results.json
   task::Mode mode = task::Mode::kChallenge;  // challenge or gt (train is refused)
-  int num_actions = 6;                // 4 or 6
-  bool trace = false;                 // write RUN_DIR/traces/<key>.jsonl per episode
-  double step_deadline_s = 30;        // an episode in flight fails after this long without a
-                                      // request from its session (since the last reply)
-  size_t max_sessions = 64;           // hello beyond this: STATUS_SERVER_FULL
-  std::string server_id;              // the transport's id (RpcServer::id()), for messages
+  int num_actions = 6;                       // 4 or 6
+  bool trace = false;                        // write RUN_DIR/traces/<key>.jsonl per episode
+  double step_deadline_s = 30;               // an episode in flight fails after this long without a
+                                             // request from its session (since the last reply)
+  size_t max_sessions = 64;                  // hello beyond this: STATUS_SERVER_FULL
+  std::string server_id;                     // the transport's id (RpcServer::id()), for messages
 };
 
 // What the handler did, for the log and the tests. Every error reply counts once, by status.
 struct HandlerCounters {
-  uint64_t requests = 0;              // handed to handle()
-  uint64_t replayed = 0;              // retries answered with the cached reply
+  uint64_t requests = 0;  // handed to handle()
+  uint64_t replayed = 0;  // retries answered with the cached reply
   uint64_t ok = 0;
-  uint64_t bad_request = 0;           // order, action, seq, unknown call, malformed field
+  uint64_t bad_request = 0;  // order, action, seq, unknown call, malformed field
   uint64_t unknown_session = 0;
   uint64_t version_mismatch = 0;
   uint64_t server_full = 0;
   uint64_t no_more_episodes = 0;
-  uint64_t errors = 0;                // STATUS_ERROR: the server failed (journal write, ...)
+  uint64_t errors = 0;  // STATUS_ERROR: the server failed (journal write, ...)
   uint64_t sessions_opened = 0;
   uint64_t episodes_started = 0;
-  uint64_t episodes_recorded = 0;     // by this handler, failed ones included
-  uint64_t episodes_failed = 0;       // agent lost / left / deadline / unplayable
+  uint64_t episodes_recorded = 0;  // by this handler, failed ones included
+  uint64_t episodes_failed = 0;    // agent lost / left / deadline / unplayable
 };
 
 class RequestHandler {
@@ -165,18 +166,18 @@ class RequestHandler {
   task::TaskConfig config_;
   task::Dataset dataset_;
   std::string dataset_hash_;
-  std::vector<std::string> keys_;              // episode_key per split episode, split order
+  std::vector<std::string> keys_;  // episode_key per split episode, split order
   std::set<std::string> split_keys_;
   std::unique_ptr<Journal> journal_;
-  std::string server_identity_;                // Journal::server_identity()
+  std::string server_identity_;  // Journal::server_identity()
   sim::SceneCache scenes_;
-  size_t first_open_ = 0;                      // every episode before it is recorded
-  std::set<std::string> in_flight_;            // keys of episodes our sessions run
+  size_t first_open_ = 0;                                     // every episode before it is recorded
+  std::set<std::string> in_flight_;                           // keys of episodes our sessions run
   std::map<std::string, std::shared_ptr<Session>> sessions_;  // by session id
-  std::map<std::string, CachedReply> replies_; // by client key: the last reply
+  std::map<std::string, CachedReply> replies_;                // by client key: the last reply
   std::deque<std::pair<std::string, std::string>> closed_;    // recently closed: id, why
   uint64_t next_session_ = 1;
-  std::string session_prefix_;                 // random, per handler
+  std::string session_prefix_;  // random, per handler
   HandlerCounters counters_;
 };
 

@@ -51,14 +51,14 @@ class SignalScope {
 };
 
 std::string counters_line(const HandlerCounters& c, const rpc::ServerStats& t) {
-  return std::to_string(c.requests) + " requests (" + std::to_string(c.ok) + " ok, " +
-         std::to_string(c.bad_request) + " bad, " + std::to_string(c.unknown_session) + " unknown session, " +
-         std::to_string(c.version_mismatch + t.refused) + " refused, " + std::to_string(c.server_full) +
-         " full, " + std::to_string(c.errors) + " errors, " + std::to_string(c.replayed) + " replayed), " +
+  return std::to_string(c.requests) + " requests (" + std::to_string(c.ok) + " ok, " + std::to_string(c.bad_request) +
+         " bad, " + std::to_string(c.unknown_session) + " unknown session, " +
+         std::to_string(c.version_mismatch + t.refused) + " refused, " + std::to_string(c.server_full) + " full, " +
+         std::to_string(c.errors) + " errors, " + std::to_string(c.replayed) + " replayed), " +
          std::to_string(c.sessions_opened) + " sessions, " + std::to_string(c.episodes_recorded) +
-         " episodes recorded (" + std::to_string(c.episodes_failed) + " failed); transport: " +
-         std::to_string(t.duplicates) + " duplicates, " + std::to_string(t.stale) + " stale, " +
-         std::to_string(t.malformed) + " malformed, " + std::to_string(t.clients_lost) + " clients lost";
+         " episodes recorded (" + std::to_string(c.episodes_failed) +
+         " failed); transport: " + std::to_string(t.duplicates) + " duplicates, " + std::to_string(t.stale) +
+         " stale, " + std::to_string(t.malformed) + " malformed, " + std::to_string(t.clients_lost) + " clients lost";
 }
 
 }  // namespace
@@ -81,8 +81,8 @@ int run_server(const ServerOptions& options, const Log& log) {
   rpc::Options transport;
   transport.server_id = service.server_id;
   rpc::RpcServer server(options.domain, transport);
-  log.info("onav-server " + std::string(version()) + " (" + server.id() + "): " +
-           std::to_string(handler.split_episodes()) + " episodes of " + service.split.string() + ", mode " +
+  log.info("onav-server " + std::string(version()) + " (" + server.id() +
+           "): " + std::to_string(handler.split_episodes()) + " episodes of " + service.split.string() + ", mode " +
            std::string(task::mode_name(handler.config().mode)) + ", " +
            std::to_string(handler.config().rules.num_actions) + " actions, run directory " +
            handler.journal().run_dir().string() + ", DDS domain " + std::to_string(options.domain) +
@@ -92,10 +92,13 @@ int run_server(const ServerOptions& options, const Log& log) {
   Clock::time_point completed_at;
   Clock::time_point next_progress = start;
   Clock::time_point next_complete_check = start;
+  std::string last_progress;
   rpc::Incoming incoming;
   while (g_signal == 0) {
-    // one request
+    // one request; `seen` is how far the handler has caught up with what arrived
+    Clock::time_point seen;
     if (server.next(&incoming, 0.05)) {
+      seen = incoming.received;
       objectnav_Reply reply = msg::make_reply(objectnav_STATUS_OK);
       handler.handle(incoming, &reply);
       try {
@@ -103,6 +106,8 @@ int run_server(const ServerOptions& options, const Log& log) {
       } catch (const Error& e) {
         log.error("reply to client " + incoming.client + " not sent: " + e.what());
       }
+    } else {
+      seen = Clock::now();  // nothing is waiting
     }
     const Clock::time_point now = Clock::now();
 
@@ -110,7 +115,10 @@ int run_server(const ServerOptions& options, const Log& log) {
     for (const rpc::LostClient& lost : server.take_lost()) {
       handler.client_lost(lost.client, "agent lost: " + rpc::reason_name(lost.reason));
     }
-    handler.check_deadlines(now);
+    // a session's silence is measured up to when the newest handled request was taken from
+    // DDS, not to now: a request that waited behind a slow call (a scene loading) does not
+    // count as silence (the resolution is about one batch of queued requests)
+    handler.check_deadlines(seen);
 
     // the end of the run
     if (!complete && now >= next_complete_check) {
@@ -128,9 +136,13 @@ int run_server(const ServerOptions& options, const Log& log) {
       break;
     }
     if (now >= next_progress) {
-      next_progress = now + std::chrono::duration_cast<Clock::duration>(
-                                std::chrono::duration<double>(options.progress_interval_s));
-      if (!complete) log.info(handler.progress(seconds_between(start, now)));
+      next_progress =
+          now + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(options.progress_interval_s));
+      // only when something moved
+      const std::string line = handler.progress(seconds_between(start, now));
+      const std::string state = std::to_string(handler.counters().requests) + "/" + std::to_string(handler.sessions());
+      if (!complete && state != last_progress) log.info(line);
+      last_progress = state;
     }
   }
 
@@ -139,8 +151,8 @@ int run_server(const ServerOptions& options, const Log& log) {
     const int signo = g_signal;
     const size_t in_flight = handler.in_flight();
     handler.release_in_flight();
-    log.info(std::string("stopped by ") + (signo == SIGINT ? "SIGINT" : "SIGTERM") + ": " +
-             std::to_string(in_flight) + " episode(s) in flight given back, the journal is intact; " +
+    log.info(std::string("stopped by ") + (signo == SIGINT ? "SIGINT" : "SIGTERM") + ": " + std::to_string(in_flight) +
+             " episode(s) in flight given back, the journal is intact; " +
              handler.progress(seconds_between(start, Clock::now())));
     return 128 + signo;
   }

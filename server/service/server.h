@@ -1,4 +1,4 @@
-// onav-server's loop (docs/PROTOCOL.md): the RequestHandler over the DDS transport
+// onav-server's loop (docs/SERVICE.md): the RequestHandler over the DDS transport
 // (rpc::RpcServer), lost clients and step deadlines, a progress line, results.json once every
 // episode of the split is recorded, and a clean stop on SIGINT / SIGTERM.
 //
@@ -17,13 +17,13 @@ namespace onav::service {
 
 struct ServerOptions {
   ServiceOptions service;
-  uint32_t domain = 0;                // the DDS domain id
-  bool serve_forever = false;         // keep serving once the split is complete
-  double progress_interval_s = 5;     // a progress line on the log this often
-  double linger_s = 10;               // once complete: wait this long at most for the open
-                                      // sessions to say goodbye (their agents hear
-                                      // STATUS_NO_MORE_EPISODES instead of a timeout)
-  int cuda_device = -1;               // the renderer's (sim::RendererOptions)
+  uint32_t domain = 0;             // the DDS domain id
+  bool serve_forever = false;      // keep serving once the split is complete
+  double progress_interval_s = 5;  // a progress line on the log this often
+  double linger_s = 10;            // once complete: wait this long at most for the open
+                                   // sessions to say goodbye (their agents hear
+                                   // STATUS_NO_MORE_EPISODES instead of a timeout)
+  int cuda_device = -1;            // the renderer's (sim::RendererOptions)
 };
 
 // Serves until every episode of the split is recorded and results.json is written (returns

@@ -41,12 +41,17 @@ constexpr double kChildLifetime = 300;  // seconds
 constexpr const char* kDefaultSocketBuffer =
     "<CycloneDDS><Domain Id=\"any\"><Internal><SocketReceiveBufferSize min=\"default\" max=\"default\"/>"
     "</Internal></Domain></CycloneDDS>";
-constexpr const char* kDefaultReceiveBuffer =
-    "<CycloneDDS><Domain Id=\"any\"><Sizing><ReceiveBufferSize>1MiB</ReceiveBufferSize></Sizing></Domain>"
-    "</CycloneDDS>";
 constexpr const char* kDefaultMessageSize =
     "<CycloneDDS><Domain Id=\"any\"><General><MaxMessageSize>14720B</MaxMessageSize>"
     "<FragmentSize>1344B</FragmentSize></General></Domain></CycloneDDS>";
+// settings that are not in it, measured to show why: a stock kernel's socket buffer (its
+// net.core.rmem_max of 208 KiB caps any request there), and a larger reassembly buffer
+constexpr const char* kStockSocketBuffer =
+    "<CycloneDDS><Domain Id=\"any\"><Internal><SocketReceiveBufferSize min=\"default\" max=\"208KiB\"/>"
+    "</Internal></Domain></CycloneDDS>";
+constexpr const char* kLargeReceiveBuffer =
+    "<CycloneDDS><Domain Id=\"any\"><Sizing><ReceiveBufferSize>8MiB</ReceiveBufferSize></Sizing></Domain>"
+    "</CycloneDDS>";
 
 struct Size {
   int width, height;
@@ -234,6 +239,19 @@ DdsRun measure_dds(const std::string& config, Size size, int warmup, int rounds,
   return run;
 }
 
+// The same over `runs` fresh pairs of processes, pooled: whether the default configuration
+// stalls changes from one pair to the next (where the scheduler puts the receiving thread), so
+// one pair can miss it.
+DdsRun measure_dds_runs(const std::string& config, Size size, int warmup, int rounds, int runs) {
+  DdsRun pooled;
+  for (int r = 0; r < runs; ++r) {
+    DdsRun run = measure_dds(config, size, warmup, rounds / runs);
+    if (r == 0) pooled.first_call_ms = run.first_call_ms;
+    pooled.rtt_ms.insert(pooled.rtt_ms.end(), run.rtt_ms.begin(), run.rtt_ms.end());
+  }
+  return pooled;
+}
+
 // Copying the observation twice in one process (what a round trip does at the least: into
 // the sample and out of it), milliseconds per pair of copies.
 double memcpy_twice_ms(size_t bytes, int rounds) {
@@ -265,12 +283,15 @@ int run_dds(const Options& options) {
   const std::string shipped = dds::default_config_path();
   if (shipped.empty()) throw Error("onav-bench dds: docker/dds/cyclonedds.xml not found");
   const std::string tuned = "file://" + shipped;
-  const std::string defaults =
-      tuned + "," + kDefaultSocketBuffer + "," + kDefaultReceiveBuffer + "," + kDefaultMessageSize;
+  const std::string defaults = tuned + "," + kDefaultSocketBuffer + "," + kDefaultMessageSize;
   std::fprintf(stderr, "onav-bench dds: shipped configuration %s (CYCLONEDDS_URI is not used here)\n",
                shipped.c_str());
+  emit(kSuite, "net_core_rmem_max", double(dds::socket_receive_buffer_max()), "B", "the kernel's cap on SO_RCVBUF");
+  const std::string warning = dds::receive_buffer_warning(Size{640, 480}.bytes());
+  if (!warning.empty()) std::fprintf(stderr, "onav-bench dds: %s\n", warning.c_str());
 
-  const int rounds = options.quick ? 300 : 2000;
+  const int rounds = options.quick ? 450 : 3000;  // per measurement, over kRuns pairs of processes
+  constexpr int kRuns = 3;
   const int grpc_rounds = options.quick ? 150 : 1000;
   const int warmup = options.quick ? 20 : 100;
   const Size full{640, 480}, small{320, 240};
@@ -282,7 +303,7 @@ int run_dds(const Options& options) {
   // the shipped configuration, both sizes
   Percentiles dds_full, dds_small;
   for (const Size& size : {full, small}) {
-    const DdsRun run = measure_dds(tuned, size, warmup, rounds);
+    const DdsRun run = measure_dds_runs(tuned, size, warmup, rounds, kRuns);
     const Percentiles p = percentiles(run.rtt_ms);
     report("step_rtt_" + size.name(), p, std::to_string(size.bytes()) + " B reply, shipped configuration");
     (size.width == full.width ? dds_full : dds_small) = p;
@@ -291,8 +312,8 @@ int run_dds(const Options& options) {
 
   // Cyclone's defaults for the large-sample settings (the stall the configuration removes)
   for (const Size& size : options.quick ? std::vector<Size>{full} : std::vector<Size>{full, small}) {
-    const Percentiles p = percentiles(measure_dds(defaults, size, warmup, rounds).rtt_ms);
-    report("default_step_rtt_" + size.name(), p, "Cyclone's defaults for socket/receive buffers and message sizes");
+    const Percentiles p = percentiles(measure_dds_runs(defaults, size, warmup, rounds, kRuns).rtt_ms);
+    report("default_step_rtt_" + size.name(), p, "Cyclone's defaults for the socket buffer and message sizes");
   }
 
   // gRPC, unary, same sizes
@@ -321,12 +342,13 @@ int run_dds(const Options& options) {
     // each large-sample setting taken back out of the shipped configuration
     const std::vector<std::pair<std::string, std::string>> ablations = {
         {"without_socket_buffer", kDefaultSocketBuffer},
-        {"without_receive_buffer", kDefaultReceiveBuffer},
         {"without_message_size", kDefaultMessageSize},
+        {"with_stock_socket_buffer", kStockSocketBuffer},
+        {"with_receive_buffer_8MiB", kLargeReceiveBuffer},
     };
     for (const auto& [name, fragment] : ablations) {
-      const Percentiles p = percentiles(measure_dds(tuned + "," + fragment, full, warmup, rounds / 2).rtt_ms);
-      report("step_rtt_" + full.name() + "_" + name, p, "shipped configuration less one setting");
+      const Percentiles p = percentiles(measure_dds_runs(tuned + "," + fragment, full, warmup, rounds, kRuns).rtt_ms);
+      report("step_rtt_" + full.name() + "_" + name, p, "shipped configuration with one setting changed");
     }
     // two clients at once (each its own partition): what one costs the other
     const Percentiles two = percentiles(measure_dds(tuned, full, warmup, rounds / 2, 2).rtt_ms);

@@ -1,2 +1,3 @@
 add_subdirectory(server)
 add_subdirectory(idl)
+add_subdirectory(agent)

@@ -114,6 +114,15 @@ TEST(DdsConfig, DefaultConfigurationIsFoundAndHonoured) {
   }
 }
 
+TEST(DdsConfig, ReceiveBufferWarningNamesTheSysctl) {
+  const size_t cap = dds::socket_receive_buffer_max();
+  if (cap == 0) GTEST_SKIP() << "no /proc/sys/net/core/rmem_max";
+  EXPECT_EQ(dds::receive_buffer_warning(cap), "");
+  const std::string warning = dds::receive_buffer_warning(cap + 1);
+  EXPECT_NE(warning.find("net.core.rmem_max is " + std::to_string(cap)), std::string::npos) << warning;
+  EXPECT_NE(warning.find("sysctl -w net.core.rmem_max="), std::string::npos) << warning;
+}
+
 TEST(DdsWrappers, FailuresNameTheCall) {
   try {
     dds::check(-3, "dds_create_reader (x)");

@@ -1,2 +1,7 @@
 onav_test(journal_test SOURCE journal_test.cpp DEPS onav_service_run)
 onav_test(results_test SOURCE results_test.cpp DEPS onav_service_run nlohmann_json::nlohmann_json)
+# the request handler in process (no DDS): session logic, bad requests, a fuzz loop
+onav_test(handler_test SOURCE handler_test.cpp DEPS onav_service onav_task_episodes TIMEOUT 300)
+if(TARGET handler_test)
+  target_compile_definitions(handler_test PRIVATE ONAV_TEST_CACHE_DIR="${CMAKE_CURRENT_BINARY_DIR}/handler_test-data")
+endif()

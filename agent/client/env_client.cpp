@@ -1,0 +1,188 @@
+#include "agent/client/env_client.h"
+
+#include "common/check.h"
+#include "idl/rpc.h"
+
+namespace onav::client {
+
+namespace {
+
+template <class T, class Seq>
+void copy_sequence(const Seq& seq, std::vector<T>* out) {
+  const auto data = msg::elements(seq);
+  out->assign(data.begin(), data.end());
+}
+
+Mode mode_of(int32_t mode) {
+  switch (mode) {
+    case objectnav_MODE_GT:
+      return Mode::kGt;
+    case objectnav_MODE_TRAIN:
+      return Mode::kTrain;
+    default:
+      return Mode::kChallenge;
+  }
+}
+
+}  // namespace
+
+struct EnvClient::Impl {
+  ClientOptions options;
+  std::unique_ptr<rpc::RpcClient> rpc;
+  msg::OwnedReply reply;
+  bool open = false;
+  SessionInfo session;
+  EpisodeInfo episode;
+  Observation observation;
+  Metrics metrics;
+  bool has_metrics = false;
+
+  // One call; throws for a refusal unless its status is `allowed`.
+  const objectnav_Reply& call(int32_t what, int32_t action = 0, double timeout_s = -1,
+                              int32_t allowed = objectnav_STATUS_OK) {
+    if (!rpc) throw Error(msg::call_name(what) + ": not connected (call connect first)");
+    objectnav_Request request = msg::make_request(what);
+    request.action = action;
+    msg::set(request.server, session.server);
+    msg::set(request.session, session.session);
+    rpc->call(&request, &reply, timeout_s < 0 ? options.call_timeout_s : timeout_s);
+    const objectnav_Reply& r = reply.get();
+    if (r.status != objectnav_STATUS_OK && r.status != allowed) {
+      throw Error("server " + std::string(msg::get(r.server)) + ": " + msg::call_name(what) + ": " +
+                  msg::status_name(r.status) + ": " + std::string(msg::get(r.error)));
+    }
+    return r;
+  }
+
+  void take_observation(const objectnav_Reply& r) {
+    if (!r.has_observation) throw Error("server " + session.server + ": a reply with no observation");
+    const objectnav_Observation& o = r.observation;
+    observation.width = static_cast<int>(o.width);
+    observation.height = static_cast<int>(o.height);
+    copy_sequence(o.rgb, &observation.rgb);
+    copy_sequence(o.depth, &observation.depth);
+    copy_sequence(o.semantic, &observation.semantic);
+    for (size_t k = 0; k < 3; ++k) observation.gps[k] = o.gps[k];
+    observation.gps_size = static_cast<int>(o.gps_size);
+    observation.compass = o.compass;
+    observation.objectgoal = o.objectgoal;
+    observation.step = static_cast<int>(o.step);
+  }
+
+  void take_metrics(const objectnav_Metrics& m) {
+    metrics.distance_to_goal = m.distance_to_goal;
+    metrics.success = m.success;
+    metrics.spl = m.spl;
+    metrics.softspl = m.softspl;
+    metrics.d0 = m.d0;
+    metrics.steps = static_cast<int>(m.steps);
+    metrics.path_length = m.path_length;
+    metrics.collisions = static_cast<int>(m.collisions);
+    metrics.coverage_voxels = static_cast<int>(m.coverage_voxels);
+    metrics.coverage_cells = static_cast<int>(m.coverage_cells);
+    metrics.called_stop = m.called_stop;
+    metrics.max_sge = m.max_sge;
+    metrics.anomalies = static_cast<int>(m.anomalies);
+    has_metrics = true;
+  }
+};
+
+EnvClient::EnvClient(ClientOptions options) : impl_(std::make_unique<Impl>()) { impl_->options = options; }
+
+EnvClient::~EnvClient() {
+  if (!impl_->open) return;
+  try {
+    impl_->call(objectnav_CALL_GOODBYE, 0, 2.0);
+  } catch (const Error&) {
+    // leaving anyway: the server notices the closed client
+  }
+}
+
+const SessionInfo& EnvClient::connect(uint32_t domain, const std::string& agent, double timeout_s) {
+  Impl& m = *impl_;
+  if (m.open) throw Error("connect: already connected to server " + m.session.server + " (goodbye first)");
+  rpc::Options options;
+  options.retry_interval_s = m.options.retry_interval_s;
+  options.liveliness_lease_s = m.options.liveliness_lease_s;
+  m.rpc = std::make_unique<rpc::RpcClient>(domain, options);
+  m.session = SessionInfo{};
+  m.has_metrics = false;
+
+  objectnav_Request request = msg::make_request(objectnav_CALL_HELLO);
+  msg::set(request.agent, agent);
+  m.rpc->call(&request, &m.reply, timeout_s);
+  const objectnav_Reply& r = m.reply.get();
+  if (r.status != objectnav_STATUS_OK) {
+    throw Error("server " + std::string(msg::get(r.server)) + ": hello: " + msg::status_name(r.status) + ": " +
+                std::string(msg::get(r.error)));
+  }
+  SessionInfo& s = m.session;
+  s.session = std::string(msg::get(r.session));
+  s.server = std::string(msg::get(r.server));
+  s.protocol_version = r.hello.protocol_version;
+  s.mode = mode_of(r.hello.mode);
+  s.num_actions = static_cast<int>(r.hello.num_actions);
+  s.width = static_cast<int>(r.hello.width);
+  s.height = static_cast<int>(r.hello.height);
+  s.hfov = r.hello.hfov;
+  s.min_depth = r.hello.min_depth;
+  s.max_depth = r.hello.max_depth;
+  s.gps_size = static_cast<int>(r.hello.gps_size);
+  s.semantics = r.hello.semantics;
+  s.max_steps = static_cast<int>(r.hello.max_steps);
+  s.success_distance = r.hello.success_distance;
+  s.num_episodes = r.num_episodes;
+  m.open = true;
+  return s;
+}
+
+size_t EnvClient::num_episodes() { return impl_->call(objectnav_CALL_NUM_EPISODES).num_episodes; }
+
+bool EnvClient::reset() {
+  Impl& m = *impl_;
+  const objectnav_Reply& r = m.call(objectnav_CALL_RESET, 0, -1, objectnav_STATUS_NO_MORE_EPISODES);
+  if (r.status == objectnav_STATUS_NO_MORE_EPISODES) return false;
+  m.has_metrics = false;
+  m.episode.episode_id = std::string(msg::get(r.episode.episode_id));
+  m.episode.scene_id = std::string(msg::get(r.episode.scene_id));
+  m.episode.object_category = std::string(msg::get(r.episode.object_category));
+  m.episode.index = static_cast<int>(r.episode.index);
+  m.take_observation(r);
+  return true;
+}
+
+bool EnvClient::step(int action) {
+  Impl& m = *impl_;
+  const objectnav_Reply& r = m.call(objectnav_CALL_ACT_ON_ENVIRONMENT, action);
+  m.take_observation(r);
+  if (r.has_metrics) m.take_metrics(r.metrics);
+  return r.episode_over;
+}
+
+bool EnvClient::episode_over() { return impl_->call(objectnav_CALL_EPISODE_OVER).episode_over; }
+
+void EnvClient::goodbye() {
+  Impl& m = *impl_;
+  if (!m.open) return;
+  m.open = false;
+  m.call(objectnav_CALL_GOODBYE);
+  m.rpc.reset();  // a clean close: the server forgets this client now
+}
+
+bool EnvClient::connected() const { return impl_->open; }
+const SessionInfo& EnvClient::session() const { return impl_->session; }
+const EpisodeInfo& EnvClient::episode() const { return impl_->episode; }
+const Observation& EnvClient::observation() const { return impl_->observation; }
+
+const Metrics& EnvClient::metrics() {
+  Impl& m = *impl_;
+  if (!m.has_metrics) {
+    const objectnav_Reply& r = m.call(objectnav_CALL_GET_METRICS);
+    m.take_metrics(r.metrics);
+  }
+  return m.metrics;
+}
+
+uint64_t EnvClient::resent() const { return impl_->rpc ? impl_->rpc->stats().resent : 0; }
+
+}  // namespace onav::client

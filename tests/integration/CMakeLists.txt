@@ -1,0 +1,13 @@
+# End-to-end tests: the built onav-server and onav-agent as real processes over real DDS on
+# loopback, on a small split generated once per build of the test binary.
+onav_test(service_test SOURCE service_test.cpp
+  DEPS onav_client onav_service_run onav_idl onav_task_episodes onav_sim_render
+  LABELS integration TIMEOUT 300)
+if(TARGET service_test AND TARGET onav-server AND TARGET onav-agent)
+  target_compile_definitions(service_test PRIVATE
+    ONAV_SERVER_BIN="$<TARGET_FILE:onav-server>"
+    ONAV_AGENT_BIN="$<TARGET_FILE:onav-agent>"
+    ONAV_DDS_CONFIG="${PROJECT_SOURCE_DIR}/docker/dds/cyclonedds.xml"
+    ONAV_TEST_CACHE_DIR="${CMAKE_CURRENT_BINARY_DIR}/service_test-data")
+  add_dependencies(service_test onav-server onav-agent)
+endif()
