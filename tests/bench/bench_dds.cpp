@@ -312,7 +312,9 @@ int run_dds(const Options& options) {
 
   // Cyclone's defaults for the large-sample settings (the stall the configuration removes)
   for (const Size& size : options.quick ? std::vector<Size>{full} : std::vector<Size>{full, small}) {
-    const Percentiles p = percentiles(measure_dds_runs(defaults, size, warmup, rounds, kRuns).rtt_ms);
+    // (a third of the rounds in a full run: a stall costs 200 ms each)
+    const int n = options.quick ? rounds : rounds / 3;
+    const Percentiles p = percentiles(measure_dds_runs(defaults, size, warmup, n, kRuns).rtt_ms);
     report("default_step_rtt_" + size.name(), p, "Cyclone's defaults for the socket buffer and message sizes");
   }
 
@@ -347,7 +349,7 @@ int run_dds(const Options& options) {
         {"with_receive_buffer_8MiB", kLargeReceiveBuffer},
     };
     for (const auto& [name, fragment] : ablations) {
-      const Percentiles p = percentiles(measure_dds_runs(tuned + "," + fragment, full, warmup, rounds, kRuns).rtt_ms);
+      const Percentiles p = percentiles(measure_dds_runs(tuned + "," + fragment, full, warmup, rounds / 3, kRuns).rtt_ms);
       report("step_rtt_" + full.name() + "_" + name, p, "shipped configuration with one setting changed");
     }
     // two clients at once (each its own partition): what one costs the other
