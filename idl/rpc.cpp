@@ -259,6 +259,11 @@ struct RpcServer::Impl {
       ++stats.not_ours;
       return;
     }
+    const bool alive = info.instance_state == dds::InstanceState::kAlive;
+    if (!alive && clients.find(key) == clients.end()) {
+      ++stats.stale;  // from a client already gone (and reported): nobody to answer
+      return;
+    }
     instance_keys[info.instance_handle] = key;
     std::shared_ptr<Client> client = find_or_add(key);
     if (!client) {
@@ -300,7 +305,7 @@ struct RpcServer::Impl {
       ++stats.requests;
     }
     // the last samples of a client that closed or died carry its instance's state
-    if (info.instance_state != dds::InstanceState::kAlive) {
+    if (!alive) {
       instance_keys.erase(info.instance_handle);
       lose(key, info.instance_state == dds::InstanceState::kDisposed ? LostClient::Reason::kClosed
                                                                     : LostClient::Reason::kLiveliness);

@@ -13,16 +13,18 @@
 //   discovery and a 2 MB observation is sent to one reader, not filtered on arrival.
 // - Before the first reply to a new client the server waits (up to match_timeout_s) until that
 //   client's reader has matched the client's reply writer, so the first reply is not lost.
-// - A client re-sends an unanswered request every retry_interval_s with the same seq. The
-//   server hands each (client, seq) to its caller once: a repeat while it is being answered is
-//   dropped, a repeat of the last answered one comes back flagged `retry` (answer it again with
-//   the same reply, do not act again: the client did not get the first one), older ones are
-//   dropped.
+// - A client re-sends an unanswered request with the same seq (after 50 ms, doubling up to
+//   retry_interval_s). The server hands each (client, seq) to its caller once: repeats that come
+//   while it is being answered, or soon after, are dropped; one that comes retry_interval_s after
+//   the answer (or after an answer written before the client's reader matched) means the reply
+//   was lost and comes back flagged `retry`: answer it again with the same reply, do not act
+//   again. Older seqs are dropped.
 // - The transport itself refuses requests of another protocol version (STATUS_VERSION_MISMATCH)
-//   and requests with seq 0 (STATUS_BAD_REQUEST); it drops samples with no client key (they
-//   cannot be answered) and requests addressed to another server. It never throws on a sample.
+//   and requests with seq 0 (STATUS_BAD_REQUEST); it drops samples without a valid client key
+//   (they cannot be answered) and requests addressed to another server. It never throws on a
+//   sample.
 // - A client is reported lost (take_lost()) when its request writer's liveliness lease expires
-//   (crash, SIGKILL, a cut network: about liveliness_lease_s), when it closes (its writer
+//   (crash, SIGKILL, a cut network: 1-1.5 x liveliness_lease_s later), when it closes (its writer
 //   disposes its instance), when its reply reader unmatches, or, when idle_timeout_s is set,
 //   after that long without a request since the last reply.
 #pragma once
@@ -43,7 +45,10 @@ struct Options {
   double liveliness_lease_s = 2.0;    // client: AUTOMATIC liveliness of its request writer;
                                       // the server reports the client lost about this long
                                       // after it dies
-  double retry_interval_s = 1.0;      // client: re-send an unanswered request this often
+  double retry_interval_s = 1.0;      // client: re-send an unanswered request at most this far
+                                      // apart (first after 50 ms, doubling); server: a repeat of
+                                      // an answered request this long after the answer means
+                                      // the reply was lost (flagged `retry`)
   double match_timeout_s = 2.0;       // server: wait this long at most for a new client's
                                       // reader before its first reply (then write anyway)
   double idle_timeout_s = 0;          // server: report a client lost when it sent nothing this

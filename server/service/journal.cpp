@@ -313,6 +313,17 @@ Journal::Journal(const fs::path& run_dir, const Log& log) : log_(&log), identity
     fsync_directory(run_dir_);
     fsync_directory(run_dir_ / "claims");
     refresh();
+    // a claim of a recorded episode is left by a crash between an append and the claim's
+    // removal: it guards nothing now, so it goes
+    for (const fs::directory_entry& entry : fs::directory_iterator(run_dir_ / "claims", ec)) {
+      const std::string name = entry.path().filename().string();
+      constexpr std::string_view kSuffix = ".claim";
+      if (name.size() > kSuffix.size() && name.ends_with(kSuffix) &&
+          recorded_.count(name.substr(0, name.size() - kSuffix.size()))) {
+        log_->info(entry.path().string() + ": removed the claim of a recorded episode (left by a crash)");
+        ::unlink(entry.path().c_str());
+      }
+    }
   } catch (...) {
     ::close(fd_);
     ::close(read_fd_);

@@ -18,7 +18,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <optional>
+#include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
@@ -56,6 +56,7 @@ constexpr const char* kLargeReceiveBuffer =
 struct Size {
   int width, height;
   std::string name() const { return std::to_string(height) + "x" + std::to_string(width); }
+  std::string suffix() const { return width == 640 && height == 480 ? std::string() : std::string("_").append(name()); }
   size_t bytes() const { return size_t(width) * height * (3 + sizeof(float)); }  // rgb + depth
 };
 
@@ -188,6 +189,7 @@ class Child {
 struct DdsRun {
   std::vector<double> rtt_ms;  // pooled over clients
   double first_call_ms = 0;    // hello: discovery, matching, the first reply
+  uint64_t resent = 0;         // requests the clients re-sent (retries)
 };
 
 // Round trips through RpcClient against a server child, both with `config` on a domain of
@@ -205,6 +207,7 @@ DdsRun measure_dds(const std::string& config, Size size, int warmup, int rounds,
   DdsRun run;
   std::vector<std::vector<double>> per_client(static_cast<size_t>(clients));
   std::vector<std::string> errors(static_cast<size_t>(clients));
+  std::mutex mutex;
   auto step = [&](int k) {
     try {
       rpc::RpcClient client(domain, options);
@@ -224,6 +227,8 @@ DdsRun measure_dds(const std::string& config, Size size, int warmup, int rounds,
         }
         if (i >= warmup) per_client[size_t(k)].push_back(ms);
       }
+      std::lock_guard<std::mutex> lock(mutex);
+      run.resent += client.stats().resent;
     } catch (const std::exception& e) {
       errors[size_t(k)] = e.what();
     }
@@ -247,6 +252,7 @@ DdsRun measure_dds_runs(const std::string& config, Size size, int warmup, int ro
   for (int r = 0; r < runs; ++r) {
     DdsRun run = measure_dds(config, size, warmup, rounds / runs);
     if (r == 0) pooled.first_call_ms = run.first_call_ms;
+    pooled.resent += run.resent;
     pooled.rtt_ms.insert(pooled.rtt_ms.end(), run.rtt_ms.begin(), run.rtt_ms.end());
   }
   return pooled;
@@ -268,11 +274,15 @@ double memcpy_twice_ms(size_t bytes, int rounds) {
   return percentiles(ms).p50;
 }
 
-void report(const std::string& name, const Percentiles& p, const std::string& note) {
-  emit(kSuite, name + "_p50_ms", p.p50, "ms", note);
-  emit(kSuite, name + "_p99_ms", p.p99, "ms", note);
-  std::fprintf(stderr, "onav-bench dds: %-36s p50 %8.3f ms  p99 %8.3f ms  max %8.3f ms  (%zu)\n", name.c_str(),
-               p.p50, p.p99, p.max, p.n);
+// <what>_p50_ms<suffix> and <what>_p99_ms<suffix>; the 480x640 numbers have no suffix
+void report(const std::string& what, const std::string& suffix, const Percentiles& p, const std::string& note,
+            int64_t resent = -1) {
+  emit(kSuite, what + "_p50_ms" + suffix, p.p50, "ms", note);
+  emit(kSuite, what + "_p99_ms" + suffix, p.p99, "ms", note);
+  std::fprintf(stderr, "onav-bench dds: %-44s p50 %8.3f ms  p99 %8.3f ms  max %8.3f ms  (%zu",
+               (what + suffix).c_str(), p.p50, p.p99, p.max, p.n);
+  if (resent >= 0) std::fprintf(stderr, ", %lld re-sent", static_cast<long long>(resent));
+  std::fprintf(stderr, ")\n");
 }
 
 }  // namespace
@@ -298,14 +308,15 @@ int run_dds(const Options& options) {
 
   // copying the observation twice in one process
   const double memcpy_ms = memcpy_twice_ms(full.bytes(), options.quick ? 200 : 1000);
-  emit(kSuite, "memcpy_twice_ms_" + full.name(), memcpy_ms, "ms", std::to_string(full.bytes()) + " B, twice");
+  emit(kSuite, "memcpy_twice_ms", memcpy_ms, "ms", full.name() + ", " + std::to_string(full.bytes()) + " B, twice");
 
   // the shipped configuration, both sizes
   Percentiles dds_full, dds_small;
   for (const Size& size : {full, small}) {
     const DdsRun run = measure_dds_runs(tuned, size, warmup, rounds, kRuns);
     const Percentiles p = percentiles(run.rtt_ms);
-    report("step_rtt_" + size.name(), p, std::to_string(size.bytes()) + " B reply, shipped configuration");
+    report("step_rtt", size.suffix(), p, size.name() + ", " + std::to_string(size.bytes()) + " B reply, shipped configuration",
+           int64_t(run.resent));
     (size.width == full.width ? dds_full : dds_small) = p;
     if (size.width == full.width) emit(kSuite, "first_call_ms", run.first_call_ms, "ms", "hello: discovery + match");
   }
@@ -314,8 +325,9 @@ int run_dds(const Options& options) {
   for (const Size& size : options.quick ? std::vector<Size>{full} : std::vector<Size>{full, small}) {
     // (a third of the rounds in a full run: a stall costs 200 ms each)
     const int n = options.quick ? rounds : rounds / 3;
-    const Percentiles p = percentiles(measure_dds_runs(defaults, size, warmup, n, kRuns).rtt_ms);
-    report("default_step_rtt_" + size.name(), p, "Cyclone's defaults for the socket buffer and message sizes");
+    const DdsRun run = measure_dds_runs(defaults, size, warmup, n, kRuns);
+    report("default_step_rtt", size.suffix(), percentiles(run.rtt_ms),
+           size.name() + ", Cyclone's defaults for the socket buffer and message sizes", int64_t(run.resent));
   }
 
   // gRPC, unary, same sizes
@@ -326,11 +338,11 @@ int run_dds(const Options& options) {
     const std::vector<double> rtt = grpc_round_trips(server.port(), warmup, grpc_rounds, size.bytes());
     if (rtt.empty()) throw Error("onav-bench dds: the gRPC comparison failed");
     const Percentiles p = percentiles(rtt);
-    report("grpc_step_rtt_" + size.name(), p, "gRPC unary, loopback TCP");
+    report("grpc_step_rtt", size.suffix(), p, size.name() + ", gRPC unary, loopback TCP");
     (size.width == full.width ? grpc_full : grpc_small) = p;
   }
   emit(kSuite, "dds_vs_grpc_p50", dds_full.p50 / grpc_full.p50, "ratio", full.name() + "; goal <= 0.2");
-  emit(kSuite, "dds_vs_grpc_p50_" + small.name(), dds_small.p50 / grpc_small.p50, "ratio");
+  emit(kSuite, "dds_vs_grpc_p50" + small.suffix(), dds_small.p50 / grpc_small.p50, "ratio", small.name());
 #else
   std::fprintf(stderr,
                "onav-bench dds: gRPC comparison skipped: onav-bench was built without gRPC "
@@ -338,7 +350,7 @@ int run_dds(const Options& options) {
   (void)grpc_rounds;
 #endif
   emit(kSuite, "rtt_vs_memcpy", dds_full.p50 / memcpy_ms, "ratio",
-       "step_rtt_p50 over copying the observation twice");
+       "480x640 step_rtt_p50 over copying the observation twice");
 
   if (!options.quick) {
     // each large-sample setting taken back out of the shipped configuration
@@ -349,12 +361,14 @@ int run_dds(const Options& options) {
         {"with_receive_buffer_8MiB", kLargeReceiveBuffer},
     };
     for (const auto& [name, fragment] : ablations) {
-      const Percentiles p = percentiles(measure_dds_runs(tuned + "," + fragment, full, warmup, rounds / 3, kRuns).rtt_ms);
-      report("step_rtt_" + full.name() + "_" + name, p, "shipped configuration with one setting changed");
+      const DdsRun run = measure_dds_runs(tuned + "," + fragment, full, warmup, rounds / 3, kRuns);
+      report("step_rtt", "_" + name, percentiles(run.rtt_ms), "480x640, shipped configuration with one setting changed",
+             int64_t(run.resent));
     }
     // two clients at once (each its own partition): what one costs the other
-    const Percentiles two = percentiles(measure_dds(tuned, full, warmup, rounds / 2, 2).rtt_ms);
-    report("two_clients_step_rtt_" + full.name(), two, "two clients stepping at once, pooled");
+    const DdsRun run = measure_dds(tuned, full, warmup, rounds / 2, 2);
+    report("two_clients_step_rtt", "", percentiles(run.rtt_ms), "480x640, two clients stepping at once, pooled",
+           int64_t(run.resent));
   }
   return 0;
 }

@@ -392,26 +392,43 @@ TEST(Rpc, ClosedClientIsReported) {
   EXPECT_EQ(server.server().clients(), 0u);
 }
 
-// The child process of KilledClientIsReportedLost: this binary re-executed with
-// ONAV_DDS_TEST_CHILD=<domain>:<service>:<fd>; it says hello, writes its key to fd, and waits
-// to be killed (or gives up after 30 s).
+// Child processes: this binary re-executed with ONAV_DDS_TEST_CHILD set, before main().
+//  client:<domain>:<service>:<fd>  (KilledClientIsReportedLost) says hello, writes its key and
+//                                  a newline to fd, and waits to be killed;
+//  server:<domain>:<service>:<fd>  (dds_compat_test) serves hello with this build's protocol,
+//                                  writes a newline to fd once it serves.
+// Either gives up after 30 s.
 [[maybe_unused]] const bool kChild = [] {
   const char* spec = std::getenv("ONAV_DDS_TEST_CHILD");
   if (spec == nullptr) return false;
+  char role[16] = {};
   unsigned domain = 0;
   char service[128] = {};
   int fd = -1;
-  if (std::sscanf(spec, "%u:%127[^:]:%d", &domain, service, &fd) != 3) std::_Exit(3);
+  if (std::sscanf(spec, "%15[^:]:%u:%127[^:]:%d", role, &domain, service, &fd) != 4) std::_Exit(3);
   try {
     rpc::Options options;
     options.service = service;
-    rpc::RpcClient client(domain, options);
-    objectnav_Request req = msg::make_request(objectnav_CALL_HELLO);
-    msg::OwnedReply reply;
-    client.call(&req, &reply, 20);
-    const std::string line = client.key() + "\n";
-    if (::write(fd, line.data(), line.size()) < 0) std::_Exit(4);
-    std::this_thread::sleep_for(std::chrono::seconds(30));
+    if (std::strcmp(role, "client") == 0) {
+      rpc::RpcClient client(domain, options);
+      objectnav_Request req = msg::make_request(objectnav_CALL_HELLO);
+      msg::OwnedReply reply;
+      client.call(&req, &reply, 20);
+      const std::string line = client.key() + "\n";
+      if (::write(fd, line.data(), line.size()) < 0) std::_Exit(4);
+      std::this_thread::sleep_for(std::chrono::seconds(30));
+    } else if (std::strcmp(role, "server") == 0) {
+      rpc::RpcServer server(domain, options);
+      if (::write(fd, "\n", 1) < 0) std::_Exit(4);
+      rpc::Incoming in;
+      const Clock::time_point t0 = Clock::now();
+      while (since(t0) < 30) {
+        if (!server.next(&in, 0.1)) continue;
+        objectnav_Reply reply = msg::make_reply(objectnav_STATUS_OK);
+        answer_hello(in, &reply);
+        server.reply(in, &reply);
+      }
+    }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "child: %s\n", e.what());
     std::_Exit(5);
@@ -423,7 +440,8 @@ TEST(Rpc, KilledClientIsReportedLost) {
   const rpc::Options options = test_options("killed");
   int fds[2];
   ASSERT_EQ(::pipe(fds), 0);
-  const std::string spec = std::to_string(test_domain()) + ":" + options.service + ":" + std::to_string(fds[1]);
+  const std::string spec =
+      "client:" + std::to_string(test_domain()) + ":" + options.service + ":" + std::to_string(fds[1]);
   const pid_t child = ::fork();
   ASSERT_GE(child, 0);
   if (child == 0) {

@@ -296,6 +296,22 @@ TEST_F(JournalTest, ARestartedServerResumesFromTheJournal) {
   EXPECT_EQ(records[2].episode_id, "3");
 }
 
+TEST_F(JournalTest, AClaimLeftBehindByACrashAfterItsAppendIsRemovedOnOpen) {
+  {
+    Journal first(dir_, Log::silent());
+    ASSERT_TRUE(first.claim(episode_key("s", "1")));
+    first.append(record("s", "1"));
+  }
+  // a server killed between the append's fsync and the claim's removal leaves this
+  const fs::path claim = dir_ / "claims" / (episode_key("s", "1") + ".claim");
+  std::ofstream(claim) << "otherhost:1";
+  const fs::path unrecorded = dir_ / "claims" / (episode_key("s", "2") + ".claim");
+  std::ofstream(unrecorded) << "otherhost:1";
+  Journal second(dir_, Log::silent());
+  EXPECT_FALSE(fs::exists(claim));
+  EXPECT_TRUE(fs::exists(unrecorded)) << "a claim of an unrecorded episode is not ours to drop";
+}
+
 TEST_F(JournalTest, RecordedSeesLinesAppendedByOthers) {
   Journal a(dir_, Log::silent());
   Journal b(dir_, Log::silent());
