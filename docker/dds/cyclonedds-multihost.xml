@@ -7,8 +7,8 @@
     - Peers: every other host (or container) by address or name, and this one's own address
       if several onav processes share a host. Unicast discovery: multicast across containers
       and cloud networks is unreliable, so it stays off.
-  Then on every host: export CYCLONEDDS_URI=file:///path/to/this.xml and use the same
-  --domain. Open UDP 7400 + 250 * domain + [0, 250) between the hosts.
+  Then on every host: export CYCLONEDDS_URI=file:///path/to/this.xml and give every onav
+  program the same domain id. Open UDP 7400 + 250 * domain + [0, 250) between the hosts.
   See docs/PROTOCOL.md, "Across hosts and containers"; the large-sample settings are those of
   cyclonedds.xml (explained there).
 -->

@@ -19,7 +19,7 @@
            65,500 B (one datagram fits lo's 64 KiB MTU) carrying fragments of 60,000 B, so a
            2 MB sample is 36 datagrams and 36 fragments instead of 160 datagrams of 14,720 B
            holding 1,600 fragments of 1,344 B (Cyclone's defaults): fewer system calls and
-           fewer fragments to track. Halves the round trip (1.55 -> 0.69 ms at 480x640). -->
+           fewer fragments to track: a 2-3x shorter round trip (~2 -> ~0.7 ms at 480x640). -->
       <MaxMessageSize>65500B</MaxMessageSize>
       <FragmentSize>60000B</FragmentSize>
     </General>

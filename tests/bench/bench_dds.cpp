@@ -274,6 +274,13 @@ double memcpy_twice_ms(size_t bytes, int rounds) {
   return percentiles(ms).p50;
 }
 
+// the share of round trips that stalled (over 50 ms: the ~200 ms repairs), percent
+double stalled_pct(const std::vector<double>& rtt_ms) {
+  if (rtt_ms.empty()) return 0;
+  const auto n = std::count_if(rtt_ms.begin(), rtt_ms.end(), [](double ms) { return ms > 50; });
+  return 100.0 * double(n) / double(rtt_ms.size());
+}
+
 // <what>_p50_ms<suffix> and <what>_p99_ms<suffix>; the 480x640 numbers have no suffix
 void report(const std::string& what, const std::string& suffix, const Percentiles& p, const std::string& note,
             int64_t resent = -1) {
@@ -302,7 +309,8 @@ int run_dds(const Options& options) {
 
   const int rounds = options.quick ? 450 : 3000;  // per measurement, over kRuns pairs of processes
   constexpr int kRuns = 3;
-  const int grpc_rounds = options.quick ? 150 : 1000;
+  constexpr int kDefaultRuns = 6;  // whether the defaults stall varies more from pair to pair
+  const int grpc_rounds = options.quick ? 180 : 1200;
   const int warmup = options.quick ? 20 : 100;
   const Size full{640, 480}, small{320, 240};
 
@@ -317,6 +325,7 @@ int run_dds(const Options& options) {
     const Percentiles p = percentiles(run.rtt_ms);
     report("step_rtt", size.suffix(), p, size.name() + ", " + std::to_string(size.bytes()) + " B reply, shipped configuration",
            int64_t(run.resent));
+    emit(kSuite, "stalled_pct" + size.suffix(), stalled_pct(run.rtt_ms), "%", size.name() + ", round trips over 50 ms");
     (size.width == full.width ? dds_full : dds_small) = p;
     if (size.width == full.width) emit(kSuite, "first_call_ms", run.first_call_ms, "ms", "hello: discovery + match");
   }
@@ -325,18 +334,26 @@ int run_dds(const Options& options) {
   for (const Size& size : options.quick ? std::vector<Size>{full} : std::vector<Size>{full, small}) {
     // (a third of the rounds in a full run: a stall costs 200 ms each)
     const int n = options.quick ? rounds : rounds / 3;
-    const DdsRun run = measure_dds_runs(defaults, size, warmup, n, kRuns);
+    const DdsRun run = measure_dds_runs(defaults, size, warmup, n, kDefaultRuns);
     report("default_step_rtt", size.suffix(), percentiles(run.rtt_ms),
            size.name() + ", Cyclone's defaults for the socket buffer and message sizes", int64_t(run.resent));
+    emit(kSuite, "default_stalled_pct" + size.suffix(), stalled_pct(run.rtt_ms), "%",
+         size.name() + ", round trips over 50 ms, " + std::to_string(kDefaultRuns) + " pairs of processes");
   }
 
   // gRPC, unary, same sizes
 #if ONAV_BENCH_GRPC
   Percentiles grpc_full, grpc_small;
   for (const Size& size : {full, small}) {
-    Child server("grpc:" + std::to_string(size.width) + ":" + std::to_string(size.height), "");
-    const std::vector<double> rtt = grpc_round_trips(server.port(), warmup, grpc_rounds, size.bytes());
-    if (rtt.empty()) throw Error("onav-bench dds: the gRPC comparison failed");
+    // over kRuns servers and connections too: gRPC's round trip changes more from one
+    // connection to the next (HTTP/2 flow control settles differently) than DDS's
+    std::vector<double> rtt;
+    for (int r = 0; r < kRuns; ++r) {
+      Child server("grpc:" + std::to_string(size.width) + ":" + std::to_string(size.height), "");
+      const std::vector<double> one = grpc_round_trips(server.port(), warmup, grpc_rounds / kRuns, size.bytes());
+      if (one.empty()) throw Error("onav-bench dds: the gRPC comparison failed");
+      rtt.insert(rtt.end(), one.begin(), one.end());
+    }
     const Percentiles p = percentiles(rtt);
     report("grpc_step_rtt", size.suffix(), p, size.name() + ", gRPC unary, loopback TCP");
     (size.width == full.width ? grpc_full : grpc_small) = p;
@@ -361,7 +378,7 @@ int run_dds(const Options& options) {
         {"with_receive_buffer_8MiB", kLargeReceiveBuffer},
     };
     for (const auto& [name, fragment] : ablations) {
-      const DdsRun run = measure_dds_runs(tuned + "," + fragment, full, warmup, rounds / 3, kRuns);
+      const DdsRun run = measure_dds_runs(tuned + "," + fragment, full, warmup, rounds / 3, kDefaultRuns);
       report("step_rtt", "_" + name, percentiles(run.rtt_ms), "480x640, shipped configuration with one setting changed",
              int64_t(run.resent));
     }
