@@ -2,4 +2,10 @@
 # baseline agents, and onav-agent.
 onav_library(onav_client SOURCES client/env_client.cpp DEPS onav_common PRIVATE_DEPS onav_idl)
 onav_library(onav_baselines SOURCES baselines/baselines.cpp DEPS onav_client)
-onav_executable(onav-agent SOURCES main/onav_agent.cpp DEPS onav_baselines onav_client CLI11::CLI11)
+
+# The paper's policy network and its checkpoints (libtorch; only onav-agent and the trainer
+# link it, and only agent/policy's .cpp files and tests include torch).
+onav_library(onav_policy SOURCES policy/policy.cpp policy/policy_net.cpp policy/checkpoint.cpp
+  policy/rednet.cpp
+  DEPS onav_common PRIVATE_DEPS torch nlohmann_json::nlohmann_json OpenSSL::Crypto)
+onav_executable(onav-agent SOURCES main/onav_agent.cpp DEPS onav_baselines onav_client onav_policy CLI11::CLI11)

@@ -3,6 +3,11 @@
 //   onav-agent --baseline random|forward [--domain N] [--seed N] [--name NAME]
 //              [--stop-probability P] [--max-episodes N] [--timeout S] [--quiet]
 //   onav-agent --checkpoint FILE ...      the paper's policy agent (agent/policy, to come)
+//   onav-agent --describe [--actions 4|6] [--tether]     the policy's architecture and count
+//   onav-agent --describe --checkpoint FILE              a checkpoint's architecture, count,
+//                                                        frame count and weights_sha256
+//   onav-agent --init-checkpoint FILE [--actions 4|6] [--tether] [--seed N]
+//                                                        a freshly initialised checkpoint
 // One line per episode on stdout, then a summary with the step round trip.
 #include <CLI/CLI.hpp>
 #include <algorithm>
@@ -11,6 +16,8 @@
 
 #include "agent/baselines/baselines.h"
 #include "agent/client/env_client.h"
+#include "agent/policy/checkpoint.h"
+#include "agent/policy/policy.h"
 #include "common/check.h"
 
 namespace {
@@ -28,19 +35,20 @@ double percentile(std::vector<double> v, double p) {
 
 int main(int argc, char** argv) {
   CLI::App app{"onav-agent: play a server's episodes over DDS"};
-  std::string baseline, name, checkpoint;
+  std::string baseline, name, checkpoint, init_checkpoint;
   uint32_t domain = 0;
   uint64_t seed = 0;
   float stop_probability = 0.01f;
   int max_episodes = -1;
   double timeout = 60, connect_timeout = 30;
-  bool quiet = false;
+  bool quiet = false, describe = false, tether = false;
+  int actions = 6;
   CLI::Option* baseline_option = app.add_option("--baseline", baseline, "random or forward");
   CLI::Option* checkpoint_option =
       app.add_option("--checkpoint", checkpoint, "a policy checkpoint (the paper's agent)");
   baseline_option->excludes(checkpoint_option);
   app.add_option("--domain", domain, "the DDS domain id")->capture_default_str()->check(CLI::Range(0, 230));
-  app.add_option("--seed", seed, "the random baseline's seed")->capture_default_str();
+  app.add_option("--seed", seed, "the random baseline's seed; --init-checkpoint's weights' seed")->capture_default_str();
   app.add_option("--name", name, "the agent's name in the results (default: the baseline's)");
   app.add_option("--stop-probability", stop_probability, "random: STOP's probability per step")
       ->capture_default_str()
@@ -53,9 +61,43 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   app.add_flag("--quiet", quiet, "no per-episode lines");
+  CLI::Option* describe_option =
+      app.add_flag("--describe", describe, "print the policy's architecture and parameter count (or --checkpoint's)");
+  CLI::Option* init_option =
+      app.add_option("--init-checkpoint", init_checkpoint, "write a freshly initialised policy checkpoint (--seed)");
+  CLI::Option* actions_option =
+      app.add_option("--actions", actions, "the policy's actions")->capture_default_str()->check(CLI::IsMember({4, 6}));
+  CLI::Option* tether_option = app.add_flag("--tether", tether, "the tethered policy (two actor-critic heads)");
+  describe_option->excludes(init_option)->excludes(baseline_option);
+  init_option->excludes(checkpoint_option)->excludes(baseline_option);
   CLI11_PARSE(app, argc, argv);
 
   try {
+    // the policy's offline commands
+    onav::policy::PolicyOptions policy;
+    policy.num_actions = actions;
+    policy.tethered = tether;
+    if (describe && !checkpoint.empty()) {
+      if (actions_option->count() || tether_option->count())
+        throw onav::Error("--describe --checkpoint: the checkpoint says its architecture; drop --actions and --tether");
+      const std::string text = onav::policy::describe(onav::policy::read_checkpoint_info(checkpoint));
+      std::printf("%s: %s", checkpoint.c_str(), text.c_str());
+      return 0;
+    }
+    if (describe) {
+      std::fputs(onav::policy::describe(policy).c_str(), stdout);
+      return 0;
+    }
+    if (!init_checkpoint.empty()) {
+      const onav::policy::CheckpointInfo info = onav::policy::write_initial_checkpoint(init_checkpoint, policy, seed);
+      std::printf("%s: %lld trainable parameters, seed %llu, weights_sha256 %s\n", init_checkpoint.c_str(),
+                  static_cast<long long>(info.parameters), static_cast<unsigned long long>(seed),
+                  info.weights_sha256.c_str());
+      return 0;
+    }
+    if (actions_option->count() || tether_option->count())
+      throw onav::Error("--actions and --tether go with --describe or --init-checkpoint");
+
     // the agent
     std::unique_ptr<onav::agent::Baseline> agent;
     if (!checkpoint.empty()) {

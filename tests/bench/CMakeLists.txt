@@ -28,3 +28,10 @@ if(TARGET onav-bench AND Protobuf_FOUND AND Protobuf_PROTOC_EXECUTABLE AND TARGE
 else()
   message(STATUS "onav-bench dds: without the gRPC comparison (libgrpc++-dev protobuf-compiler-grpc missing)")
 endif()
+
+# The policy suite: libtorch (onav_policy) is linked into onav-bench only for it.
+if(TARGET onav-bench AND TARGET onav_policy)
+  target_sources(onav-bench PRIVATE bench_policy.cpp)
+  target_link_libraries(onav-bench PRIVATE onav_policy torch)
+  target_compile_definitions(onav-bench PRIVATE ONAV_BENCH_POLICY=1)
+endif()

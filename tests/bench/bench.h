@@ -34,6 +34,7 @@ inline double seconds_since(Clock::time_point t0) {
 int run_sim(const Options& options);
 int run_task(const Options& options);
 int run_dds(const Options& options);
+int run_policy(const Options& options);  // bench_policy.cpp, built with ONAV_BENCH_POLICY
 
 // The dds suite's gRPC comparison (bench_dds_grpc.cpp, built with ONAV_BENCH_GRPC where gRPC is
 // installed): a unary service answering each call with a width x height observation, run

@@ -37,6 +37,9 @@ int main(int argc, char** argv) {
   onav::bench::Options options;
   std::map<std::string, int (*)(const onav::bench::Options&)> suites = {
       {"sim", onav::bench::run_sim}, {"task", onav::bench::run_task}, {"dds", onav::bench::run_dds}};
+#ifdef ONAV_BENCH_POLICY
+  suites["policy"] = onav::bench::run_policy;
+#endif
   for (const auto& [name, run] : suites) {
     CLI::App* sub = app.add_subcommand(name, "the " + name + " suite");
     sub->add_flag("--quick", options.quick, "a short run (under a minute)");

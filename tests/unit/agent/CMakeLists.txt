@@ -1,1 +1,27 @@
 onav_test(baselines_test SOURCE baselines_test.cpp DEPS onav_baselines onav_client)
+if(TARGET onav_policy)
+  onav_test(policy_net_test SOURCE policy/policy_net_test.cpp DEPS onav_policy torch)
+  onav_test(checkpoint_test SOURCE policy/checkpoint_test.cpp DEPS onav_policy torch)
+endif()
+
+# onav-agent's offline policy commands (the end-to-end run against onav-server is in
+# tests/integration)
+if(TARGET onav-agent AND TARGET onav_policy)
+  add_test(NAME onav_agent.describe COMMAND onav-agent --describe --actions 4)
+  set_tests_properties(onav_agent.describe PROPERTIES PASS_REGULAR_EXPRESSION "trainable parameters: 5071749")
+  add_test(NAME onav_agent.describe_tether COMMAND onav-agent --describe --tether)
+  set_tests_properties(onav_agent.describe_tether PROPERTIES PASS_REGULAR_EXPRESSION "trainable parameters: 5073522")
+  add_test(NAME onav_agent.init_checkpoint
+    COMMAND sh -c "$<TARGET_FILE:onav-agent> --init-checkpoint \"$1\" --seed 3 && $<TARGET_FILE:onav-agent> --describe --checkpoint \"$1\" && rm -f \"$1\""
+      sh ${CMAKE_CURRENT_BINARY_DIR}/onav_agent_init_test.ckpt)
+  set_tests_properties(onav_agent.init_checkpoint PROPERTIES
+    PASS_REGULAR_EXPRESSION "trainable parameters: 5072143.*frames: 0.*weights_sha256: [0-9a-f]+")
+  add_test(NAME onav_agent.refuses_truncated_checkpoint
+    COMMAND sh -c "head -c 1000 \"$1\" > \"$1.cut\" 2>/dev/null; $<TARGET_FILE:onav-agent> --describe --checkpoint \"$1.cut\"; rc=$?; rm -f \"$1.cut\"; exit $rc"
+      sh ${CMAKE_BINARY_DIR}/bin/onav-agent)
+  set_tests_properties(onav_agent.refuses_truncated_checkpoint PROPERTIES
+    PASS_REGULAR_EXPRESSION "onav-agent: .*onav-agent.cut: not a readable checkpoint")
+endif()
+if(TARGET onav_policy)
+  onav_test(rednet_test SOURCE policy/rednet_test.cpp DEPS onav_policy torch)
+endif()

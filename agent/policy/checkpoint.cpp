@@ -1,0 +1,224 @@
+#include "agent/policy/checkpoint.h"
+
+#include <openssl/evp.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <set>
+
+#include "agent/policy/checkpoint_net.h"
+#include "common/check.h"
+
+namespace onav::policy {
+
+namespace {
+
+std::string shape(c10::IntArrayRef sizes) {
+  std::string s = "[";
+  for (size_t i = 0; i < sizes.size(); ++i) s += (i ? ", " : "") + std::to_string(sizes[i]);
+  return s + "]";
+}
+
+// the first line of a libtorch message (the rest is a C++ backtrace)
+std::string first_line(const std::string& s) { return s.substr(0, s.find('\n')); }
+
+// reads a module's own tensors and its children's, checking each name, shape and dtype
+void read_module(torch::nn::Module& m, torch::serialize::InputArchive& archive, const std::string& prefix,
+                 const std::string& path) {
+  torch::NoGradGuard no_grad;
+  std::set<std::string> expected = {"training"};  // the archive module's own flag
+  auto read_tensor = [&](const std::string& key, torch::Tensor& target, bool is_buffer) {
+    expected.insert(key);
+    torch::Tensor t;
+    if (!archive.try_read(key, t, is_buffer))
+      throw Error(path + ": the weights lack '" + prefix + key + "' (" + shape(target.sizes()) + ")");
+    if (t.sizes() != target.sizes())
+      throw Error(path + ": '" + prefix + key + "' is " + shape(t.sizes()) + " in the checkpoint but " +
+                  shape(target.sizes()) + " in the network");
+    if (t.scalar_type() != target.scalar_type())
+      throw Error(path + ": '" + prefix + key + "' is " + std::string(c10::toString(t.scalar_type())) +
+                  " in the checkpoint but " + c10::toString(target.scalar_type()) + " in the network");
+    target.copy_(t);
+  };
+  for (auto& p : m.named_parameters(/*recurse=*/false)) read_tensor(p.key(), p.value(), false);
+  for (auto& b : m.named_buffers(/*recurse=*/false)) read_tensor(b.key(), b.value(), true);
+  for (auto& child : m.named_children()) {
+    expected.insert(child.key());
+    torch::serialize::InputArchive nested;
+    if (!archive.try_read(child.key(), nested))
+      throw Error(path + ": the weights lack module '" + prefix + child.key() + "'");
+    read_module(*child.value(), nested, prefix + child.key() + ".", path);
+  }
+  for (const std::string& key : archive.keys()) {
+    if (!expected.count(key))
+      throw Error(path + ": the weights hold '" + prefix + key + "', which the network does not have");
+  }
+}
+
+// the archive's scalar entries
+int64_t read_int(torch::serialize::InputArchive& archive, const char* key, const std::string& path) {
+  c10::IValue v;
+  if (!archive.try_read(key, v) || !v.isInt()) throw Error(path + ": no integer '" + std::string(key) + "'");
+  return v.toInt();
+}
+
+std::string read_string(torch::serialize::InputArchive& archive, const char* key, const std::string& path) {
+  c10::IValue v;
+  if (!archive.try_read(key, v) || !v.isString()) throw Error(path + ": no string '" + std::string(key) + "'");
+  return v.toStringRef();
+}
+
+// opens the archive and reads everything but the tensors
+CheckpointInfo open_checkpoint(const std::string& path, torch::serialize::InputArchive* archive) {
+  if (!std::filesystem::is_regular_file(path)) throw Error(path + ": no such checkpoint file");
+  try {
+    archive->load_from(path);
+  } catch (const c10::Error& e) {
+    throw Error(path + ": not a readable checkpoint (truncated, or not a libtorch archive): " +
+                first_line(e.what_without_backtrace()));
+  }
+  CheckpointInfo info;
+  c10::IValue v;
+  if (!archive->try_read("format_version", v) || !v.isInt())
+    throw Error(path + ": no format_version: not an onav checkpoint");
+  info.format_version = v.toInt();
+  if (info.format_version > kCheckpointFormatVersion)
+    throw Error(path + ": format version " + std::to_string(info.format_version) +
+                " is newer than this build reads (" + std::to_string(kCheckpointFormatVersion) + ")");
+  if (info.format_version < 1)
+    throw Error(path + ": format version " + std::to_string(info.format_version) + " is not valid");
+  info.policy = policy_options_from_json(read_string(*archive, "policy", path), path);
+  info.training = read_string(*archive, "training", path);
+  info.frames = read_int(*archive, "frames", path);
+  std::vector<std::string> keys = archive->keys();
+  info.has_optimizer = std::find(keys.begin(), keys.end(), "optimizer") != keys.end();
+  return info;
+}
+
+}  // namespace
+
+std::string weights_sha256(const torch::nn::Module& module) {
+  // parameters and buffers by full name
+  std::map<std::string, torch::Tensor> tensors;
+  for (const auto& p : module.named_parameters()) tensors[p.key()] = p.value();
+  for (const auto& b : module.named_buffers()) tensors[b.key()] = b.value();
+
+  std::unique_ptr<EVP_MD_CTX, decltype(&EVP_MD_CTX_free)> ctx(EVP_MD_CTX_new(), &EVP_MD_CTX_free);
+  ONAV_CHECK(ctx && EVP_DigestInit_ex(ctx.get(), EVP_sha256(), nullptr) == 1);
+  auto feed = [&](const void* data, size_t n) { ONAV_CHECK(EVP_DigestUpdate(ctx.get(), data, n) == 1); };
+  for (const auto& [name, tensor] : tensors) {
+    const torch::Tensor t = tensor.detach().to(torch::kCPU).contiguous();
+    const std::string dtype = c10::toString(t.scalar_type());
+    feed(name.c_str(), name.size() + 1);
+    feed(dtype.c_str(), dtype.size() + 1);
+    for (const int64_t s : t.sizes()) {
+      unsigned char le[8];
+      for (int i = 0; i < 8; ++i) le[i] = static_cast<unsigned char>(static_cast<uint64_t>(s) >> (8 * i));
+      feed(le, 8);
+    }
+    feed(t.data_ptr(), t.numel() * t.element_size());
+  }
+  unsigned char digest[EVP_MAX_MD_SIZE];
+  unsigned int n = 0;
+  ONAV_CHECK(EVP_DigestFinal_ex(ctx.get(), digest, &n) == 1);
+  std::string hex;
+  char buf[3];
+  for (unsigned int i = 0; i < n; ++i) {
+    std::snprintf(buf, sizeof buf, "%02x", digest[i]);
+    hex += buf;
+  }
+  return hex;
+}
+
+void save_checkpoint(const std::string& path, const PolicyNet& net, const std::string& training, int64_t frames,
+                     const torch::optim::Optimizer* optimizer) {
+  torch::serialize::OutputArchive archive;
+  archive.write("format_version", c10::IValue(kCheckpointFormatVersion));
+  archive.write("policy", c10::IValue(to_json(net->options())));
+  archive.write("training", c10::IValue(training));
+  archive.write("frames", c10::IValue(frames));
+  torch::serialize::OutputArchive weights(archive.compilation_unit());
+  net->save(weights);
+  archive.write("weights", weights);
+  if (optimizer) {
+    torch::serialize::OutputArchive state(archive.compilation_unit());
+    optimizer->save(state);
+    archive.write("optimizer", state);
+  }
+  // a temporary beside the file, then a rename: a reader never sees half a checkpoint
+  const std::string tmp = path + ".tmp";
+  try {
+    archive.save_to(tmp);
+  } catch (const c10::Error& e) {
+    throw Error(path + ": cannot write the checkpoint: " + first_line(e.what_without_backtrace()));
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) throw Error(path + ": cannot write the checkpoint: " + ec.message());
+}
+
+CheckpointInfo load_checkpoint(const std::string& path, PolicyNet net, torch::optim::Optimizer* optimizer) {
+  torch::serialize::InputArchive archive;
+  CheckpointInfo info = open_checkpoint(path, &archive);
+
+  // the architecture first, so a mismatch is named by its option rather than by a tensor
+  const std::vector<std::string> diff = differences(info.policy, net->options());
+  if (!diff.empty()) {
+    std::string s;
+    for (const std::string& d : diff) s += (s.empty() ? "" : "; ") + d;
+    throw Error(path + ": the checkpoint's architecture does not match the network's (checkpoint vs network): " + s);
+  }
+  torch::serialize::InputArchive weights;
+  if (!archive.try_read("weights", weights)) throw Error(path + ": no 'weights'");
+  read_module(*net, weights, "", path);
+  if (optimizer && info.has_optimizer) {
+    torch::serialize::InputArchive state;
+    archive.read("optimizer", state);
+    try {
+      optimizer->load(state);
+    } catch (const c10::Error& e) {
+      throw Error(path + ": the optimiser state does not fit the optimiser: " + first_line(e.what_without_backtrace()));
+    }
+  }
+  info.parameters = count_trainable(*net);
+  info.weights_sha256 = weights_sha256(*net);
+  return info;
+}
+
+PolicyNet load_policy(const std::string& path, CheckpointInfo* info) {
+  CheckpointInfo header;
+  {
+    torch::serialize::InputArchive archive;
+    header = open_checkpoint(path, &archive);
+  }
+  PolicyNet net(header.policy);
+  CheckpointInfo loaded = load_checkpoint(path, net);
+  if (info) *info = loaded;
+  return net;
+}
+
+CheckpointInfo read_checkpoint_info(const std::string& path) {
+  CheckpointInfo info;
+  load_policy(path, &info);
+  return info;
+}
+
+CheckpointInfo write_initial_checkpoint(const std::string& path, const PolicyOptions& options, uint64_t seed) {
+  const PolicyNet net = make_policy_net(options, seed);
+  save_checkpoint(path, net, "{\"init_seed\": " + std::to_string(seed) + "}", 0);
+  return read_checkpoint_info(path);
+}
+
+std::string describe(const CheckpointInfo& info) {
+  std::string s = describe(info.policy);
+  s += "format version: " + std::to_string(info.format_version) + "\n";
+  s += "frames: " + std::to_string(info.frames) + "\n";
+  s += "training: " + info.training + "\n";
+  s += std::string("optimizer state: ") + (info.has_optimizer ? "yes" : "no") + "\n";
+  s += "weights_sha256: " + info.weights_sha256 + "\n";
+  return s;
+}
+
+}  // namespace onav::policy

@@ -1,0 +1,42 @@
+// Policy checkpoints: one libtorch archive per checkpoint (`*.ckpt`) holding
+//   format_version  int     kCheckpointFormatVersion when written
+//   policy          string  the architecture (PolicyOptions as JSON)
+//   training        string  the training configuration as JSON ("{}" when none)
+//   frames          int     environment frames trained on
+//   weights         nested  the network's parameters and buffers under its module names
+//   optimizer       nested  optional: the optimiser's state
+// This header names no libtorch type; agent/policy/checkpoint_net.h saves and loads networks.
+// Every failure to read is an onav::Error naming the file and what does not match.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "agent/policy/policy.h"
+
+namespace onav::policy {
+
+inline constexpr int64_t kCheckpointFormatVersion = 1;
+
+// What a checkpoint holds, besides the tensors.
+struct CheckpointInfo {
+  int64_t format_version = 0;
+  PolicyOptions policy;          // the architecture
+  std::string training = "{}";   // the training configuration (JSON)
+  int64_t frames = 0;            // environment frames trained on
+  bool has_optimizer = false;    // whether an optimiser state is stored
+  int64_t parameters = 0;        // trainable parameters of the architecture
+  std::string weights_sha256;    // lower-case hex SHA-256 of the weights alone (see checkpoint_net.h)
+};
+
+// Reads a checkpoint, loads its weights into a network of its own architecture (so every
+// tensor is checked) and returns what it holds.
+CheckpointInfo read_checkpoint_info(const std::string& path);
+
+// Writes a freshly initialised network (weights drawn from `seed`), 0 frames, no optimiser.
+CheckpointInfo write_initial_checkpoint(const std::string& path, const PolicyOptions& options, uint64_t seed);
+
+// The description onav-agent --describe --checkpoint prints.
+std::string describe(const CheckpointInfo& info);
+
+}  // namespace onav::policy

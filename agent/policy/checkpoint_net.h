@@ -1,0 +1,30 @@
+// Saving and loading PolicyNet checkpoints (layout in agent/policy/checkpoint.h). Includes
+// libtorch: only agent/policy .cpp files, the trainer and tests include it.
+#pragma once
+
+#include <torch/torch.h>
+
+#include <string>
+
+#include "agent/policy/checkpoint.h"
+#include "agent/policy/policy_net.h"
+
+namespace onav::policy {
+
+// SHA-256 of a module's weights alone: for each parameter and buffer in the order of their
+// full dotted names, the name, a NUL, the dtype's name, a NUL, the sizes (int64 little-endian)
+// and the raw bytes of the contiguous CPU tensor. Lower-case hex.
+std::string weights_sha256(const torch::nn::Module& module);
+
+// Writes `net` to `path` (replacing it through a temporary file). `training` is a JSON string.
+void save_checkpoint(const std::string& path, const PolicyNet& net, const std::string& training, int64_t frames,
+                     const torch::optim::Optimizer* optimizer = nullptr);
+
+// Loads a checkpoint into `net`, whose architecture must be the checkpoint's, and into
+// `optimizer` when given and stored. Throws onav::Error naming what does not match.
+CheckpointInfo load_checkpoint(const std::string& path, PolicyNet net, torch::optim::Optimizer* optimizer = nullptr);
+
+// Builds a network of the checkpoint's architecture and loads it.
+PolicyNet load_policy(const std::string& path, CheckpointInfo* info = nullptr);
+
+}  // namespace onav::policy

@@ -1,0 +1,261 @@
+#include "agent/policy/policy_net.h"
+
+#include <cmath>
+
+#include "common/check.h"
+
+namespace onav::policy {
+
+namespace nn = torch::nn;
+
+namespace {
+
+nn::Conv2d conv(int64_t in, int64_t out, int64_t kernel, int64_t stride, int64_t padding) {
+  return nn::Conv2d(nn::Conv2dOptions(in, out, kernel).stride(stride).padding(padding).bias(false));
+}
+
+}  // namespace
+
+// ---- running mean / variance -----------------------------------------------------------
+
+RunningMeanVarImpl::RunningMeanVarImpl(int64_t channels) {
+  mean = register_buffer("mean", torch::zeros({channels}));
+  var = register_buffer("var", torch::ones({channels}));
+  count = register_buffer("count", torch::full({}, 1e4));
+}
+
+torch::Tensor RunningMeanVarImpl::forward(const torch::Tensor& x) {
+  const torch::Tensor m = mean.view({1, -1, 1, 1});
+  const torch::Tensor s = torch::sqrt(torch::clamp_min(var, 1e-2)).view({1, -1, 1, 1});
+  return (x - m) / s;
+}
+
+void RunningMeanVarImpl::update(const torch::Tensor& x) {
+  torch::NoGradGuard no_grad;
+  // the batch's per-channel statistics
+  const torch::Tensor flat = x.detach().transpose(0, 1).reshape({x.size(1), -1}).to(torch::kFloat64);
+  const double n = static_cast<double>(flat.size(1));
+  const torch::Tensor batch_mean = flat.mean(1);
+  const torch::Tensor batch_var = flat.var(1, /*unbiased=*/false);
+
+  // Chan et al.'s parallel Welford combination
+  const torch::Tensor c = count.to(torch::kFloat64);
+  const torch::Tensor total = c + n;
+  const torch::Tensor delta = batch_mean - mean.to(torch::kFloat64);
+  const torch::Tensor new_mean = mean.to(torch::kFloat64) + delta * n / total;
+  const torch::Tensor m2 = var.to(torch::kFloat64) * c + batch_var * n + delta * delta * c * n / total;
+  mean.copy_(new_mean);
+  var.copy_(m2 / total);
+  count.copy_(total);
+}
+
+// ---- backbone ---------------------------------------------------------------------------
+
+BasicBlockImpl::BasicBlockImpl(int64_t in, int64_t out, int64_t stride, int64_t groups) {
+  conv1_ = register_module("conv1", conv(in, out, 3, stride, 1));
+  norm1_ = register_module("norm1", nn::GroupNorm(groups, out));
+  conv2_ = register_module("conv2", conv(out, out, 3, 1, 1));
+  norm2_ = register_module("norm2", nn::GroupNorm(groups, out));
+  if (stride != 1 || in != out) {
+    down_conv_ = register_module("down_conv", conv(in, out, 1, stride, 0));
+    down_norm_ = register_module("down_norm", nn::GroupNorm(groups, out));
+  }
+}
+
+torch::Tensor BasicBlockImpl::forward(const torch::Tensor& x) {
+  torch::Tensor y = torch::relu(norm1_(conv1_(x)));
+  y = norm2_(conv2_(y));
+  const torch::Tensor skip = down_conv_ ? down_norm_(down_conv_(x)) : x;
+  return torch::relu(y + skip);
+}
+
+ResNetImpl::ResNetImpl(int64_t in_channels, int64_t base, int64_t groups) {
+  stem_conv_ = register_module("stem_conv", conv(in_channels, base, 7, 2, 3));
+  stem_norm_ = register_module("stem_norm", nn::GroupNorm(groups, base));
+  int64_t in = base;
+  for (int i = 0; i < 4; ++i) {
+    const int64_t out = base << i;
+    nn::Sequential layer;
+    layer->push_back(BasicBlock(in, out, i == 0 ? 1 : 2, groups));
+    layer->push_back(BasicBlock(out, out, 1, groups));
+    layers_[i] = register_module("layer" + std::to_string(i + 1), layer);
+    in = out;
+  }
+}
+
+torch::Tensor ResNetImpl::forward(const torch::Tensor& x) {
+  torch::Tensor y = torch::relu(stem_norm_(stem_conv_(x)));
+  y = torch::max_pool2d(y, 3, 2, 1);
+  for (nn::Sequential& layer : layers_) y = layer->forward(y);
+  return y;
+}
+
+VisualEncoderImpl::VisualEncoderImpl(const PolicyOptions& options) {
+  constexpr int64_t kBase = 32, kGroups = 16, kCompressed = 128;
+  backbone_ = register_module("backbone", ResNet(8, kBase, kGroups));
+  compression_ = register_module(
+      "compression", nn::Sequential(conv(kBase * 8, kCompressed, 3, 1, 1), nn::GroupNorm(1, kCompressed), nn::ReLU()));
+
+  // the flattened size follows the frame size through pre-pool, stem and strides
+  auto out_size = [](int64_t s, int64_t k, int64_t st, int64_t p) { return (s + 2 * p - k) / st + 1; };
+  int64_t h = out_size(options.height, 2, 2, 0), w = out_size(options.width, 3, 3, 1);
+  h = out_size(out_size(h, 7, 2, 3), 3, 2, 1);
+  w = out_size(out_size(w, 7, 2, 3), 3, 2, 1);
+  for (int i = 0; i < 3; ++i) h = out_size(h, 3, 2, 1), w = out_size(w, 3, 2, 1);
+  fc_ = register_module("fc", nn::Linear(kCompressed * h * w, options.belief_size));
+
+  // Kaiming-normal convolutions (the release's ResNetEncoder); GroupNorm stays 1 / 0
+  for (const std::shared_ptr<nn::Module>& m : modules(/*include_self=*/false)) {
+    if (auto* c = m->as<nn::Conv2d>()) nn::init::kaiming_normal_(c->weight, 0.0, torch::kFanIn, torch::kReLU);
+  }
+}
+
+torch::Tensor VisualEncoderImpl::forward(const torch::Tensor& x) {
+  // the pre-pool: 240x320 -> 120x107
+  torch::Tensor y = torch::avg_pool2d(x, {2, 3}, {2, 3}, {0, 1});
+  y = compression_->forward(backbone_(y));
+  return torch::relu(fc_(y.flatten(1)));
+}
+
+ActorCriticImpl::ActorCriticImpl(int64_t in, int64_t num_actions) {
+  actor = register_module("actor", nn::Linear(in, num_actions));
+  critic = register_module("critic", nn::Linear(in, 1));
+  torch::NoGradGuard no_grad;
+  nn::init::orthogonal_(actor->weight, 0.01);
+  nn::init::zeros_(actor->bias);
+  nn::init::orthogonal_(critic->weight, 1.0);
+  nn::init::zeros_(critic->bias);
+}
+
+// ---- the policy -------------------------------------------------------------------------
+
+PolicyNetImpl::PolicyNetImpl(PolicyOptions options) : options_(std::move(options)) {
+  validate(options_);
+  running_stats = register_module("running_stats", RunningMeanVar(4));
+  semantic_embedding_ = register_module("semantic_embedding", nn::Embedding(42, 4));
+  visual_ = register_module("visual", VisualEncoder(options_));
+  goal_embedding_ = register_module("goal_embedding", nn::Embedding(21, 32));
+
+  // the beliefs: orthogonal weights, zero biases
+  const int64_t in = options_.step_embedding_size(), hidden = options_.hidden_size();
+  const std::vector<std::string> names =
+      options_.auxiliary_beliefs ? options_.beliefs : std::vector<std::string>{"single"};
+  for (const std::string& name : names) {
+    nn::GRU gru(nn::GRUOptions(in, hidden));
+    torch::NoGradGuard no_grad;
+    for (auto& p : gru->named_parameters()) {
+      if (p.key().rfind("weight", 0) == 0) nn::init::orthogonal_(p.value());
+      else nn::init::zeros_(p.value());
+    }
+    beliefs_.push_back(register_module("belief_" + name, gru));
+  }
+  if (options_.auxiliary_beliefs) query_ = register_module("query", nn::Linear(in, hidden));
+
+  // the heads: a tethered head starts identical to the acting one
+  heads_.push_back(register_module("head_act", ActorCritic(hidden, options_.num_actions)));
+  if (options_.tethered) {
+    ActorCritic tether(hidden, options_.num_actions);
+    torch::NoGradGuard no_grad;
+    tether->actor->weight.copy_(heads_[0]->actor->weight);
+    tether->actor->bias.copy_(heads_[0]->actor->bias);
+    tether->critic->weight.copy_(heads_[0]->critic->weight);
+    tether->critic->bias.copy_(heads_[0]->critic->bias);
+    heads_.push_back(register_module("head_tether", tether));
+  }
+}
+
+torch::Tensor PolicyNetImpl::rgbd(const PolicyInput& input) const {
+  const torch::Tensor rgb = input.rgb.to(torch::kFloat32).permute({0, 3, 1, 2}) / 255.0;
+  torch::Tensor depth = input.depth.to(torch::kFloat32);
+  depth = depth.dim() == 4 ? depth.permute({0, 3, 1, 2}) : depth.unsqueeze(1);
+  return torch::cat({rgb, depth}, 1);
+}
+
+torch::Tensor PolicyNetImpl::initial_hidden(int64_t n) const {
+  return torch::zeros({n, options_.num_beliefs(), options_.hidden_size()});
+}
+
+PolicyOutput PolicyNetImpl::forward(const PolicyInput& input, const torch::Tensor& hidden,
+                                    const torch::Tensor& masks) {
+  const int64_t n = input.rgb.size(0);
+  ONAV_CHECK(input.rgb.size(1) == options_.height && input.rgb.size(2) == options_.width);
+  ONAV_CHECK(hidden.size(0) == n && hidden.size(1) == options_.num_beliefs() &&
+             hidden.size(2) == options_.hidden_size());
+  PolicyOutput out;
+
+  // the visual input: depth, rgb (normalised together) and the semantic embedding
+  const torch::Tensor normalised = running_stats(rgbd(input));
+  const torch::Tensor semantic = input.semantic.defined()
+                                     ? input.semantic.to(torch::kInt64) + 1
+                                     : torch::zeros({n, options_.height, options_.width}, torch::kInt64);
+  const torch::Tensor sem = semantic_embedding_(semantic).permute({0, 3, 1, 2});
+  const torch::Tensor x = torch::cat({normalised.slice(1, 3, 4), normalised.slice(1, 0, 3), sem}, 1);
+  out.visual = visual_(x);
+
+  // the step embedding
+  std::vector<torch::Tensor> parts = {out.visual, goal_embedding_(input.goal.to(torch::kInt64)),
+                                      input.gps.to(torch::kFloat32).view({n, 3}),
+                                      input.compass.to(torch::kFloat32).view({n, 1})};
+  if (options_.sge) parts.push_back(input.sge.to(torch::kFloat32).view({n, 1}));
+  const torch::Tensor step = torch::cat(parts, 1);
+
+  // the beliefs, zeroed where an episode starts; each its own input dropout mask
+  const torch::Tensor h0 = hidden * masks.to(torch::kFloat32).view({n, 1, 1});
+  std::vector<torch::Tensor> outputs;
+  for (size_t k = 0; k < beliefs_.size(); ++k) {
+    const torch::Tensor in = torch::dropout(step, options_.dropout, is_training()).unsqueeze(0);
+    const torch::Tensor hk = h0.select(1, static_cast<int64_t>(k)).unsqueeze(0).contiguous();
+    outputs.push_back(std::get<0>(beliefs_[k]->forward(in, hk)).squeeze(0));
+  }
+  out.hidden = torch::stack(outputs, 1);
+
+  // the fusion: attention of the step's query over the beliefs
+  if (options_.auxiliary_beliefs) {
+    const torch::Tensor q = query_(step);
+    const torch::Tensor scores =
+        (out.hidden * q.unsqueeze(1)).sum(-1) / std::sqrt(static_cast<double>(options_.hidden_size()));
+    out.attention = torch::softmax(scores, -1);
+    out.attention_entropy = -(out.attention * torch::log_softmax(scores, -1)).sum(-1);
+    out.fused = torch::dropout((out.attention.unsqueeze(-1) * out.hidden).sum(1), options_.dropout, is_training());
+  } else {
+    out.fused = out.hidden.select(1, 0);
+    out.attention_entropy = torch::zeros({n});
+  }
+
+  // the heads
+  for (ActorCritic& head : heads_) {
+    out.logits.push_back(head->actor(out.fused));
+    out.values.push_back(head->critic(out.fused));
+  }
+  return out;
+}
+
+ActResult PolicyNetImpl::act(const PolicyInput& input, const torch::Tensor& hidden, const torch::Tensor& masks,
+                             bool greedy, int head, at::Generator generator) {
+  ONAV_CHECK(head >= 0 && head < num_heads());
+  torch::NoGradGuard no_grad;
+  PolicyOutput out = forward(input, hidden, masks);
+  ActResult r;
+  const torch::Tensor log_p = torch::log_softmax(out.logits[static_cast<size_t>(head)], -1);
+  r.probabilities = log_p.exp();
+  r.actions = greedy ? log_p.argmax(-1) : at::multinomial(r.probabilities, 1, false, generator).squeeze(-1);
+  r.log_probs = log_p.gather(-1, r.actions.unsqueeze(-1)).squeeze(-1);
+  r.values = out.values[static_cast<size_t>(head)];
+  r.hidden = out.hidden;
+  return r;
+}
+
+PolicyNet make_policy_net(const PolicyOptions& options, uint64_t seed) {
+  torch::manual_seed(seed);
+  return PolicyNet(options);
+}
+
+int64_t count_trainable(const torch::nn::Module& module) {
+  int64_t n = 0;
+  for (const torch::Tensor& p : module.parameters()) {
+    if (p.requires_grad()) n += p.numel();
+  }
+  return n;
+}
+
+}  // namespace onav::policy

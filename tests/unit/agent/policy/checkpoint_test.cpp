@@ -1,0 +1,203 @@
+// agent/policy/checkpoint.cpp: round trips bit for bit, a stable weights hash, and every refusal
+// named.
+#include "agent/policy/checkpoint.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "agent/policy/checkpoint_net.h"
+#include "common/check.h"
+
+namespace onav::policy {
+namespace {
+
+namespace fs = std::filesystem;
+
+class CheckpointTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    torch::set_num_threads(2);
+    dir_ = fs::temp_directory_path() / ("onav_checkpoint_test_" + std::to_string(::getpid()));
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+
+  fs::path dir_;
+};
+
+PolicyInput make_input(const PolicyOptions& o, uint64_t seed) {
+  torch::Generator g = at::detail::createCPUGenerator(seed);
+  PolicyInput in;
+  in.rgb = torch::randint(0, 256, {1, o.height, o.width, 3}, g, torch::kUInt8);
+  in.depth = torch::rand({1, o.height, o.width, 1}, g);
+  in.semantic = torch::randint(-1, 41, {1, o.height, o.width}, g, torch::kInt64);
+  in.goal = torch::full({1}, 7, torch::kInt64);
+  in.gps = torch::tensor({{0.5f, 0.0f, -1.25f}});
+  in.compass = torch::tensor({{0.3f}});
+  in.sge = torch::tensor({{0.02f}});
+  return in;
+}
+
+// expects `f` to throw onav::Error whose message contains `text`
+template <typename F>
+void expect_error(F f, const std::string& text) {
+  try {
+    f();
+    ADD_FAILURE() << "no error; expected one saying '" << text << "'";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find(text), std::string::npos) << e.what();
+  }
+}
+
+TEST_F(CheckpointTest, RoundTripGivesTheSameDistributionBitForBit) {
+  PolicyOptions o;
+  o.tethered = true;
+  PolicyNet net = make_policy_net(o, 21);
+  // the running statistics travel too
+  net->running_stats->update(net->rgbd(make_input(o, 1)));
+  net->eval();
+  const PolicyInput in = make_input(o, 2);
+  const torch::Tensor h = torch::randn({1, 6, 196}), m = torch::ones({1, 1});
+  const ActResult before = net->act(in, h, m, false, 1, at::detail::createCPUGenerator(9));
+
+  save_checkpoint(path("a.ckpt"), net, "{\"lr\": 0.00025}", 123456);
+  CheckpointInfo info;
+  PolicyNet loaded = load_policy(path("a.ckpt"), &info);
+  loaded->eval();
+  const ActResult after = loaded->act(in, h, m, false, 1, at::detail::createCPUGenerator(9));
+  EXPECT_TRUE(torch::equal(before.probabilities, after.probabilities));
+  EXPECT_TRUE(torch::equal(before.actions, after.actions));
+  EXPECT_TRUE(torch::equal(before.values, after.values));
+
+  EXPECT_EQ(info.format_version, kCheckpointFormatVersion);
+  EXPECT_EQ(info.frames, 123456);
+  EXPECT_EQ(info.training, "{\"lr\": 0.00025}");
+  EXPECT_EQ(info.parameters, 5'073'522);
+  EXPECT_FALSE(info.has_optimizer);
+  EXPECT_TRUE(info.policy.tethered);
+  EXPECT_EQ(info.weights_sha256, weights_sha256(*net));
+  EXPECT_EQ(info.weights_sha256.size(), 64u);
+
+  // saving the loaded network again keeps the hash
+  save_checkpoint(path("b.ckpt"), loaded, "{}", 0);
+  EXPECT_EQ(read_checkpoint_info(path("b.ckpt")).weights_sha256, info.weights_sha256);
+}
+
+TEST_F(CheckpointTest, HashDependsOnTheWeightsAlone) {
+  const CheckpointInfo a = write_initial_checkpoint(path("a.ckpt"), PolicyOptions{}, 5);
+  const CheckpointInfo b = write_initial_checkpoint(path("b.ckpt"), PolicyOptions{}, 5);
+  const CheckpointInfo c = write_initial_checkpoint(path("c.ckpt"), PolicyOptions{}, 6);
+  EXPECT_EQ(a.weights_sha256, b.weights_sha256);
+  EXPECT_NE(a.weights_sha256, c.weights_sha256);
+  PolicyNet net = load_policy(path("a.ckpt"));
+  save_checkpoint(path("d.ckpt"), net, "{\"other\": 1}", 99);
+  EXPECT_EQ(read_checkpoint_info(path("d.ckpt")).weights_sha256, a.weights_sha256);
+  EXPECT_EQ(a.parameters, 5'072'143);
+}
+
+TEST_F(CheckpointTest, OptimiserStateRoundTrips) {
+  PolicyOptions o;
+  o.num_actions = 4;
+  PolicyNet net = make_policy_net(o, 3);
+  torch::optim::Adam adam(net->parameters(), torch::optim::AdamOptions(2.5e-4).eps(1e-5));
+  net->train();
+  const PolicyOutput out = net->forward(make_input(o, 4), net->initial_hidden(1), torch::zeros({1, 1}));
+  (out.logits[0].sum() + out.values[0].sum()).backward();
+  adam.step();
+  save_checkpoint(path("o.ckpt"), net, "{}", 512, &adam);
+
+  PolicyNet again(o);
+  torch::optim::Adam adam2(again->parameters(), torch::optim::AdamOptions(2.5e-4).eps(1e-5));
+  const CheckpointInfo info = load_checkpoint(path("o.ckpt"), again, &adam2);
+  EXPECT_TRUE(info.has_optimizer);
+  EXPECT_EQ(info.weights_sha256, weights_sha256(*net));
+  const auto& s1 = static_cast<torch::optim::AdamParamState&>(*adam.state().begin()->second);
+  ASSERT_EQ(adam2.state().size(), adam.state().size());
+  EXPECT_EQ(s1.step(), 1);
+}
+
+TEST_F(CheckpointTest, RefusesADifferentArchitecture) {
+  write_initial_checkpoint(path("six.ckpt"), PolicyOptions{}, 1);
+  PolicyOptions four;
+  four.num_actions = 4;
+  four.tethered = true;
+  expect_error([&] { load_checkpoint(path("six.ckpt"), PolicyNet(four)); },
+               "architecture does not match the network's (checkpoint vs network): num_actions: 6 vs 4; "
+               "tethered: false vs true");
+}
+
+TEST_F(CheckpointTest, RefusesWeightsThatDoNotFitTheirArchitecture) {
+  // weights of a 4-action network under a 6-action architecture
+  PolicyOptions four;
+  four.num_actions = 4;
+  const PolicyNet net(four);
+  torch::serialize::OutputArchive archive;
+  archive.write("format_version", c10::IValue(kCheckpointFormatVersion));
+  archive.write("policy", c10::IValue(to_json(PolicyOptions{})));
+  archive.write("training", c10::IValue(std::string("{}")));
+  archive.write("frames", c10::IValue(int64_t{0}));
+  torch::serialize::OutputArchive weights(archive.compilation_unit());
+  net->save(weights);
+  archive.write("weights", weights);
+  archive.save_to(path("bad.ckpt"));
+  expect_error([&] { read_checkpoint_info(path("bad.ckpt")); },
+               "'head_act.actor.weight' is [4, 196] in the checkpoint but [6, 196] in the network");
+}
+
+TEST_F(CheckpointTest, RefusesWeightsTheNetworkDoesNotHave) {
+  // a tethered network's weights under the one-head architecture
+  PolicyOptions tethered;
+  tethered.tethered = true;
+  const PolicyNet net(tethered);
+  torch::serialize::OutputArchive archive;
+  archive.write("format_version", c10::IValue(kCheckpointFormatVersion));
+  archive.write("policy", c10::IValue(to_json(PolicyOptions{})));
+  archive.write("training", c10::IValue(std::string("{}")));
+  archive.write("frames", c10::IValue(int64_t{0}));
+  torch::serialize::OutputArchive weights(archive.compilation_unit());
+  net->save(weights);
+  archive.write("weights", weights);
+  archive.save_to(path("extra.ckpt"));
+  expect_error([&] { read_checkpoint_info(path("extra.ckpt")); },
+               "the weights hold 'head_tether', which the network does not have");
+}
+
+TEST_F(CheckpointTest, RefusesATruncatedFile) {
+  write_initial_checkpoint(path("full.ckpt"), PolicyOptions{}, 1);
+  const auto size = fs::file_size(path("full.ckpt"));
+  fs::copy_file(path("full.ckpt"), path("cut.ckpt"));
+  fs::resize_file(path("cut.ckpt"), size / 2);
+  expect_error([&] { read_checkpoint_info(path("cut.ckpt")); }, "cut.ckpt: not a readable checkpoint (truncated");
+  expect_error([&] { read_checkpoint_info(path("missing.ckpt")); }, "missing.ckpt: no such checkpoint file");
+  std::ofstream(path("text.ckpt")) << "hello";
+  expect_error([&] { read_checkpoint_info(path("text.ckpt")); }, "text.ckpt: not a readable checkpoint");
+}
+
+TEST_F(CheckpointTest, RefusesAFutureFormatVersion) {
+  torch::serialize::OutputArchive archive;
+  archive.write("format_version", c10::IValue(kCheckpointFormatVersion + 1));
+  archive.write("policy", c10::IValue(to_json(PolicyOptions{})));
+  archive.save_to(path("future.ckpt"));
+  expect_error([&] { read_checkpoint_info(path("future.ckpt")); },
+               "future.ckpt: format version 2 is newer than this build reads (1)");
+
+  torch::serialize::OutputArchive other;
+  other.write("something", c10::IValue(int64_t{1}));
+  other.save_to(path("other.ckpt"));
+  expect_error([&] { read_checkpoint_info(path("other.ckpt")); }, "no format_version: not an onav checkpoint");
+}
+
+TEST_F(CheckpointTest, DescribeNamesCountFramesAndHash) {
+  const CheckpointInfo info = write_initial_checkpoint(path("d.ckpt"), PolicyOptions{}, 2);
+  const std::string d = describe(info);
+  EXPECT_NE(d.find("trainable parameters: 5072143"), std::string::npos) << d;
+  EXPECT_NE(d.find("frames: 0"), std::string::npos) << d;
+  EXPECT_NE(d.find("weights_sha256: " + info.weights_sha256), std::string::npos) << d;
+}
+
+}  // namespace
+}  // namespace onav::policy

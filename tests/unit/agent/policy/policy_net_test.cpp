@@ -1,0 +1,193 @@
+// agent/policy/policy_net.cpp and policy.cpp: the network's layout, shapes, determinism and
+// belief reset.
+#include "agent/policy/policy_net.h"
+
+#include <gtest/gtest.h>
+
+#include "common/check.h"
+
+namespace onav::policy {
+namespace {
+
+class PolicyNetTest : public ::testing::Test {
+ protected:
+  void SetUp() override { torch::set_num_threads(2); }
+};
+
+// a fixed observation of the network's frame size, drawn from `seed`
+PolicyInput make_input(const PolicyOptions& o, int64_t n, uint64_t seed) {
+  torch::Generator g = at::detail::createCPUGenerator(seed);
+  PolicyInput in;
+  in.rgb = torch::randint(0, 256, {n, o.height, o.width, 3}, g, torch::kUInt8);
+  in.depth = torch::rand({n, o.height, o.width, 1}, g);
+  in.semantic = torch::randint(-1, 41, {n, o.height, o.width}, g, torch::kInt64);
+  in.goal = torch::randint(0, 21, {n}, g, torch::kInt64);
+  in.gps = torch::randn({n, 3}, g);
+  in.compass = torch::rand({n, 1}, g) * 6.28 - 3.14;
+  in.sge = torch::rand({n, 1}, g) * 0.1;
+  return in;
+}
+
+TEST_F(PolicyNetTest, ParameterCountsMatchTheReleasedLayout) {
+  PolicyOptions six;
+  EXPECT_EQ(count_parameters(six), 5'072'143);
+  PolicyOptions four;
+  four.num_actions = 4;
+  EXPECT_EQ(count_parameters(four), 5'071'749);
+  PolicyOptions tethered;
+  tethered.tethered = true;
+  EXPECT_EQ(count_parameters(tethered), 5'073'522);
+}
+
+TEST_F(PolicyNetTest, RunningStatisticsAreBuffersNotParameters) {
+  PolicyNet net(PolicyOptions{});
+  const auto buffers = net->named_buffers();
+  ASSERT_TRUE(buffers.contains("running_stats.mean"));
+  EXPECT_EQ(buffers["running_stats.mean"].numel(), 4);
+  EXPECT_EQ(buffers["running_stats.count"].item<double>(), 1e4);
+  EXPECT_FALSE(net->named_parameters().contains("running_stats.mean"));
+}
+
+TEST_F(PolicyNetTest, ModulesHaveTheCheckpointNames) {
+  PolicyOptions o;
+  o.tethered = true;
+  PolicyNet net(o);
+  const auto p = net->named_parameters();
+  for (const char* name : {"semantic_embedding.weight", "visual.backbone.stem_conv.weight",
+                           "visual.backbone.layer4.0.down_conv.weight", "visual.compression.0.weight",
+                           "visual.fc.weight", "goal_embedding.weight", "belief_cpca_short.weight_ih_l0",
+                           "belief_coverage.bias_hh_l0", "query.weight", "head_act.actor.weight",
+                           "head_tether.critic.bias"}) {
+    EXPECT_TRUE(p.contains(name)) << name;
+  }
+  EXPECT_FALSE(p.contains("visual.compression.0.bias"));
+  EXPECT_EQ(p["semantic_embedding.weight"].sizes(), (std::vector<int64_t>{42, 4}));
+  EXPECT_EQ(p["goal_embedding.weight"].sizes(), (std::vector<int64_t>{21, 32}));
+  EXPECT_EQ(p["belief_pbl.weight_ih_l0"].sizes(), (std::vector<int64_t>{588, 233}));
+  // the tethered head starts as the acting one
+  EXPECT_TRUE(torch::equal(p["head_act.actor.weight"], p["head_tether.actor.weight"]));
+  EXPECT_TRUE(torch::equal(p["head_act.critic.weight"], p["head_tether.critic.weight"]));
+  EXPECT_EQ(p["belief_gid.bias_ih_l0"].abs().sum().item<float>(), 0.0f);
+}
+
+TEST_F(PolicyNetTest, OutputShapes) {
+  PolicyOptions o;
+  o.tethered = true;
+  PolicyNet net = make_policy_net(o, 1);
+  net->eval();
+  const PolicyOutput out = net->forward(make_input(o, 1, 2), net->initial_hidden(1), torch::zeros({1, 1}));
+  ASSERT_EQ(out.logits.size(), 2u);
+  EXPECT_EQ(out.logits[0].sizes(), (std::vector<int64_t>{1, 6}));
+  EXPECT_EQ(out.values[1].sizes(), (std::vector<int64_t>{1, 1}));
+  EXPECT_EQ(out.hidden.sizes(), (std::vector<int64_t>{1, 6, 196}));
+  EXPECT_EQ(out.visual.sizes(), (std::vector<int64_t>{1, 196}));
+  EXPECT_EQ(out.attention.sizes(), (std::vector<int64_t>{1, 6}));
+  EXPECT_NEAR(out.attention.sum().item<float>(), 1.0f, 1e-5);
+  EXPECT_EQ(out.attention_entropy.sizes(), (std::vector<int64_t>{1}));
+  EXPECT_GE(out.attention_entropy.item<float>(), 0.0f);
+  // identical heads give identical outputs
+  EXPECT_TRUE(torch::equal(out.logits[0], out.logits[1]));
+}
+
+TEST_F(PolicyNetTest, AblationsByConfiguration) {
+  PolicyOptions single;
+  single.auxiliary_beliefs = false;
+  single.sge = false;
+  single.num_actions = 4;
+  PolicyNet a(single);
+  a->eval();
+  const PolicyOutput out = a->forward(make_input(single, 1, 3), a->initial_hidden(1), torch::zeros({1, 1}));
+  EXPECT_EQ(out.hidden.sizes(), (std::vector<int64_t>{1, 1, 512}));
+  EXPECT_EQ(out.logits[0].sizes(), (std::vector<int64_t>{1, 4}));
+  EXPECT_FALSE(out.attention.defined());
+  EXPECT_TRUE(a->named_parameters().contains("belief_single.weight_ih_l0"));
+  EXPECT_EQ(a->named_parameters()["belief_single.weight_ih_l0"].size(1), 232);  // no SGE
+
+  PolicyOptions subset;
+  subset.beliefs = {"cpca_short", "gid"};
+  PolicyNet b(subset);
+  b->eval();
+  const PolicyOutput out2 = b->forward(make_input(subset, 1, 3), b->initial_hidden(1), torch::zeros({1, 1}));
+  EXPECT_EQ(out2.hidden.sizes(), (std::vector<int64_t>{1, 2, 196}));
+  EXPECT_FALSE(b->named_parameters().contains("belief_pbl.weight_ih_l0"));
+
+  PolicyOptions bad;
+  bad.beliefs = {"gid", "pbl"};
+  EXPECT_THROW(validate(bad), Error);
+  bad.beliefs = {"nope"};
+  EXPECT_THROW(validate(bad), Error);
+  bad = PolicyOptions{};
+  bad.num_actions = 5;
+  EXPECT_THROW(validate(bad), Error);
+}
+
+TEST_F(PolicyNetTest, DeterministicGivenASeed) {
+  PolicyOptions o;
+  PolicyNet a = make_policy_net(o, 11), b = make_policy_net(o, 11), c = make_policy_net(o, 12);
+  for (const auto& p : a->named_parameters()) {
+    EXPECT_TRUE(torch::equal(p.value(), b->named_parameters()[p.key()])) << p.key();
+  }
+  EXPECT_FALSE(torch::equal(a->named_parameters()["visual.fc.weight"], c->named_parameters()["visual.fc.weight"]));
+
+  // sampling with equally seeded generators picks the same actions; greedy is the argmax
+  a->eval();
+  const PolicyInput in = make_input(o, 1, 5);
+  const torch::Tensor h = a->initial_hidden(1), m = torch::zeros({1, 1});
+  const ActResult s1 = a->act(in, h, m, false, 0, at::detail::createCPUGenerator(3));
+  const ActResult s2 = a->act(in, h, m, false, 0, at::detail::createCPUGenerator(3));
+  EXPECT_TRUE(torch::equal(s1.actions, s2.actions));
+  const ActResult g = a->act(in, h, m, true, 0, at::detail::createCPUGenerator(3));
+  EXPECT_EQ(g.actions.item<int64_t>(), g.probabilities.argmax(-1).item<int64_t>());
+  EXPECT_NEAR(g.probabilities.sum().item<float>(), 1.0f, 1e-5);
+}
+
+TEST_F(PolicyNetTest, BeliefsResetAtEpisodeStart) {
+  PolicyOptions o;
+  PolicyNet net = make_policy_net(o, 4);
+  net->eval();
+  const PolicyInput in = make_input(o, 1, 6);
+  const torch::Tensor stale = torch::randn({1, 6, 196});
+  const PolicyOutput fresh = net->forward(in, net->initial_hidden(1), torch::ones({1, 1}));
+  const PolicyOutput reset = net->forward(in, stale, torch::zeros({1, 1}));
+  const PolicyOutput carried = net->forward(in, stale, torch::ones({1, 1}));
+  EXPECT_TRUE(torch::equal(fresh.hidden, reset.hidden));
+  EXPECT_TRUE(torch::equal(fresh.logits[0], reset.logits[0]));
+  EXPECT_FALSE(torch::equal(fresh.hidden, carried.hidden));
+}
+
+TEST_F(PolicyNetTest, RunningStatisticsFollowWelford) {
+  RunningMeanVar s(4);
+  const torch::Tensor x = torch::randn({2, 4, 8, 8}) * 3 + 1;
+  s->update(x);
+  // the initial count of 1e4 at mean 0, var 1, then 128 samples per channel
+  const torch::Tensor per = x.transpose(0, 1).reshape({4, -1}).to(torch::kFloat64);
+  const double n0 = 1e4, n = 128;
+  const torch::Tensor mean = per.mean(1) * n / (n0 + n);
+  EXPECT_TRUE(torch::allclose(s->mean.to(torch::kFloat64), mean, 1e-5, 1e-6));
+  EXPECT_EQ(s->count.item<double>(), n0 + n);
+}
+
+TEST_F(PolicyNetTest, DescribeNamesTheCount) {
+  PolicyOptions o;
+  o.num_actions = 4;
+  const std::string d = describe(o);
+  EXPECT_NE(d.find("trainable parameters: 5071749"), std::string::npos) << d;
+  EXPECT_NE(d.find("belief_adp"), std::string::npos) << d;
+}
+
+TEST_F(PolicyNetTest, OptionsRoundTripThroughJson) {
+  PolicyOptions o;
+  o.tethered = true;
+  o.beliefs = {"pbl", "coverage"};
+  o.sge = false;
+  EXPECT_TRUE(differences(o, policy_options_from_json(to_json(o), "test")).empty());
+  EXPECT_THROW(policy_options_from_json("{\"num_actions\": 6}", "test"), Error);
+  EXPECT_THROW(policy_options_from_json("not json", "test"), Error);
+  PolicyOptions four;
+  four.num_actions = 4;
+  ASSERT_EQ(differences(four, PolicyOptions{}).size(), 1u);
+  EXPECT_EQ(differences(four, PolicyOptions{})[0], "num_actions: 4 vs 6");
+}
+
+}  // namespace
+}  // namespace onav::policy
