@@ -12,6 +12,7 @@
 #include <system_error>
 
 #include "common/check.h"
+#include "common/file.h"
 #include "server/service/json_io.h"
 #include "server/task/evaluation.h"
 
@@ -25,41 +26,7 @@ namespace {
 constexpr int kResultsVersion = 1;
 constexpr int kTraceVersion = 1;
 
-[[noreturn]] void throw_errno(const fs::path& path, const std::string& what, int err) {
-  throw Error(path.string() + ": " + what + " (" + std::error_code(err, std::generic_category()).message() + ")");
-}
 
-// Writes `content` to `path` atomically: `<path>.tmp<pid>` beside it (folders created),
-// fsync, rename over `path`, fsync of the folder. A crash leaves the old file or the new one.
-void write_atomically(const fs::path& path, const std::string& content) {
-  const fs::path dir = path.has_parent_path() ? path.parent_path() : fs::path(".");
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec) throw Error(path.string() + ": cannot create the directory " + dir.string() + " (" + ec.message() + ")");
-  const fs::path tmp = path.string() + ".tmp" + std::to_string(::getpid());
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) throw_errno(path, "cannot write", errno);
-  size_t done = 0;
-  int err = 0;
-  while (done < content.size() && err == 0) {
-    const ssize_t n = ::write(fd, content.data() + done, content.size() - done);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) err = n < 0 ? errno : ENOSPC;
-    else done += static_cast<size_t>(n);
-  }
-  if (err == 0 && ::fsync(fd) != 0) err = errno;
-  if (::close(fd) != 0 && err == 0) err = errno;
-  if (err == 0 && ::rename(tmp.c_str(), path.c_str()) != 0) err = errno;
-  if (err != 0) {
-    ::unlink(tmp.c_str());
-    throw_errno(path, "cannot write", err);
-  }
-  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (dfd >= 0) {
-    ::fsync(dfd);
-    ::close(dfd);
-  }
-}
 
 json stat_json(const task::Stat& s) {
   return {{"mean", json_io::number(s.mean)}, {"ci95", json_io::number(s.ci95)}, {"n", s.n}};
@@ -255,7 +222,7 @@ void write_results(const fs::path& path, const RunIdentity& identity, const std:
   j["wall_seconds"] = {{"total", json_io::number(wall_total)},
                        {"mean", json_io::number(records.empty() ? 0.0 : wall_total / static_cast<double>(records.size()))},
                        {"max", json_io::number(wall_max)}};
-  write_atomically(path, j.dump(1, ' ', false, json::error_handler_t::replace) + "\n");
+  write_file_atomically(path, j.dump(1, ' ', false, json::error_handler_t::replace) + "\n", true);
 }
 
 std::string progress_line(size_t done, size_t total, double mean_success, double mean_spl, double elapsed_seconds) {
@@ -290,7 +257,7 @@ void write_trace(const fs::path& path, const task::EpisodeSpec& episode, const s
                        {"steps", trace.size()}};
   std::string text = header.dump(-1, ' ', false, json::error_handler_t::replace) + "\n";
   for (const task::TraceStep& t : trace) text += step_json(t).dump() + "\n";
-  write_atomically(path, text);
+  write_file_atomically(path, text, true);
 }
 
 TraceFile read_trace(const fs::path& path) {

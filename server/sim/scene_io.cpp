@@ -28,6 +28,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/check.h"
+#include "common/file.h"
 #include "server/sim/categories.h"
 
 namespace onav::sim {
@@ -93,38 +94,6 @@ std::string read_file(const fs::path& path) {
   }
   ::close(fd);
   return bytes;
-}
-
-// Writes `bytes` to a temporary file beside `target`, flushes it to disk and renames it over
-// `target`, so that `target` is always either the old file or the whole new one.
-void write_file_atomically(const fs::path& target, std::string_view bytes) {
-  static std::atomic<uint64_t> counter{0};
-  fs::path tmp = target;
-  tmp += ".tmp" + std::to_string(::getpid()) + "-" + std::to_string(counter++);
-  auto fail = [&](const std::string& why) {
-    ::unlink(tmp.c_str());
-    throw Error(target.string() + ": cannot write (" + why + ")");
-  };
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
-  if (fd < 0) throw Error(target.string() + ": cannot write (" + errno_text(errno) + ")");
-  size_t done = 0;
-  while (done < bytes.size()) {
-    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      const int err = errno;
-      ::close(fd);
-      fail(errno_text(err));
-    }
-    done += static_cast<size_t>(n);
-  }
-  if (::fsync(fd) != 0) {
-    const int err = errno;
-    ::close(fd);
-    fail(errno_text(err));
-  }
-  if (::close(fd) != 0) fail(errno_text(errno));
-  if (::rename(tmp.c_str(), target.c_str()) != 0) fail(errno_text(errno));
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -19,6 +19,7 @@
 #include <zlib.h>
 
 #include "common/check.h"
+#include "common/file.h"
 
 namespace onav::task {
 namespace {
@@ -146,38 +147,6 @@ std::string gzip(const std::string& text, const std::string& name) {
     out.append(buf, sizeof buf - zs.avail_out);
   }
   return out;
-}
-
-// Writes `bytes` to `<path>.tmp`, flushes it to disk and renames it over `path`.
-void write_file_atomic(const fs::path& path, const std::string& bytes) {
-  const std::string name = path.string();
-  std::error_code ec;
-  if (path.has_parent_path()) {
-    fs::create_directories(path.parent_path(), ec);
-    if (ec) {
-      throw Error(name + ": cannot create the folder " + path.parent_path().string() + ": " +
-                  ec.message());
-    }
-  }
-  const fs::path tmp = fs::path(name + ".tmp");
-  std::FILE* f = std::fopen(tmp.c_str(), "wb");
-  if (!f) throw Error(tmp.string() + ": cannot create: " + std::strerror(errno));
-  // write, flush and sync, then close; any failure removes the temp file
-  bool ok = std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size();
-  ok = ok && std::fflush(f) == 0;
-  ok = ok && ::fsync(::fileno(f)) == 0;
-  const int saved = errno;
-  ok = (std::fclose(f) == 0) && ok;
-  if (!ok) {
-    fs::remove(tmp, ec);
-    throw Error(tmp.string() + ": cannot write: " + std::strerror(saved ? saved : errno));
-  }
-  fs::rename(tmp, path, ec);
-  if (ec) {
-    std::error_code ignored;
-    fs::remove(tmp, ignored);
-    throw Error(name + ": cannot rename " + tmp.string() + " onto it: " + ec.message());
-  }
 }
 
 // Refuses JSON nested deeper than habitat's files ever are, before nlohmann's recursive copy
@@ -683,7 +652,7 @@ void write_dataset(const Dataset& dataset, const fs::path& path, Layout layout) 
       indices.push_back(i);
     }
     const json j = top_json(dataset, eps, indices, all_keys, true, w);
-    write_file_atomic(path, gzip(dump(j, file), file));
+    write_file_atomically(path, gzip(dump(j, file), file), true);
     return;
   }
 
@@ -746,7 +715,7 @@ void write_dataset(const Dataset& dataset, const fs::path& path, Layout layout) 
   const std::string top = gzip(dump(top_json(dataset, {}, {}, top_keys, true, w), file), file);
 
   // the content files, then stale ones of an earlier write removed, then the top-level file
-  for (const auto& [out, bytes] : files) write_file_atomic(out, bytes);
+  for (const auto& [out, bytes] : files) write_file_atomically(out, bytes, true);
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec) throw Error(dir.string() + ": cannot create the folder: " + ec.message());
@@ -761,7 +730,7 @@ void write_dataset(const Dataset& dataset, const fs::path& path, Layout layout) 
     fs::remove(p, ec);
     if (ec) throw Error(p.string() + ": cannot remove this stale content file: " + ec.message());
   }
-  write_file_atomic(path, top);
+  write_file_atomically(path, top, true);
 }
 
 std::vector<std::string> validate(const Dataset& dataset) {
