@@ -1,1 +1,1 @@
-onav_library(onav_common SOURCES check.cpp file.cpp log.cpp DEPS Threads::Threads)
+onav_library(onav_common SOURCES categories.cpp check.cpp file.cpp log.cpp DEPS Threads::Threads)

@@ -18,7 +18,7 @@
 
 #include "common/check.h"
 #include "common/log.h"
-#include "server/sim/categories.h"
+#include "common/categories.h"
 #include "server/sim/house_generator.h"
 #include "server/sim/navmesh.h"
 #include "server/sim/renderer.h"
@@ -109,10 +109,10 @@ struct EpisodesArgs {
 
 // the habitat category maps: the 21 goal categories and their mpcat40 ids
 void set_categories(task::Dataset* dataset) {
-  for (int t = 0; t < sim::kNumGoalCategories; ++t) {
-    const std::string name(sim::goal_category_name(t));
+  for (int t = 0; t < onav::kNumGoalCategories; ++t) {
+    const std::string name(onav::goal_category_name(t));
     dataset->category_to_task_category_id[name] = t;
-    dataset->category_to_scene_category_id[name] = sim::goal_category_mpcat40(t);
+    dataset->category_to_scene_category_id[name] = onav::goal_category_mpcat40(t);
   }
   dataset->scene_category_key = "category_to_mp3d_category_id";
 }

@@ -20,7 +20,7 @@
 #include "common/check.h"
 #include "common/log.h"
 #include "server/service/results.h"
-#include "server/sim/categories.h"
+#include "common/categories.h"
 #include "server/sim/pose.h"
 #include "server/sim/renderer.h"
 #include "server/sim/scene_loader.h"
@@ -124,7 +124,7 @@ std::string metres(float d) {
 class FrameDrawer {
  public:
   FrameDrawer(const Args& args, const service::TraceFile& trace, const sim::Scene& scene)
-      : args_(args), trace_(trace), scene_(scene), goal_(sim::goal_category_name(trace.episode.goal_category)) {
+      : args_(args), trace_(trace), scene_(scene), goal_(onav::goal_category_name(trace.episode.goal_category)) {
     // the poses of every frame: the start (pitch 0), then each step's
     positions_ = {trace.episode.start.position};
     yaws_ = {sim::yaw_of(trace.episode.start.rotation)};

@@ -11,9 +11,9 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 find_library(EGL_LIBRARY EGL REQUIRED)
 find_library(GLES_LIBRARY GLESv2 REQUIRED)
 
-# scene model, categories, poses and the navmesh (a Scene owns its navmesh)
+# scene model, poses and the navmesh (a Scene owns its navmesh)
 onav_library(onav_sim_core
-  SOURCES categories.cpp pose.cpp scene.cpp shapes.cpp navmesh.cpp
+  SOURCES pose.cpp scene.cpp shapes.cpp navmesh.cpp
   DEPS onav_common Eigen3::Eigen
   PRIVATE_DEPS ${DETOUR_LIBRARY} ${RECAST_LIBRARY})
 target_include_directories(onav_sim_core PRIVATE ${RECAST_INCLUDE_DIR})

@@ -18,7 +18,7 @@
 #include <assimp/Importer.hpp>
 
 #include "common/check.h"
-#include "server/sim/categories.h"
+#include "common/categories.h"
 #include "server/sim/ply.h"
 
 namespace onav::sim {

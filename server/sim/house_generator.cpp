@@ -8,7 +8,7 @@
 #include <numeric>
 
 #include "common/check.h"
-#include "server/sim/categories.h"
+#include "common/categories.h"
 #include "server/sim/house_shapes.h"
 #include "server/sim/shapes.h"
 
@@ -19,7 +19,7 @@ namespace {
 using house::Group;
 using house::Kind;
 using house::Rng;
-namespace m = onav::sim::mpcat40;
+namespace m = onav::mpcat40;
 
 constexpr float kWallThickness = 0.12f;  // metres
 constexpr float kCeilingHeight = 2.6f;   // floor to ceiling

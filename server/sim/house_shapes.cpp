@@ -4,7 +4,7 @@
 #include <cmath>
 
 #include "common/check.h"
-#include "server/sim/categories.h"
+#include "common/categories.h"
 #include "server/sim/shapes.h"
 
 namespace onav::sim::house {
@@ -42,7 +42,7 @@ Color3 Rng::vary(const Color3& base, float amount) {
 
 namespace {
 
-namespace m = onav::sim::mpcat40;
+namespace m = onav::mpcat40;
 
 const Color3 kWood(140, 98, 60), kLightWood(196, 158, 108), kDarkWood(92, 62, 40),
     kWhite(232, 232, 226), kPorcelain(246, 246, 244), kMetal(165, 168, 172), kBlack(32, 32, 34),

@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "common/check.h"
-#include "server/sim/categories.h"
+#include "common/categories.h"
 #include "server/sim/ply.h"
 
 namespace onav::sim {

@@ -5,7 +5,7 @@
 #include <unordered_set>
 
 #include "common/check.h"
-#include "server/sim/categories.h"
+#include "common/categories.h"
 #include "server/sim/navmesh.h"
 
 namespace onav::sim {

@@ -29,7 +29,7 @@
 
 #include "common/check.h"
 #include "common/file.h"
-#include "server/sim/categories.h"
+#include "common/categories.h"
 
 namespace onav::sim {
 

@@ -14,7 +14,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "common/check.h"
-#include "server/sim/categories.h"
+#include "common/categories.h"
 #include "server/sim/navmesh.h"
 
 namespace onav::sim {

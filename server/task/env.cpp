@@ -6,7 +6,7 @@
 
 #include "common/check.h"
 #include "server/sim/body.h"
-#include "server/sim/categories.h"
+#include "common/categories.h"
 #include "server/sim/navmesh.h"
 
 namespace onav::task {
@@ -72,12 +72,12 @@ const Observation& Environment::reset(std::shared_ptr<const sim::Scene> scene,
                                       const EpisodeSpec& episode) {
   ONAV_CHECK(scene != nullptr);
   const std::string what = "episode " + episode.episode_id;
-  if (episode.goal_category < 0 || episode.goal_category >= sim::kNumGoalCategories) {
+  if (episode.goal_category < 0 || episode.goal_category >= onav::kNumGoalCategories) {
     throw Error(what + ": goal category " + std::to_string(episode.goal_category) +
-                " outside 0.." + std::to_string(sim::kNumGoalCategories - 1));
+                " outside 0.." + std::to_string(onav::kNumGoalCategories - 1));
   }
   if (episode.view_points.empty()) {
-    throw Error(what + ": the goal (" + std::string(sim::goal_category_name(episode.goal_category)) +
+    throw Error(what + ": the goal (" + std::string(onav::goal_category_name(episode.goal_category)) +
                 ") has no view points in scene " + episode.scene_id);
   }
 
@@ -111,7 +111,7 @@ const Observation& Environment::reset(std::shared_ptr<const sim::Scene> scene,
   if ((*snapped - episode.start.position).norm() > kStartSnapTolerance) ++metrics_.anomalies;
   pose_.position = *snapped;
   episode_.start = pose_;
-  goal_mpcat40_ = sim::goal_category_mpcat40(episode.goal_category);
+  goal_mpcat40_ = onav::goal_category_mpcat40(episode.goal_category);
   goals_ = nav_->prepare_goals(episode_.view_points);
 
   // d0: the live geodesic distance, not the file's
@@ -119,7 +119,7 @@ const Observation& Environment::reset(std::shared_ptr<const sim::Scene> scene,
   metrics_.d0 = metrics_.distance_to_goal;
   if (!std::isfinite(metrics_.d0)) {
     throw Error(what + ": no view point of its goal (" +
-                std::string(sim::goal_category_name(episode.goal_category)) +
+                std::string(onav::goal_category_name(episode.goal_category)) +
                 ") is reachable from the start in scene " + episode.scene_id);
   }
   metrics_.softspl = softspl(metrics_.distance_to_goal, metrics_.d0, 0);

@@ -10,7 +10,7 @@
 #include <string_view>
 
 #include "common/check.h"
-#include "server/sim/categories.h"
+#include "common/categories.h"
 #include "server/sim/house_generator.h"
 #include "server/sim/navmesh.h"
 #include "server/sim/pose.h"
@@ -155,7 +155,7 @@ std::vector<GoalObject> goal_objects(const sim::Scene& scene, sim::Renderer* ren
     GoalObject goal;
     goal.object_id = instance.id;
     goal.object_name = instance.name;
-    goal.object_category = std::string(sim::goal_category_name(instance.goal_category));
+    goal.object_category = std::string(onav::goal_category_name(instance.goal_category));
     goal.position = instance.bounds.center();
     goal.view_points = std::move(points);
     goal.extra_json = "{}";
@@ -291,10 +291,10 @@ void generate_split(const std::filesystem::path& out, const SplitOptions& option
   for (const Split& split : splits) {
     if (split.scenes == 0) continue;
     Dataset dataset;
-    for (int t = 0; t < sim::kNumGoalCategories; ++t) {
-      const std::string name(sim::goal_category_name(t));
+    for (int t = 0; t < onav::kNumGoalCategories; ++t) {
+      const std::string name(onav::goal_category_name(t));
       dataset.category_to_task_category_id[name] = t;
-      dataset.category_to_scene_category_id[name] = sim::goal_category_mpcat40(t);
+      dataset.category_to_scene_category_id[name] = onav::goal_category_mpcat40(t);
     }
     dataset.scene_category_key = "category_to_mp3d_category_id";
     dataset.extra_json = "{}";

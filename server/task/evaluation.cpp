@@ -3,7 +3,7 @@
 #include <cmath>
 
 #include "common/check.h"
-#include "server/sim/categories.h"
+#include "common/categories.h"
 
 namespace onav::task {
 
@@ -31,10 +31,10 @@ EpisodeSpec resolve(const Dataset& dataset, const Episode& episode) {
   }
   spec.goal_category = task_id->second;
   // the file's task ids must mean the challenge's categories
-  if (sim::goal_category_name(spec.goal_category) != episode.object_category) {
+  if (onav::goal_category_name(spec.goal_category) != episode.object_category) {
     throw Error("episode " + episode.episode_id + ": category \"" + episode.object_category +
                 "\" has task id " + std::to_string(spec.goal_category) + ", which is \"" +
-                std::string(sim::goal_category_name(spec.goal_category)) + "\" in the challenge");
+                std::string(onav::goal_category_name(spec.goal_category)) + "\" in the challenge");
   }
   const std::vector<GoalObject>& goals = goals_of(dataset, episode);
   if (goals.empty()) {

@@ -4,7 +4,7 @@
 #include <cstdio>
 #include <random>
 
-#include "server/sim/categories.h"
+#include "common/categories.h"
 #include "server/sim/house_generator.h"
 #include "server/sim/navmesh.h"
 #include "server/task/env.h"
@@ -40,7 +40,7 @@ int run_task(const Options& options) {
     s.episode_id = e.episode_id;
     s.scene_id = e.scene_id;
     s.start = {e.start_position, e.start_rotation};
-    s.goal_category = *sim::goal_category_from_name(e.object_category);
+    s.goal_category = *onav::goal_category_from_name(e.object_category);
     for (const task::GoalObject& g : task::goals_of(dataset, e)) {
       for (const task::ViewPoint& v : g.view_points) s.view_points.push_back(v.position);
     }

@@ -1,3 +1,4 @@
+add_subdirectory(common)
 add_subdirectory(server)
 add_subdirectory(idl)
 add_subdirectory(agent)

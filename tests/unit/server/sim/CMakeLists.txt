@@ -1,5 +1,4 @@
 # tests/unit mirrors the source tree: navmesh_test.cpp tests server/sim/navmesh.cpp.
-onav_test(categories_test SOURCE categories_test.cpp DEPS onav_sim_core)
 onav_test(scene_test SOURCE scene_test.cpp DEPS onav_sim_core)
 onav_test(pose_test SOURCE pose_test.cpp DEPS onav_sim_core)
 onav_test(navmesh_test SOURCE navmesh_test.cpp DEPS onav_sim_core)

@@ -6,7 +6,7 @@
 
 #include <gtest/gtest.h>
 
-#include "server/sim/categories.h"
+#include "common/categories.h"
 #include "server/sim/navmesh.h"
 #include "server/sim/scene.h"
 

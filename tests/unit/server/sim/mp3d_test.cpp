@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "common/check.h"
-#include "server/sim/categories.h"
+#include "common/categories.h"
 #include "server/sim/navmesh.h"
 
 namespace onav::sim {

@@ -9,7 +9,7 @@
 #include <cstdio>
 
 #include "common/check.h"
-#include "server/sim/categories.h"
+#include "common/categories.h"
 #include "server/sim/shapes.h"
 
 namespace onav::sim {

@@ -19,7 +19,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/check.h"
-#include "server/sim/categories.h"
+#include "common/categories.h"
 #include "server/sim/house_generator.h"
 #include "server/sim/navmesh.h"
 #include "server/sim/scene_loader.h"

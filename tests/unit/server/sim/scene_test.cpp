@@ -3,7 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "common/check.h"
-#include "server/sim/categories.h"
+#include "common/categories.h"
 #include "server/sim/navmesh.h"
 #include "server/sim/shapes.h"
 

@@ -24,7 +24,7 @@
 #endif
 
 #include "common/check.h"
-#include "server/sim/categories.h"
+#include "common/categories.h"
 #include "server/sim/house_generator.h"
 #include "server/sim/navmesh.h"
 #include "server/sim/shapes.h"

@@ -5,7 +5,7 @@
 #include <gtest/gtest.h>
 
 #include "common/check.h"
-#include "server/sim/categories.h"
+#include "common/categories.h"
 #include "server/sim/house_generator.h"
 #include "server/sim/navmesh.h"
 #include "server/sim/shapes.h"
@@ -27,12 +27,12 @@ std::shared_ptr<const sim::Scene> room() {
     d.instances.push_back({id, category, -1, "i" + std::to_string(id), "", {}, 0, -1});
     d.meshes.push_back(std::move(m));
   };
-  add(0, sim::mpcat40::kFloor, {Eigen::Vector3f(-5, -0.1f, -5), Eigen::Vector3f(5, 0, 5)});
-  add(1, sim::mpcat40::kWall, {Eigen::Vector3f(-5.1f, 0, -5.1f), Eigen::Vector3f(5.1f, 2.5f, -5)});
-  add(2, sim::mpcat40::kWall, {Eigen::Vector3f(-5.1f, 0, 5), Eigen::Vector3f(5.1f, 2.5f, 5.1f)});
-  add(3, sim::mpcat40::kChair, {Eigen::Vector3f(-0.25f, 0, -3.25f), Eigen::Vector3f(0.25f, 0.9f, -2.75f)});
-  add(4, sim::mpcat40::kWall, {Eigen::Vector3f(-5.1f, 0, -5), Eigen::Vector3f(-5, 2.5f, 5)});
-  add(5, sim::mpcat40::kWall, {Eigen::Vector3f(5, 0, -5), Eigen::Vector3f(5.1f, 2.5f, 5)});
+  add(0, onav::mpcat40::kFloor, {Eigen::Vector3f(-5, -0.1f, -5), Eigen::Vector3f(5, 0, 5)});
+  add(1, onav::mpcat40::kWall, {Eigen::Vector3f(-5.1f, 0, -5.1f), Eigen::Vector3f(5.1f, 2.5f, -5)});
+  add(2, onav::mpcat40::kWall, {Eigen::Vector3f(-5.1f, 0, 5), Eigen::Vector3f(5.1f, 2.5f, 5.1f)});
+  add(3, onav::mpcat40::kChair, {Eigen::Vector3f(-0.25f, 0, -3.25f), Eigen::Vector3f(0.25f, 0.9f, -2.75f)});
+  add(4, onav::mpcat40::kWall, {Eigen::Vector3f(-5.1f, 0, -5), Eigen::Vector3f(-5, 2.5f, 5)});
+  add(5, onav::mpcat40::kWall, {Eigen::Vector3f(5, 0, -5), Eigen::Vector3f(5.1f, 2.5f, 5)});
   return sim::Scene::build(std::move(d));
 }
 
@@ -192,7 +192,7 @@ TEST_F(EnvTest, ObservationsFollowTheMode) {
   ASSERT_EQ(t.semantic.size(), 320u * 240u);
   EXPECT_EQ(t.gps_size, 3);
   // the centre column, a little below the horizon, is the chair
-  EXPECT_EQ(t.semantic[static_cast<size_t>(125 * 320 + 160)], sim::mpcat40::kChair);
+  EXPECT_EQ(t.semantic[static_cast<size_t>(125 * 320 + 160)], onav::mpcat40::kChair);
   // planar depth to the chair's face at 2.75 m: (2.75 - 0.5) / 4.5
   EXPECT_NEAR(t.depth[static_cast<size_t>(125 * 320 + 160)], (2.75f - 0.5f) / 4.5f, 0.01f);
 }

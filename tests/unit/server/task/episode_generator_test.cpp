@@ -16,7 +16,7 @@
 
 #include "common/check.h"
 #include "common/log.h"
-#include "server/sim/categories.h"
+#include "common/categories.h"
 #include "server/sim/house_generator.h"
 #include "server/sim/navmesh.h"
 #include "server/sim/pose.h"
@@ -105,7 +105,7 @@ TEST(ViewPoints, AreNavigableNearTheObjectFacingItAndSeeIt) {
     const sim::Instance* inst = scene.find(goal.object_id);
     ASSERT_NE(inst, nullptr);
     EXPECT_EQ(goal.object_name, inst->name);
-    EXPECT_EQ(goal.object_category, sim::goal_category_name(inst->goal_category));
+    EXPECT_EQ(goal.object_category, onav::goal_category_name(inst->goal_category));
     EXPECT_TRUE(goal.position.isApprox(inst->bounds.center()));
     ASSERT_FALSE(goal.view_points.empty()) << goal.object_name;
     const Eigen::AlignedBox3f& box = inst->bounds;
@@ -179,7 +179,7 @@ TEST(GoalObjects, EveryGoalInstanceOfASmallHouseHasViewPoints) {
 
 TEST(GoalObjects, NonGoalInstancesAreNotGoals) {
   for (const GoalObject& g : house().goals) {
-    EXPECT_GE(sim::goal_category_from_name(g.object_category).value_or(-1), 0);
+    EXPECT_GE(onav::goal_category_from_name(g.object_category).value_or(-1), 0);
   }
 }
 

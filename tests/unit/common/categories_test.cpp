@@ -1,8 +1,8 @@
-#include "server/sim/categories.h"
+#include "common/categories.h"
 
 #include <gtest/gtest.h>
 
-namespace onav::sim {
+namespace onav {
 namespace {
 
 TEST(Categories, GoalTableMatchesTheChallenge) {
@@ -36,4 +36,4 @@ TEST(Categories, NonGoalsAndOutOfRange) {
 }
 
 }  // namespace
-}  // namespace onav::sim
+}  // namespace onav

@@ -1,8 +1,8 @@
-#include "server/sim/categories.h"
+#include "common/categories.h"
 
 #include <array>
 
-namespace onav::sim {
+namespace onav {
 
 namespace {
 
@@ -59,4 +59,4 @@ std::optional<int> goal_category_from_name(std::string_view name) {
   return t;
 }
 
-}  // namespace onav::sim
+}  // namespace onav

@@ -6,7 +6,7 @@
 #include <optional>
 #include <string_view>
 
-namespace onav::sim {
+namespace onav {
 
 inline constexpr int kNumMpcat40 = 42;
 inline constexpr int kNumGoalCategories = 21;
@@ -38,4 +38,4 @@ int goal_category_of_mpcat40(int mpcat40_id);
 // The goal category of a name ("tv_monitor" -> 13); nullopt when it is not a goal category.
 std::optional<int> goal_category_from_name(std::string_view name);
 
-}  // namespace onav::sim
+}  // namespace onav

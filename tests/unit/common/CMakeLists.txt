@@ -1,0 +1,1 @@
+onav_test(categories_test SOURCE categories_test.cpp DEPS onav_common)
