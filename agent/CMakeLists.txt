@@ -6,6 +6,6 @@ onav_library(onav_baselines SOURCES baselines/baselines.cpp DEPS onav_client)
 # The paper's policy network and its checkpoints (libtorch; only onav-agent and the trainer
 # link it, and only agent/policy's .cpp files and tests include torch).
 onav_library(onav_policy SOURCES policy/policy.cpp policy/policy_net.cpp policy/checkpoint.cpp
-  policy/rednet.cpp
+  policy/rednet.cpp policy/segmenter.cpp policy/policy_agent.cpp policy/threads.cpp
   DEPS onav_common PRIVATE_DEPS torch nlohmann_json::nlohmann_json OpenSSL::Crypto)
 onav_executable(onav-agent SOURCES main/onav_agent.cpp DEPS onav_baselines onav_client onav_policy CLI11::CLI11)

@@ -11,24 +11,14 @@ namespace {
 
 constexpr int kStop = 0, kMoveForward = 1, kTurnLeft = 2;
 
-// FNV-1a 64: the same on every platform (std::hash is not)
-uint64_t fnv1a(const std::string& text) {
-  uint64_t h = 0xcbf29ce484222325ull;
-  for (unsigned char c : text) {
-    h ^= c;
-    h *= 0x100000001b3ull;
-  }
-  return h;
-}
-
-class RandomBaseline : public Baseline {
+class RandomBaseline : public Agent {
  public:
   RandomBaseline(uint64_t seed, float stop_probability) : seed_(seed), stop_(stop_probability) {}
   std::string name() const override { return "random"; }
   void reset(const client::SessionInfo& session, const client::EpisodeInfo& episode,
              const client::Observation&) override {
     num_actions_ = session.num_actions;
-    rng_.seed(seed_ ^ fnv1a(episode.scene_id + "/" + episode.episode_id));
+    rng_.seed(episode_seed(seed_, episode));
   }
   int act(const client::Observation&) override {
     if (std::uniform_real_distribution<float>(0, 1)(rng_) < stop_) return kStop;
@@ -42,7 +32,7 @@ class RandomBaseline : public Baseline {
   std::mt19937_64 rng_;
 };
 
-class ForwardBaseline : public Baseline {
+class ForwardBaseline : public Agent {
  public:
   explicit ForwardBaseline(float forward_step) : forward_step_(forward_step) {}
   std::string name() const override { return "forward"; }
@@ -67,13 +57,13 @@ class ForwardBaseline : public Baseline {
 
 }  // namespace
 
-std::unique_ptr<Baseline> make_random(uint64_t seed, float stop_probability) {
+std::unique_ptr<Agent> make_random(uint64_t seed, float stop_probability) {
   return std::make_unique<RandomBaseline>(seed, stop_probability);
 }
 
-std::unique_ptr<Baseline> make_forward(float forward_step) { return std::make_unique<ForwardBaseline>(forward_step); }
+std::unique_ptr<Agent> make_forward(float forward_step) { return std::make_unique<ForwardBaseline>(forward_step); }
 
-std::unique_ptr<Baseline> make_baseline(const std::string& name, uint64_t seed, float stop_probability) {
+std::unique_ptr<Agent> make_baseline(const std::string& name, uint64_t seed, float stop_probability) {
   if (name == "random") return make_random(seed, stop_probability);
   if (name == "forward") return make_forward();
   throw Error("--baseline: \"" + name + "\" is not a baseline (random, forward)");

@@ -1,5 +1,4 @@
-// Baseline agents that play over DDS (onav-agent --baseline): they see only what the server
-// sends (agent/client/observation.h), like any submission.
+// Baseline agents that play over DDS (onav-agent --baseline), as agent/agent.h says.
 //   random:  uniform over the non-STOP actions of the session's action space, STOP with a
 //            small probability per step; seeded from the seed and the episode id, so a run
 //            replays exactly.
@@ -13,25 +12,14 @@
 #include <memory>
 #include <string>
 
-#include "agent/client/observation.h"
+#include "agent/agent.h"
 
 namespace onav::agent {
 
-class Baseline {
- public:
-  virtual ~Baseline() = default;
-  virtual std::string name() const = 0;
-  // Called after each reset, before the first act().
-  virtual void reset(const client::SessionInfo& session, const client::EpisodeInfo& episode,
-                     const client::Observation& first) = 0;
-  // The next action id, 0..session.num_actions - 1.
-  virtual int act(const client::Observation& observation) = 0;
-};
-
-std::unique_ptr<Baseline> make_random(uint64_t seed, float stop_probability = 0.01f);
-std::unique_ptr<Baseline> make_forward(float forward_step = 0.25f);
+std::unique_ptr<Agent> make_random(uint64_t seed, float stop_probability = 0.01f);
+std::unique_ptr<Agent> make_forward(float forward_step = 0.25f);
 
 // "random" or "forward"; throws onav::Error for anything else, naming the choices.
-std::unique_ptr<Baseline> make_baseline(const std::string& name, uint64_t seed, float stop_probability);
+std::unique_ptr<Agent> make_baseline(const std::string& name, uint64_t seed, float stop_probability);
 
 }  // namespace onav::agent

@@ -2,13 +2,19 @@
 // says goodbye and exits 0.
 //   onav-agent --baseline random|forward [--domain N] [--seed N] [--name NAME]
 //              [--stop-probability P] [--max-episodes N] [--timeout S] [--quiet]
-//   onav-agent --checkpoint FILE ...      the paper's policy agent (agent/policy, to come)
+//   onav-agent --checkpoint FILE [--segmenter FILE | --gt-semantics] [--head act|tether|auto]
+//              [--greedy] [--seed N] [--threads N] ...
+//                                        the paper's policy agent (agent/policy/policy_agent.h)
 //   onav-agent --describe [--actions 4|6] [--tether]     the policy's architecture and count
 //   onav-agent --describe --checkpoint FILE              a checkpoint's architecture, count,
 //                                                        frame count and weights_sha256
 //   onav-agent --init-checkpoint FILE [--actions 4|6] [--tether] [--seed N]
 //                                                        a freshly initialised checkpoint
-// One line per episode on stdout, then a summary with the step round trip.
+//   onav-agent --describe --segmenter FILE               a segmenter checkpoint's
+//   onav-agent --init-segmenter FILE [--backbone 18|34|50] [--seed N]
+//                                                        a freshly initialised segmenter
+// One line per episode on stdout, then a summary with the agent's step time and the step
+// round trip.
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
@@ -18,6 +24,8 @@
 #include "agent/client/env_client.h"
 #include "agent/policy/checkpoint.h"
 #include "agent/policy/policy.h"
+#include "agent/policy/policy_agent.h"
+#include "agent/policy/threads.h"
 #include "common/check.h"
 
 namespace {
@@ -33,22 +41,37 @@ double percentile(std::vector<double> v, double p) {
 
 }  // namespace
 
+using onav::Error;
+
 int main(int argc, char** argv) {
   CLI::App app{"onav-agent: play a server's episodes over DDS"};
-  std::string baseline, name, checkpoint, init_checkpoint;
+  std::string baseline, name, checkpoint, init_checkpoint, segmenter, init_segmenter, head = "auto";
   uint32_t domain = 0;
   uint64_t seed = 0;
   float stop_probability = 0.01f;
   int max_episodes = -1;
   double timeout = 60, connect_timeout = 30;
-  bool quiet = false, describe = false, tether = false;
-  int actions = 6;
+  bool quiet = false, describe = false, tether = false, gt_semantics = false, greedy = false;
+  int actions = 6, backbone = 50, threads = 1;
   CLI::Option* baseline_option = app.add_option("--baseline", baseline, "random or forward");
   CLI::Option* checkpoint_option =
       app.add_option("--checkpoint", checkpoint, "a policy checkpoint (the paper's agent)");
   baseline_option->excludes(checkpoint_option);
+  CLI::Option* segmenter_option =
+      app.add_option("--segmenter", segmenter, "a segmenter checkpoint: the policy's semantics from RGB-D");
+  CLI::Option* gt_option =
+      app.add_flag("--gt-semantics", gt_semantics, "the policy's semantics from the server (a gt-mode session)");
+  segmenter_option->excludes(gt_option);
+  CLI::Option* head_option =
+      app.add_option("--head", head, "the acting head: act, tether, or auto (tether when the checkpoint has one)")
+          ->capture_default_str();
+  CLI::Option* greedy_option = app.add_flag("--greedy", greedy, "act by argmax (the release samples)");
+  app.add_option("--threads", threads, "libtorch's threads for the policy")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 256));
   app.add_option("--domain", domain, "the DDS domain id")->capture_default_str()->check(CLI::Range(0, 230));
-  app.add_option("--seed", seed, "the random baseline's seed; --init-checkpoint's weights' seed")->capture_default_str();
+  app.add_option("--seed", seed, "the sampler's seed (per episode, with the episode's id); --init-*'s weights' seed")
+      ->capture_default_str();
   app.add_option("--name", name, "the agent's name in the results (default: the baseline's)");
   app.add_option("--stop-probability", stop_probability, "random: STOP's probability per step")
       ->capture_default_str()
@@ -68,8 +91,14 @@ int main(int argc, char** argv) {
   CLI::Option* actions_option =
       app.add_option("--actions", actions, "the policy's actions")->capture_default_str()->check(CLI::IsMember({4, 6}));
   CLI::Option* tether_option = app.add_flag("--tether", tether, "the tethered policy (two actor-critic heads)");
-  describe_option->excludes(init_option)->excludes(baseline_option);
-  init_option->excludes(checkpoint_option)->excludes(baseline_option);
+  CLI::Option* init_segmenter_option =
+      app.add_option("--init-segmenter", init_segmenter, "write a freshly initialised segmenter checkpoint (--seed)");
+  CLI::Option* backbone_option = app.add_option("--backbone", backbone, "the segmenter's ResNet depth")
+                                     ->capture_default_str()
+                                     ->check(CLI::IsMember({18, 34, 50}));
+  describe_option->excludes(init_option)->excludes(baseline_option)->excludes(init_segmenter_option);
+  init_option->excludes(checkpoint_option)->excludes(baseline_option)->excludes(init_segmenter_option);
+  init_segmenter_option->excludes(checkpoint_option)->excludes(baseline_option);
   CLI11_PARSE(app, argc, argv);
 
   try {
@@ -77,9 +106,15 @@ int main(int argc, char** argv) {
     onav::policy::PolicyOptions policy;
     policy.num_actions = actions;
     policy.tethered = tether;
+    if (describe && !segmenter.empty()) {
+      if (!checkpoint.empty()) throw Error("--describe: name --checkpoint or --segmenter, not both");
+      const std::string text = onav::policy::describe(onav::policy::read_segmenter_info(segmenter));
+      std::printf("%s: %s", segmenter.c_str(), text.c_str());
+      return 0;
+    }
     if (describe && !checkpoint.empty()) {
       if (actions_option->count() || tether_option->count())
-        throw onav::Error("--describe --checkpoint: the checkpoint says its architecture; drop --actions and --tether");
+        throw Error("--describe --checkpoint: the checkpoint says its architecture; drop --actions and --tether");
       const std::string text = onav::policy::describe(onav::policy::read_checkpoint_info(checkpoint));
       std::printf("%s: %s", checkpoint.c_str(), text.c_str());
       return 0;
@@ -95,18 +130,41 @@ int main(int argc, char** argv) {
                   info.weights_sha256.c_str());
       return 0;
     }
+    if (!init_segmenter.empty()) {
+      onav::policy::SegmenterOptions so;
+      so.backbone_depth = backbone;
+      const onav::policy::SegmenterInfo info = onav::policy::write_initial_segmenter(init_segmenter, so, seed);
+      std::printf("%s: RedNet ResNet-%d, %lld trainable parameters, seed %llu, weights_sha256 %s\n",
+                  init_segmenter.c_str(), backbone, static_cast<long long>(info.parameters),
+                  static_cast<unsigned long long>(seed), info.weights_sha256.c_str());
+      return 0;
+    }
     if (actions_option->count() || tether_option->count())
-      throw onav::Error("--actions and --tether go with --describe or --init-checkpoint");
+      throw Error("--actions and --tether go with --describe or --init-checkpoint");
+    if (backbone_option->count()) throw Error("--backbone goes with --init-segmenter");
 
     // the agent
-    std::unique_ptr<onav::agent::Baseline> agent;
+    std::unique_ptr<onav::agent::Agent> agent;
     if (!checkpoint.empty()) {
-      // the policy agent (agent/policy) plugs in here: load the checkpoint, act on observations
-      throw onav::Error("--checkpoint " + checkpoint +
-                        ": the policy agent is not part of this build yet; use --baseline random|forward");
+      onav::policy::configure_cpu_threads(threads);
+      onav::policy::PolicyAgentOptions po;
+      po.checkpoint = checkpoint;
+      po.segmenter = segmenter;
+      po.semantics = !segmenter.empty() ? onav::policy::Semantics::kSegmenter
+                     : gt_semantics      ? onav::policy::Semantics::kGroundTruth
+                                         : onav::policy::Semantics::kAuto;
+      po.head = onav::policy::head_from_name(head);
+      po.greedy = greedy;
+      po.seed = seed;
+      auto player = std::make_unique<onav::policy::PolicyAgent>(po);
+      std::fprintf(stderr, "onav-agent: %s\n", player->describe().c_str());
+      agent = std::move(player);
+    } else {
+      if (segmenter_option->count() || gt_option->count() || head_option->count() || greedy_option->count())
+        throw Error("--segmenter, --gt-semantics, --head and --greedy go with --checkpoint");
+      if (baseline_option->count() == 0) throw Error("--baseline (random or forward) or --checkpoint FILE is required");
+      agent = onav::agent::make_baseline(baseline, seed, stop_probability);
     }
-    if (baseline_option->count() == 0) throw onav::Error("--baseline (random or forward) is required");
-    agent = onav::agent::make_baseline(baseline, seed, stop_probability);
     if (name.empty()) name = agent->name();
 
     // the session
@@ -118,17 +176,20 @@ int main(int argc, char** argv) {
                  name.c_str(), s.session.c_str(), s.server.c_str(),
                  s.mode == onav::client::Mode::kGt ? "gt" : "challenge", s.num_actions, s.width, s.height,
                  s.num_episodes);
+    agent->begin(s);
 
     // the episodes
-    std::vector<double> step_ms;
+    std::vector<double> step_ms, act_ms;
     int episodes = 0;
     double success = 0, spl = 0;
     while ((max_episodes < 0 || episodes < max_episodes) && env.reset()) {
       agent->reset(env.session(), env.episode(), env.observation());
       bool done = false;
       while (!done) {
+        const Clock::time_point t_act = Clock::now();
         const int action = agent->act(env.observation());
         const Clock::time_point t0 = Clock::now();
+        act_ms.push_back(std::chrono::duration<double, std::milli>(t0 - t_act).count());
         done = env.step(action);
         step_ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
       }
@@ -146,9 +207,11 @@ int main(int argc, char** argv) {
     }
     env.goodbye();
     const double n = std::max(1, episodes);
-    std::printf("%s: %d episodes, mean success %.3f spl %.3f; step round trip p50 %.2f ms p99 %.2f ms over %zu steps\n",
-                name.c_str(), episodes, success / n, spl / n, percentile(step_ms, 0.5), percentile(step_ms, 0.99),
-                step_ms.size());
+    std::printf(
+        "%s: %d episodes, mean success %.3f spl %.3f; act p50 %.2f ms; step round trip p50 %.2f ms p99 %.2f ms over "
+        "%zu steps\n",
+        name.c_str(), episodes, success / n, spl / n, percentile(act_ms, 0.5), percentile(step_ms, 0.5),
+        percentile(step_ms, 0.99), step_ms.size());
     return 0;
   } catch (const onav::Error& e) {
     std::fprintf(stderr, "onav-agent: %s\n", e.what());

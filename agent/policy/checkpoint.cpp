@@ -70,8 +70,18 @@ std::string read_string(torch::serialize::InputArchive& archive, const char* key
   return v.toStringRef();
 }
 
-// opens the archive and reads everything but the tensors
-CheckpointInfo open_checkpoint(const std::string& path, torch::serialize::InputArchive* archive) {
+// What an archive's header says, before its kind is known.
+struct Header {
+  int64_t format_version = 0;
+  std::string architecture;  // the JSON under `kind`
+  std::string training;
+  int64_t frames = 0;
+  bool has_optimizer = false;
+};
+
+// Opens the archive and reads everything but the tensors. `kind` is "policy" or "segmenter":
+// an archive of the other kind is refused by name.
+Header open_archive(const std::string& path, const std::string& kind, torch::serialize::InputArchive* archive) {
   if (!std::filesystem::is_regular_file(path)) throw Error(path + ": no such checkpoint file");
   try {
     archive->load_from(path);
@@ -79,22 +89,96 @@ CheckpointInfo open_checkpoint(const std::string& path, torch::serialize::InputA
     throw Error(path + ": not a readable checkpoint (truncated, or not a libtorch archive): " +
                 first_line(e.what_without_backtrace()));
   }
-  CheckpointInfo info;
+  Header h;
   c10::IValue v;
   if (!archive->try_read("format_version", v) || !v.isInt())
     throw Error(path + ": no format_version: not an onav checkpoint");
-  info.format_version = v.toInt();
-  if (info.format_version > kCheckpointFormatVersion)
-    throw Error(path + ": format version " + std::to_string(info.format_version) +
+  h.format_version = v.toInt();
+  if (h.format_version > kCheckpointFormatVersion)
+    throw Error(path + ": format version " + std::to_string(h.format_version) +
                 " is newer than this build reads (" + std::to_string(kCheckpointFormatVersion) + ")");
-  if (info.format_version < 1)
-    throw Error(path + ": format version " + std::to_string(info.format_version) + " is not valid");
-  info.policy = policy_options_from_json(read_string(*archive, "policy", path), path);
-  info.training = read_string(*archive, "training", path);
-  info.frames = read_int(*archive, "frames", path);
-  std::vector<std::string> keys = archive->keys();
-  info.has_optimizer = std::find(keys.begin(), keys.end(), "optimizer") != keys.end();
+  if (h.format_version < 1)
+    throw Error(path + ": format version " + std::to_string(h.format_version) + " is not valid");
+  const std::vector<std::string> keys = archive->keys();
+  auto has = [&](const char* key) { return std::find(keys.begin(), keys.end(), key) != keys.end(); };
+  if (!has(kind.c_str())) {
+    const char* other = kind == "policy" ? "segmenter" : "policy";
+    if (has(other)) throw Error(path + ": this is a " + other + " checkpoint, not a " + kind + " one");
+    throw Error(path + ": no '" + kind + "' configuration: not an onav " + kind + " checkpoint");
+  }
+  h.architecture = read_string(*archive, kind.c_str(), path);
+  h.training = read_string(*archive, "training", path);
+  h.frames = read_int(*archive, "frames", path);
+  h.has_optimizer = has("optimizer");
+  return h;
+}
+
+CheckpointInfo open_checkpoint(const std::string& path, torch::serialize::InputArchive* archive) {
+  const Header h = open_archive(path, "policy", archive);
+  CheckpointInfo info;
+  info.format_version = h.format_version;
+  info.policy = policy_options_from_json(h.architecture, path);
+  info.training = h.training;
+  info.frames = h.frames;
+  info.has_optimizer = h.has_optimizer;
   return info;
+}
+
+SegmenterInfo open_segmenter(const std::string& path, torch::serialize::InputArchive* archive) {
+  const Header h = open_archive(path, "segmenter", archive);
+  SegmenterInfo info;
+  info.format_version = h.format_version;
+  info.segmenter = segmenter_options_from_json(h.architecture, path);
+  info.training = h.training;
+  info.frames = h.frames;
+  info.has_optimizer = h.has_optimizer;
+  return info;
+}
+
+// Writes an archive whose header names `kind` with the `architecture` JSON, through a
+// temporary beside the file and a rename: a reader never sees half a checkpoint.
+void write_archive(const std::string& path, const std::string& kind, const std::string& architecture,
+                   const torch::nn::Module& net, const std::string& training, int64_t frames,
+                   const torch::optim::Optimizer* optimizer) {
+  torch::serialize::OutputArchive archive;
+  archive.write("format_version", c10::IValue(kCheckpointFormatVersion));
+  archive.write(kind, c10::IValue(architecture));
+  archive.write("training", c10::IValue(training));
+  archive.write("frames", c10::IValue(frames));
+  torch::serialize::OutputArchive weights(archive.compilation_unit());
+  net.save(weights);
+  archive.write("weights", weights);
+  if (optimizer) {
+    torch::serialize::OutputArchive state(archive.compilation_unit());
+    optimizer->save(state);
+    archive.write("optimizer", state);
+  }
+  const std::string tmp = path + ".tmp";
+  try {
+    archive.save_to(tmp);
+  } catch (const c10::Error& e) {
+    throw Error(path + ": cannot write the checkpoint: " + first_line(e.what_without_backtrace()));
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) throw Error(path + ": cannot write the checkpoint: " + ec.message());
+}
+
+// Reads the weights into `net`, and the optimiser state when both are there.
+void read_weights(const std::string& path, torch::serialize::InputArchive& archive, torch::nn::Module& net,
+                  bool has_optimizer, torch::optim::Optimizer* optimizer) {
+  torch::serialize::InputArchive weights;
+  if (!archive.try_read("weights", weights)) throw Error(path + ": no 'weights'");
+  read_module(net, weights, "", path);
+  if (optimizer && has_optimizer) {
+    torch::serialize::InputArchive state;
+    archive.read("optimizer", state);
+    try {
+      optimizer->load(state);
+    } catch (const c10::Error& e) {
+      throw Error(path + ": the optimiser state does not fit the optimiser: " + first_line(e.what_without_backtrace()));
+    }
+  }
 }
 
 }  // namespace
@@ -134,29 +218,7 @@ std::string weights_sha256(const torch::nn::Module& module) {
 
 void save_checkpoint(const std::string& path, const PolicyNet& net, const std::string& training, int64_t frames,
                      const torch::optim::Optimizer* optimizer) {
-  torch::serialize::OutputArchive archive;
-  archive.write("format_version", c10::IValue(kCheckpointFormatVersion));
-  archive.write("policy", c10::IValue(to_json(net->options())));
-  archive.write("training", c10::IValue(training));
-  archive.write("frames", c10::IValue(frames));
-  torch::serialize::OutputArchive weights(archive.compilation_unit());
-  net->save(weights);
-  archive.write("weights", weights);
-  if (optimizer) {
-    torch::serialize::OutputArchive state(archive.compilation_unit());
-    optimizer->save(state);
-    archive.write("optimizer", state);
-  }
-  // a temporary beside the file, then a rename: a reader never sees half a checkpoint
-  const std::string tmp = path + ".tmp";
-  try {
-    archive.save_to(tmp);
-  } catch (const c10::Error& e) {
-    throw Error(path + ": cannot write the checkpoint: " + first_line(e.what_without_backtrace()));
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) throw Error(path + ": cannot write the checkpoint: " + ec.message());
+  write_archive(path, "policy", to_json(net->options()), *net, training, frames, optimizer);
 }
 
 CheckpointInfo load_checkpoint(const std::string& path, PolicyNet net, torch::optim::Optimizer* optimizer) {
@@ -170,18 +232,7 @@ CheckpointInfo load_checkpoint(const std::string& path, PolicyNet net, torch::op
     for (const std::string& d : diff) s += (s.empty() ? "" : "; ") + d;
     throw Error(path + ": the checkpoint's architecture does not match the network's (checkpoint vs network): " + s);
   }
-  torch::serialize::InputArchive weights;
-  if (!archive.try_read("weights", weights)) throw Error(path + ": no 'weights'");
-  read_module(*net, weights, "", path);
-  if (optimizer && info.has_optimizer) {
-    torch::serialize::InputArchive state;
-    archive.read("optimizer", state);
-    try {
-      optimizer->load(state);
-    } catch (const c10::Error& e) {
-      throw Error(path + ": the optimiser state does not fit the optimiser: " + first_line(e.what_without_backtrace()));
-    }
-  }
+  read_weights(path, archive, *net, info.has_optimizer, optimizer);
   info.parameters = count_trainable(*net);
   info.weights_sha256 = weights_sha256(*net);
   return info;
@@ -213,6 +264,62 @@ CheckpointInfo write_initial_checkpoint(const std::string& path, const PolicyOpt
 
 std::string describe(const CheckpointInfo& info) {
   std::string s = describe(info.policy);
+  s += "format version: " + std::to_string(info.format_version) + "\n";
+  s += "frames: " + std::to_string(info.frames) + "\n";
+  s += "training: " + info.training + "\n";
+  s += std::string("optimizer state: ") + (info.has_optimizer ? "yes" : "no") + "\n";
+  s += "weights_sha256: " + info.weights_sha256 + "\n";
+  return s;
+}
+
+void save_segmenter(const std::string& path, const RedNet& net, const std::string& training, int64_t frames,
+                    const torch::optim::Optimizer* optimizer) {
+  write_archive(path, "segmenter", to_json(net->options()), *net, training, frames, optimizer);
+}
+
+SegmenterInfo load_segmenter_checkpoint(const std::string& path, RedNet net, torch::optim::Optimizer* optimizer) {
+  torch::serialize::InputArchive archive;
+  SegmenterInfo info = open_segmenter(path, &archive);
+  const SegmenterOptions& have = net->options();
+  if (info.segmenter.backbone_depth != have.backbone_depth || info.segmenter.num_classes != have.num_classes)
+    throw Error(path + ": the checkpoint's segmenter (ResNet-" + std::to_string(info.segmenter.backbone_depth) + ", " +
+                std::to_string(info.segmenter.num_classes) + " classes) does not match the network's (ResNet-" +
+                std::to_string(have.backbone_depth) + ", " + std::to_string(have.num_classes) + " classes)");
+  read_weights(path, archive, *net, info.has_optimizer, optimizer);
+  info.parameters = count_trainable(*net);
+  info.weights_sha256 = weights_sha256(*net);
+  return info;
+}
+
+RedNet load_segmenter(const std::string& path, SegmenterInfo* info) {
+  SegmenterInfo header;
+  {
+    torch::serialize::InputArchive archive;
+    header = open_segmenter(path, &archive);
+  }
+  RedNet net(header.segmenter);
+  const SegmenterInfo loaded = load_segmenter_checkpoint(path, net);
+  if (info) *info = loaded;
+  return net;
+}
+
+SegmenterInfo read_segmenter_info(const std::string& path) {
+  SegmenterInfo info;
+  load_segmenter(path, &info);
+  return info;
+}
+
+SegmenterInfo write_initial_segmenter(const std::string& path, const SegmenterOptions& options, uint64_t seed) {
+  torch::manual_seed(seed);
+  const RedNet net(options);
+  save_segmenter(path, net, "{\"init_seed\": " + std::to_string(seed) + "}", 0);
+  return read_segmenter_info(path);
+}
+
+std::string describe(const SegmenterInfo& info) {
+  std::string s = "segmenter: RedNet, ResNet-" + std::to_string(info.segmenter.backbone_depth) + " RGB and depth encoders, " +
+                  std::to_string(info.segmenter.num_classes) + " classes (0 void, 1 + goal category)\n";
+  s += "trainable parameters: " + std::to_string(info.parameters) + "\n";
   s += "format version: " + std::to_string(info.format_version) + "\n";
   s += "frames: " + std::to_string(info.frames) + "\n";
   s += "training: " + info.training + "\n";

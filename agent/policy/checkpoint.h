@@ -1,10 +1,13 @@
-// Policy checkpoints: one libtorch archive per checkpoint (`*.ckpt`) holding
+// Checkpoints: one libtorch archive per checkpoint (`*.ckpt`). A policy checkpoint holds
 //   format_version  int     kCheckpointFormatVersion when written
 //   policy          string  the architecture (PolicyOptions as JSON)
 //   training        string  the training configuration as JSON ("{}" when none)
 //   frames          int     environment frames trained on
 //   weights         nested  the network's parameters and buffers under its module names
 //   optimizer       nested  optional: the optimiser's state
+// A segmenter checkpoint holds format_version, `segmenter` (SegmenterOptions as JSON) in place
+// of `policy`, training, frames (images trained on), weights and an optional optimizer; which
+// of `policy` and `segmenter` an archive holds says what it is.
 // This header names no libtorch type; agent/policy/checkpoint_net.h saves and loads networks.
 // Every failure to read is an onav::Error naming the file and what does not match.
 #pragma once
@@ -13,6 +16,7 @@
 #include <string>
 
 #include "agent/policy/policy.h"
+#include "agent/policy/segmenter.h"
 
 namespace onav::policy {
 
@@ -38,5 +42,25 @@ CheckpointInfo write_initial_checkpoint(const std::string& path, const PolicyOpt
 
 // The description onav-agent --describe --checkpoint prints.
 std::string describe(const CheckpointInfo& info);
+
+// What a segmenter checkpoint holds, besides the tensors.
+struct SegmenterInfo {
+  int64_t format_version = 0;
+  SegmenterOptions segmenter;   // the architecture
+  std::string training = "{}";  // the training configuration (JSON)
+  int64_t frames = 0;           // images trained on
+  bool has_optimizer = false;
+  int64_t parameters = 0;       // trainable parameters
+  std::string weights_sha256;   // as CheckpointInfo's
+};
+
+// Reads a segmenter checkpoint and loads it into a RedNet of its own architecture.
+SegmenterInfo read_segmenter_info(const std::string& path);
+
+// Writes a freshly initialised segmenter (weights drawn from `seed`), 0 frames.
+SegmenterInfo write_initial_segmenter(const std::string& path, const SegmenterOptions& options, uint64_t seed);
+
+// The description onav-agent --describe --segmenter prints.
+std::string describe(const SegmenterInfo& info);
 
 }  // namespace onav::policy

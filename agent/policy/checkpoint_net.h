@@ -8,6 +8,7 @@
 
 #include "agent/policy/checkpoint.h"
 #include "agent/policy/policy_net.h"
+#include "agent/policy/rednet.h"
 
 namespace onav::policy {
 
@@ -26,5 +27,12 @@ CheckpointInfo load_checkpoint(const std::string& path, PolicyNet net, torch::op
 
 // Builds a network of the checkpoint's architecture and loads it.
 PolicyNet load_policy(const std::string& path, CheckpointInfo* info = nullptr);
+
+// The same for segmenters: `frames` counts the images trained on.
+void save_segmenter(const std::string& path, const RedNet& net, const std::string& training, int64_t frames,
+                    const torch::optim::Optimizer* optimizer = nullptr);
+SegmenterInfo load_segmenter_checkpoint(const std::string& path, RedNet net,
+                                        torch::optim::Optimizer* optimizer = nullptr);
+RedNet load_segmenter(const std::string& path, SegmenterInfo* info = nullptr);
 
 }  // namespace onav::policy

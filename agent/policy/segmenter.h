@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <string>
 
 namespace onav::policy {
 
@@ -13,6 +14,11 @@ struct SegmenterOptions {
 
 // Throws onav::Error naming the field when the options describe no valid segmenter.
 void validate(const SegmenterOptions& options);
+
+// The options as a JSON object (a segmenter checkpoint's "segmenter") and back; parsing throws
+// onav::Error naming `source` and the field.
+std::string to_json(const SegmenterOptions& options);
+SegmenterOptions segmenter_options_from_json(const std::string& json, const std::string& source);
 
 // Trainable parameters of the segmenter the options describe.
 int64_t count_parameters(const SegmenterOptions& options);

@@ -2,6 +2,7 @@ onav_test(baselines_test SOURCE baselines_test.cpp DEPS onav_baselines onav_clie
 if(TARGET onav_policy)
   onav_test(policy_net_test SOURCE policy/policy_net_test.cpp DEPS onav_policy torch)
   onav_test(checkpoint_test SOURCE policy/checkpoint_test.cpp DEPS onav_policy torch)
+  onav_test(policy_agent_test SOURCE policy/policy_agent_test.cpp DEPS onav_policy torch)
 endif()
 
 # onav-agent's offline policy commands (the end-to-end run against onav-server is in

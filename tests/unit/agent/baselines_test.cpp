@@ -28,7 +28,7 @@ client::EpisodeInfo episode(const std::string& id) {
 TEST(RandomBaseline, IsSeededByTheSeedAndTheEpisode) {
   const client::Observation obs;
   const auto actions = [&](uint64_t seed, const std::string& id) {
-    std::unique_ptr<Baseline> a = make_random(seed, 0.05f);
+    std::unique_ptr<Agent> a = make_random(seed, 0.05f);
     a->reset(session(6), episode(id), obs);
     std::vector<int> out;
     for (int i = 0; i < 200; ++i) out.push_back(a->act(obs));
@@ -42,7 +42,7 @@ TEST(RandomBaseline, IsSeededByTheSeedAndTheEpisode) {
 TEST(RandomBaseline, StaysInTheActionSpaceAndStopsAtItsRate) {
   const client::Observation obs;
   for (const int n : {4, 6}) {
-    std::unique_ptr<Baseline> a = make_random(3, 0.1f);
+    std::unique_ptr<Agent> a = make_random(3, 0.1f);
     a->reset(session(n), episode("e"), obs);
     std::map<int, int> counts;
     const int kSteps = 20000;
@@ -59,7 +59,7 @@ TEST(RandomBaseline, StaysInTheActionSpaceAndStopsAtItsRate) {
 }
 
 TEST(ForwardBaseline, TurnsLeftWhenAForwardMoveWasBlocked) {
-  std::unique_ptr<Baseline> a = make_forward();
+  std::unique_ptr<Agent> a = make_forward();
   client::Observation obs;
   a->reset(session(4), episode("e"), obs);
   EXPECT_EQ(a->act(obs), 1);  // forward

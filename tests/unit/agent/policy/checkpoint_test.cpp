@@ -199,5 +199,54 @@ TEST_F(CheckpointTest, DescribeNamesCountFramesAndHash) {
   EXPECT_NE(d.find("weights_sha256: " + info.weights_sha256), std::string::npos) << d;
 }
 
+TEST_F(CheckpointTest, SegmentersRoundTripBitForBit) {
+  SegmenterOptions o;
+  o.backbone_depth = 18;
+  const SegmenterInfo written = write_initial_segmenter(path("seg.ckpt"), o, 4);
+  EXPECT_EQ(written.segmenter.backbone_depth, 18);
+  EXPECT_EQ(written.segmenter.num_classes, 22);
+  EXPECT_EQ(written.parameters, count_parameters(o));
+  EXPECT_EQ(written.frames, 0);
+  // the same seed, the same weights; the file's weights give the same logits as the network
+  torch::manual_seed(4);
+  RedNet net(o);
+  net->eval();
+  EXPECT_EQ(weights_sha256(*net), written.weights_sha256);
+  SegmenterInfo read;
+  RedNet loaded = load_segmenter(path("seg.ckpt"), &read);
+  loaded->eval();
+  EXPECT_EQ(read.weights_sha256, written.weights_sha256);
+  torch::NoGradGuard no_grad;
+  const torch::Tensor rgb = torch::rand({1, 3, 64, 64}), depth = torch::rand({1, 1, 64, 64});
+  EXPECT_TRUE(torch::equal(net->forward(rgb, depth), loaded->forward(rgb, depth)));
+  const std::string d = describe(read);
+  EXPECT_NE(d.find("ResNet-18"), std::string::npos) << d;
+  EXPECT_NE(d.find("weights_sha256: " + read.weights_sha256), std::string::npos) << d;
+}
+
+TEST_F(CheckpointTest, PolicyAndSegmenterCheckpointsAreNotTakenForEachOther) {
+  SegmenterOptions o;
+  o.backbone_depth = 18;
+  write_initial_segmenter(path("seg.ckpt"), o, 1);
+  write_initial_checkpoint(path("policy.ckpt"), PolicyOptions{}, 1);
+  expect_error([&] { read_checkpoint_info(path("seg.ckpt")); },
+               "seg.ckpt: this is a segmenter checkpoint, not a policy one");
+  expect_error([&] { read_segmenter_info(path("policy.ckpt")); },
+               "policy.ckpt: this is a policy checkpoint, not a segmenter one");
+  // into a segmenter of another depth
+  SegmenterOptions deeper;
+  deeper.backbone_depth = 34;
+  expect_error([&] { load_segmenter_checkpoint(path("seg.ckpt"), RedNet(deeper)); },
+               "the checkpoint's segmenter (ResNet-18, 22 classes) does not match the network's (ResNet-34, 22 classes)");
+  // a bad configuration is named
+  torch::serialize::OutputArchive archive;
+  archive.write("format_version", c10::IValue(kCheckpointFormatVersion));
+  archive.write("segmenter", c10::IValue(std::string("{\"backbone_depth\": 101, \"num_classes\": 22}")));
+  archive.write("training", c10::IValue(std::string("{}")));
+  archive.write("frames", c10::IValue(int64_t{0}));
+  archive.save_to(path("bad.ckpt"));
+  expect_error([&] { read_segmenter_info(path("bad.ckpt")); }, "backbone_depth is 101; it must be 18, 34 or 50");
+}
+
 }  // namespace
 }  // namespace onav::policy
