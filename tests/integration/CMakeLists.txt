@@ -11,3 +11,18 @@ if(TARGET service_test AND TARGET onav-server AND TARGET onav-agent)
     ONAV_TEST_CACHE_DIR="${CMAKE_CURRENT_BINARY_DIR}/service_test-data")
   add_dependencies(service_test onav-server onav-agent)
 endif()
+
+# The paper's agent against onav-server (only when libtorch is there to build it).
+if(TARGET onav_policy)
+  onav_test(policy_agent_integration_test SOURCE policy_agent_test.cpp
+    DEPS onav_service_run onav_task_episodes onav_sim_render
+    LABELS integration TIMEOUT 600)
+endif()
+if(TARGET policy_agent_integration_test AND TARGET onav-server AND TARGET onav-agent)
+  target_compile_definitions(policy_agent_integration_test PRIVATE
+    ONAV_SERVER_BIN="$<TARGET_FILE:onav-server>"
+    ONAV_AGENT_BIN="$<TARGET_FILE:onav-agent>"
+    ONAV_DDS_CONFIG="${PROJECT_SOURCE_DIR}/docker/dds/cyclonedds.xml"
+    ONAV_TEST_CACHE_DIR="${CMAKE_CURRENT_BINARY_DIR}/policy_agent_test-data")
+  add_dependencies(policy_agent_integration_test onav-server onav-agent)
+endif()
