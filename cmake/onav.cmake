@@ -53,8 +53,26 @@ function(onav_test name)
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 300)
   endif()
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
-    PROPERTIES TIMEOUT ${ARG_TIMEOUT} LABELS "${ARG_LABELS}"
+  # OMP_WAIT_POLICY=passive: libgomp's spinning workers (libtorch, OpenBLAS) would otherwise
+  # starve the other test ctest -j runs beside this one
+  set(_properties TIMEOUT ${ARG_TIMEOUT} ENVIRONMENT "OMP_WAIT_POLICY=passive")
+  if(ARG_LABELS)
+    list(APPEND _properties LABELS "${ARG_LABELS}")
+  endif()
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ${_properties}
     WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
 endfunction()
 include(GoogleTest)
+
+# onav_torch_pch(TARGET ...): executables whose files include libtorch reuse onav_policy's
+# precompiled <torch/torch.h> (about half of a torch file's compile time). GCC takes a
+# precompiled header only with the same flags: -fPIC (the library's) must win over the -fPIE
+# CMake gives executables, so it is added last; torch's definitions and our warnings match.
+function(onav_torch_pch)
+  foreach(t IN LISTS ARGN)
+    if(TARGET ${t} AND TARGET onav_policy)
+      target_precompile_headers(${t} REUSE_FROM onav_policy)
+      target_compile_options(${t} PRIVATE -fPIC -Winvalid-pch)
+    endif()
+  endforeach()
+endfunction()

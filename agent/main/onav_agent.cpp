@@ -16,9 +16,14 @@
 // One line per episode on stdout, then a summary with the agent's step time and the step
 // round trip.
 #include <CLI/CLI.hpp>
+#include <unistd.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
 
 #include "agent/baselines/baselines.h"
 #include "agent/client/env_client.h"
@@ -146,6 +151,14 @@ int main(int argc, char** argv) {
     // the agent
     std::unique_ptr<onav::agent::Agent> agent;
     if (!checkpoint.empty()) {
+      // libgomp reads its wait policy once, at load: with more than one thread its workers
+      // must sleep when idle (threads.h), so the process starts again with it in its environment
+      if (threads > 1 && !onav::policy::openmp_waits_passively()) {
+        ::setenv(onav::policy::kOmpWaitPolicyVariable, onav::policy::kOmpWaitPolicyValue, 1);
+        ::execv("/proc/self/exe", argv);
+        throw Error(std::string("cannot re-execute with ") + onav::policy::kOmpWaitPolicyVariable + "=" +
+                    onav::policy::kOmpWaitPolicyValue + ": " + std::strerror(errno));
+      }
       onav::policy::configure_cpu_threads(threads);
       onav::policy::PolicyAgentOptions po;
       po.checkpoint = checkpoint;

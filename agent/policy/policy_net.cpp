@@ -1,6 +1,7 @@
 #include "agent/policy/policy_net.h"
 
 #include <cmath>
+#include <utility>
 
 #include "common/check.h"
 
@@ -14,6 +15,23 @@ nn::Conv2d conv(int64_t in, int64_t out, int64_t kernel, int64_t stride, int64_t
   return nn::Conv2d(nn::Conv2dOptions(in, out, kernel).stride(stride).padding(padding).bias(false));
 }
 
+// (x - mean) / sqrt(max(var, 1e-2)) per channel of x (N, C, H, W)
+torch::Tensor normalise(const torch::Tensor& x, const torch::Tensor& mean, const torch::Tensor& var) {
+  const torch::Tensor m = mean.view({1, -1, 1, 1});
+  const torch::Tensor s = torch::sqrt(torch::clamp_min(var, 1e-2)).view({1, -1, 1, 1});
+  return (x - m) / s;
+}
+
+// (N, 3, H, W) float rgb / 255 and (N, 1, H, W) float depth, both NCHW-contiguous: a permuted
+// (channels-last) view would carry its strides into the backbone, where every convolution
+// would copy its input back
+std::pair<torch::Tensor, torch::Tensor> rgb_and_depth(const PolicyInput& input) {
+  torch::Tensor rgb = (input.rgb.to(torch::kFloat32).permute({0, 3, 1, 2}) / 255.0).contiguous();
+  torch::Tensor depth = input.depth.to(torch::kFloat32);
+  depth = (depth.dim() == 4 ? depth.permute({0, 3, 1, 2}) : depth.unsqueeze(1)).contiguous();
+  return {rgb, depth};
+}
+
 }  // namespace
 
 // ---- running mean / variance -----------------------------------------------------------
@@ -24,11 +42,7 @@ RunningMeanVarImpl::RunningMeanVarImpl(int64_t channels) {
   count = register_buffer("count", torch::full({}, 1e4));
 }
 
-torch::Tensor RunningMeanVarImpl::forward(const torch::Tensor& x) {
-  const torch::Tensor m = mean.view({1, -1, 1, 1});
-  const torch::Tensor s = torch::sqrt(torch::clamp_min(var, 1e-2)).view({1, -1, 1, 1});
-  return (x - m) / s;
-}
+torch::Tensor RunningMeanVarImpl::forward(const torch::Tensor& x) { return normalise(x, mean, var); }
 
 void RunningMeanVarImpl::update(const torch::Tensor& x) {
   torch::NoGradGuard no_grad;
@@ -165,9 +179,7 @@ PolicyNetImpl::PolicyNetImpl(PolicyOptions options) : options_(std::move(options
 }
 
 torch::Tensor PolicyNetImpl::rgbd(const PolicyInput& input) const {
-  const torch::Tensor rgb = input.rgb.to(torch::kFloat32).permute({0, 3, 1, 2}) / 255.0;
-  torch::Tensor depth = input.depth.to(torch::kFloat32);
-  depth = depth.dim() == 4 ? depth.permute({0, 3, 1, 2}) : depth.unsqueeze(1);
+  const auto [rgb, depth] = rgb_and_depth(input);
   return torch::cat({rgb, depth}, 1);
 }
 
@@ -183,14 +195,19 @@ PolicyOutput PolicyNetImpl::forward(const PolicyInput& input, const torch::Tenso
              hidden.size(2) == options_.hidden_size());
   PolicyOutput out;
 
-  // the visual input: depth, rgb (normalised together) and the semantic embedding
-  const torch::Tensor normalised = running_stats(rgbd(input));
+  // the visual input: depth, rgb (normalised by the running statistics of [r, g, b, d], taken
+  // in the order [d, r, g, b] so that every piece is contiguous and the concatenations copy
+  // blocks) and the semantic embedding
+  const auto [rgb, depth] = rgb_and_depth(input);
+  const torch::Tensor drgb_order = torch::tensor({3, 0, 1, 2}, torch::kInt64);
+  const torch::Tensor normalised =
+      normalise(torch::cat({depth, rgb}, 1), running_stats->mean.index_select(0, drgb_order),
+                running_stats->var.index_select(0, drgb_order));
   const torch::Tensor semantic = input.semantic.defined()
                                      ? input.semantic.to(torch::kInt64) + 1
                                      : torch::zeros({n, options_.height, options_.width}, torch::kInt64);
-  const torch::Tensor sem = semantic_embedding_(semantic).permute({0, 3, 1, 2});
-  const torch::Tensor x = torch::cat({normalised.slice(1, 3, 4), normalised.slice(1, 0, 3), sem}, 1);
-  out.visual = visual_(x);
+  const torch::Tensor sem = semantic_embedding_(semantic).permute({0, 3, 1, 2}).contiguous();
+  out.visual = visual_(torch::cat({normalised, sem}, 1));
 
   // the step embedding
   std::vector<torch::Tensor> parts = {out.visual, goal_embedding_(input.goal.to(torch::kInt64)),

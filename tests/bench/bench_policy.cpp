@@ -1,12 +1,16 @@
 // onav-bench policy: one step of the paper's policy (batch 1, 240x320, CPU), the RedNet
 // segmenter on one 480x640 frame for each backbone, and the policy's arithmetic rate against
-// a libtorch matmul's in the same run.
+// a libtorch matmul's at the same thread count in the same run. The process is configured as
+// onav-agent's is (agent/policy/threads.h); run it with OMP_WAIT_POLICY=passive in the
+// environment, as onav-agent runs, or the 2-thread figures measure libgomp's spinning.
 #include <torch/torch.h>
 
 #include <cstdio>
+#include <string>
 
 #include "agent/policy/policy_net.h"
 #include "agent/policy/rednet.h"
+#include "agent/policy/threads.h"
 #include "tests/bench/bench.h"
 
 namespace onav::bench {
@@ -41,16 +45,26 @@ double policy_macs(const policy::PolicyOptions& o) {
 }  // namespace
 
 int run_policy(const Options& options) {
-  torch::set_num_threads(2);
+  // onav-agent's default: one intra-op thread (it shares the machine's cores with onav-server)
+  constexpr int kAgentThreads = 1;
+  policy::configure_cpu_threads(kAgentThreads);
+  if (!policy::openmp_waits_passively())
+    std::fprintf(stderr, "onav-bench policy: OMP_WAIT_POLICY=passive is not set; 2-thread figures include spinning\n");
   torch::NoGradGuard no_grad;
   const double min_s = options.quick ? 1.0 : 5.0;
+  const std::string waits = policy::openmp_waits_passively() ? ", passive OpenMP waiting" : ", OpenMP spinning";
 
-  // the machine's GEMM rate: a 1024^3 float matmul
+  // the machine's GEMM rate: a 1024^3 float matmul, at 1 and 2 threads
   const torch::Tensor a = torch::rand({1024, 1024}), b = torch::rand({1024, 1024});
   torch::Tensor c;
-  const double mm_per_s = rate([&] { c = torch::mm(a, b); }, min_s);
-  const double peak = 2.0 * 1024 * 1024 * 1024 * mm_per_s / 1e9;
-  emit("policy", "gemm_gflops_per_s", peak, "GFLOP/s", "torch::mm 1024x1024 float, 2 threads");
+  double peak[3] = {0, 0, 0};
+  for (const int threads : {1, 2}) {
+    policy::configure_cpu_threads(threads);
+    const double mm_per_s = rate([&] { c = torch::mm(a, b); }, min_s);
+    peak[threads] = 2.0 * 1024 * 1024 * 1024 * mm_per_s / 1e9;
+  }
+  emit("policy", "gemm_gflops_per_s_1thread", peak[1], "GFLOP/s", "torch::mm 1024x1024 float, 1 thread");
+  emit("policy", "gemm_gflops_per_s", peak[2], "GFLOP/s", "torch::mm 1024x1024 float, 2 threads" + waits);
 
   // one policy step, batch 1, 240x320, sampled as at test time
   const policy::PolicyOptions po;
@@ -67,19 +81,23 @@ int run_policy(const Options& options) {
   torch::Tensor hidden = net->initial_hidden(1);
   const torch::Tensor masks = torch::ones({1, 1});
   at::Generator gen = at::detail::createCPUGenerator(options.seed);
-  // one thread too: on a shared 2-core machine OpenMP's spinning threads can cost more than
-  // they give (OMP_WAIT_POLICY=passive helps; it must be set before the process starts)
-  torch::set_num_threads(1);
-  const double steps_per_s_1 = rate([&] { hidden = net->act(in, hidden, masks, false, 0, gen).hidden; }, min_s);
-  emit("policy", "act_ms_1thread", 1e3 / steps_per_s_1, "ms", "batch 1, 240x320, CPU, 1 thread");
-  torch::set_num_threads(2);
-  const double steps_per_s = rate([&] { hidden = net->act(in, hidden, masks, false, 0, gen).hidden; }, min_s);
-  emit("policy", "act_ms", 1e3 / steps_per_s, "ms", "batch 1, 240x320, CPU, 2 threads");
-  const double gflops = 2.0 * policy_macs(po) * steps_per_s / 1e9;
-  emit("policy", "act_gflops_per_s", gflops, "GFLOP/s", "convolutions, linears and GRUs of one step");
-  emit("policy", "act_vs_gemm_peak", gflops / peak, "ratio", "act_gflops_per_s / gemm_gflops_per_s");
+  const double gflop = 2.0 * policy_macs(po) / 1e9;
+  double steps_per_s[3] = {0, 0, 0};
+  for (const int threads : {2, 1}) {
+    policy::configure_cpu_threads(threads);
+    steps_per_s[threads] = rate([&] { hidden = net->act(in, hidden, masks, false, 0, gen).hidden; }, min_s);
+  }
+  emit("policy", "act_ms", 1e3 / steps_per_s[kAgentThreads], "ms", "batch 1, 240x320, CPU, 1 thread (onav-agent's default)");
+  emit("policy", "act_ms_2threads", 1e3 / steps_per_s[2], "ms", "batch 1, 240x320, CPU, 2 threads" + waits);
+  emit("policy", "act_gflops_per_s", gflop * steps_per_s[kAgentThreads], "GFLOP/s",
+       "convolutions, linears and GRUs of one step, 1 thread");
+  emit("policy", "act_vs_gemm_peak", gflop * steps_per_s[kAgentThreads] / peak[kAgentThreads], "ratio",
+       "act_gflops_per_s / gemm_gflops_per_s_1thread");
+  emit("policy", "act_vs_gemm_peak_2threads", gflop * steps_per_s[2] / peak[2], "ratio",
+       "2-thread act GFLOP/s / gemm_gflops_per_s");
 
-  // the segmenter on one 480x640 frame, each backbone
+  // the segmenter on one 480x640 frame, each backbone, at the agent's thread count
+  policy::configure_cpu_threads(kAgentThreads);
   for (const int depth : {18, 34, 50}) {
     policy::SegmenterOptions so;
     so.backbone_depth = depth;
@@ -89,7 +107,8 @@ int run_policy(const Options& options) {
     const torch::Tensor rgb = torch::rand({1, 3, 480, 640}), d = torch::rand({1, 1, 480, 640});
     torch::Tensor classes;
     const double per_s = rate([&] { classes = seg->predict(rgb, d); }, min_s, 2);
-    emit("policy", "segment_ms_resnet" + std::to_string(depth), 1e3 / per_s, "ms", "480x640, batch 1, CPU");
+    emit("policy", "segment_ms_resnet" + std::to_string(depth), 1e3 / per_s, "ms",
+         "480x640, batch 1, CPU, 1 thread");
   }
   return 0;
 }

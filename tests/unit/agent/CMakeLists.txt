@@ -3,6 +3,7 @@ if(TARGET onav_policy)
   onav_test(policy_net_test SOURCE policy/policy_net_test.cpp DEPS onav_policy torch)
   onav_test(checkpoint_test SOURCE policy/checkpoint_test.cpp DEPS onav_policy torch)
   onav_test(policy_agent_test SOURCE policy/policy_agent_test.cpp DEPS onav_policy torch)
+  onav_torch_pch(policy_net_test checkpoint_test policy_agent_test)
 endif()
 
 # onav-agent's offline policy commands (the end-to-end run against onav-server is in
@@ -25,4 +26,5 @@ if(TARGET onav-agent AND TARGET onav_policy)
 endif()
 if(TARGET onav_policy)
   onav_test(rednet_test SOURCE policy/rednet_test.cpp DEPS onav_policy torch)
+  onav_torch_pch(rednet_test)
 endif()

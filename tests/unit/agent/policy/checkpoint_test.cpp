@@ -19,7 +19,7 @@ namespace fs = std::filesystem;
 class CheckpointTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    torch::set_num_threads(2);
+    torch::set_num_threads(1);
     dir_ = fs::temp_directory_path() / ("onav_checkpoint_test_" + std::to_string(::getpid()));
     fs::create_directories(dir_);
   }

@@ -86,7 +86,7 @@ TEST(Heads, NamesParseAndOthersAreRefused) {
 class PolicyAgentTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    configure_cpu_threads(2);
+    configure_cpu_threads(1);
     dir_ = new fs::path(fs::temp_directory_path() / ("onav-policy-agent-test-" + std::to_string(::getpid())));
     fs::create_directories(*dir_);
     PolicyOptions six, tethered, four;

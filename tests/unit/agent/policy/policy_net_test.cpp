@@ -11,7 +11,7 @@ namespace {
 
 class PolicyNetTest : public ::testing::Test {
  protected:
-  void SetUp() override { torch::set_num_threads(2); }
+  void SetUp() override { torch::set_num_threads(1); }
 };
 
 // a fixed observation of the network's frame size, drawn from `seed`

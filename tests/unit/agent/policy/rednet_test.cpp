@@ -10,7 +10,7 @@ namespace {
 
 class RedNetTest : public ::testing::TestWithParam<int> {
  protected:
-  void SetUp() override { torch::set_num_threads(2); }
+  void SetUp() override { torch::set_num_threads(1); }
 };
 
 TEST_P(RedNetTest, LogitsAtTheInputResolution) {
@@ -38,7 +38,7 @@ TEST_P(RedNetTest, LogitsAtTheInputResolution) {
 INSTANTIATE_TEST_SUITE_P(Backbones, RedNetTest, ::testing::Values(18, 34, 50));
 
 TEST(RedNet, DeeperBackbonesHaveMoreParametersAndBadDepthsAreRefused) {
-  torch::set_num_threads(2);
+  torch::set_num_threads(1);
   SegmenterOptions a, b, c;
   a.backbone_depth = 18;
   b.backbone_depth = 34;
