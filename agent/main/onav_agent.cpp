@@ -107,6 +107,10 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
 
   try {
+    // options that only one command takes
+    if (backbone_option->count() && init_segmenter.empty()) throw Error("--backbone goes with --init-segmenter");
+    if (!init_segmenter.empty() && (actions_option->count() || tether_option->count()))
+      throw Error("--init-segmenter: --actions and --tether describe a policy, not a segmenter");
     // the policy's offline commands
     onav::policy::PolicyOptions policy;
     policy.num_actions = actions;
@@ -146,7 +150,6 @@ int main(int argc, char** argv) {
     }
     if (actions_option->count() || tether_option->count())
       throw Error("--actions and --tether go with --describe or --init-checkpoint");
-    if (backbone_option->count()) throw Error("--backbone goes with --init-segmenter");
 
     // the agent
     std::unique_ptr<onav::agent::Agent> agent;
