@@ -1,13 +1,20 @@
-// onav-bench policy: one step of the paper's policy (batch 1, 240x320, CPU), the RedNet
+// onav-bench policy: one step of the paper's policy (batch 1, 240x320, CPU), the whole agent
+// step on a challenge-size frame (PolicyAgent: resize, SGE, the network), the RedNet
 // segmenter on one 480x640 frame for each backbone, and the policy's arithmetic rate against
 // a libtorch matmul's at the same thread count in the same run. The process is configured as
 // onav-agent's is (agent/policy/threads.h); run it with OMP_WAIT_POLICY=passive in the
 // environment, as onav-agent runs, or the 2-thread figures measure libgomp's spinning.
 #include <torch/torch.h>
 
+#include <unistd.h>
+
 #include <cstdio>
+#include <filesystem>
+#include <random>
 #include <string>
 
+#include "agent/policy/checkpoint.h"
+#include "agent/policy/policy_agent.h"
 #include "agent/policy/policy_net.h"
 #include "agent/policy/rednet.h"
 #include "agent/policy/threads.h"
@@ -96,8 +103,48 @@ int run_policy(const Options& options) {
   emit("policy", "act_vs_gemm_peak_2threads", gflop * steps_per_s[2] / peak[2], "ratio",
        "2-thread act GFLOP/s / gemm_gflops_per_s");
 
-  // the segmenter on one 480x640 frame, each backbone, at the agent's thread count
+  // the agent's whole step as onav-agent takes it: a 480x640 gt-mode frame (the server's
+  // semantics) resized to 240x320, SGE, one network step
   policy::configure_cpu_threads(kAgentThreads);
+  {
+    const std::filesystem::path ckpt =
+        std::filesystem::temp_directory_path() / ("onav-bench-policy-" + std::to_string(::getpid()) + ".ckpt");
+    policy::write_initial_checkpoint(ckpt.string(), po, options.seed);
+    policy::PolicyAgentOptions ao;
+    ao.checkpoint = ckpt.string();
+    ao.semantics = policy::Semantics::kGroundTruth;
+    ao.seed = options.seed;
+    policy::PolicyAgent agent(ao);
+    std::filesystem::remove(ckpt);
+    client::SessionInfo session;
+    session.session = "bench";
+    session.mode = client::Mode::kGt;
+    session.num_actions = po.num_actions;
+    session.width = 640;
+    session.height = 480;
+    session.semantics = true;
+    client::Observation o;
+    o.width = 640;
+    o.height = 480;
+    std::mt19937 rng(static_cast<uint32_t>(options.seed));
+    o.rgb.resize(640 * 480 * 3);
+    o.depth.resize(640 * 480);
+    o.semantic.resize(640 * 480);
+    for (auto& v : o.rgb) v = static_cast<uint8_t>(rng());
+    for (auto& v : o.depth) v = static_cast<float>(rng() % 1000) / 1000.0f;
+    for (auto& v : o.semantic) v = static_cast<int32_t>(rng() % 42);
+    client::EpisodeInfo episode;
+    episode.episode_id = "0";
+    agent.begin(session);
+    agent.reset(session, episode, o);
+    const double agent_per_s = rate([&] { agent.act(o); }, min_s);
+    emit("policy", "agent_step_ms", 1e3 / agent_per_s, "ms",
+         "PolicyAgent::act on a 480x640 gt frame: resize, SGE, one network step, 1 thread");
+    emit("policy", "agent_step_vs_act", steps_per_s[kAgentThreads] / agent_per_s, "ratio",
+         "agent_step_ms / act_ms: the preprocessing's share");
+  }
+
+  // the segmenter on one 480x640 frame, each backbone, at the agent's thread count
   for (const int depth : {18, 34, 50}) {
     policy::SegmenterOptions so;
     so.backbone_depth = depth;
