@@ -1,5 +1,7 @@
 #include "agent/policy/rednet.h"
 
+#include <optional>
+
 #include "common/check.h"
 
 namespace onav::policy {
@@ -32,7 +34,6 @@ class ResBlockImpl : public nn::Module {
     return torch::relu(body_->forward(x) + (down_ ? down_->forward(x) : x));
   }
 
- private:
   nn::Sequential body_{nullptr}, down_{nullptr};
 };
 TORCH_MODULE(ResBlock);
@@ -43,7 +44,133 @@ nn::Sequential up_block(int64_t in, int64_t out) {
                         nn::BatchNorm2d(out), nn::ReLU(), conv(out, out, 3, 1, 1), nn::BatchNorm2d(out), nn::ReLU());
 }
 
+// the inference path's convolutions: BatchNorm folded in, weights in oneDNN's blocked layout
+
+// one convolution with its BatchNorm folded in; ConvTranspose2d keeps dense weights
+// (libtorch 1.13 has no oneDNN transposed convolution)
+struct FoldedConv {
+  torch::Tensor weight, bias;
+  int64_t stride = 1, padding = 0;
+  bool transposed = false;
+};
+
+struct FoldedBlock {
+  std::vector<FoldedConv> body;  // ReLU after each but the last
+  std::optional<FoldedConv> down;
+};
+
+struct FoldedEncoder {
+  FoldedConv stem;
+  std::vector<std::vector<FoldedBlock>> stages;
+};
+
+struct FoldedUp {
+  FoldedConv up, conv;  // each followed by ReLU
+};
+
+// conv (optionally followed by bn) as one convolution with a bias
+template <typename ConvImpl>
+FoldedConv fold(const ConvImpl& conv, const nn::BatchNorm2dImpl* bn, bool transposed) {
+  FoldedConv f;
+  f.transposed = transposed;
+  f.stride = (*conv.options.stride())[0];
+  f.padding = (*c10::get<torch::ExpandingArray<2>>(conv.options.padding()))[0];
+  torch::Tensor w = conv.weight.detach().to(torch::kDouble);
+  const int64_t out = transposed ? w.size(1) : w.size(0);
+  torch::Tensor b = conv.bias.defined() ? conv.bias.detach().to(torch::kDouble) : torch::zeros({out}, torch::kDouble);
+  if (bn != nullptr) {
+    // w * gamma / sqrt(var + eps), beta + (b - mean) * gamma / sqrt(var + eps)
+    const torch::Tensor scale = bn->weight.detach().to(torch::kDouble) *
+                                torch::rsqrt(bn->running_var.detach().to(torch::kDouble) + bn->options.eps());
+    w = w * (transposed ? scale.view({1, -1, 1, 1}) : scale.view({-1, 1, 1, 1}));
+    b = bn->bias.detach().to(torch::kDouble) + (b - bn->running_mean.detach().to(torch::kDouble)) * scale;
+  }
+  f.weight = w.to(torch::kFloat).contiguous();
+  f.bias = b.to(torch::kFloat).contiguous();
+  if (!transposed) {
+    f.weight = torch::mkldnn_reorder_conv2d_weight(f.weight.to_mkldnn(), {f.padding, f.padding}, {f.stride, f.stride}, {1, 1}, 1);
+    f.bias = f.bias.to_mkldnn();
+  }
+  return f;
+}
+
+// the Sequential's i-th module as a convolution and the BatchNorm after it (if any)
+FoldedConv fold_at(const nn::Sequential& seq, size_t i) {
+  const nn::BatchNorm2dImpl* bn = i + 1 < seq->size() ? seq->ptr(i + 1)->as<nn::BatchNorm2d>() : nullptr;
+  if (const auto* c = seq->ptr(i)->as<nn::Conv2d>()) return fold(*c, bn, false);
+  const auto* t = seq->ptr(i)->as<nn::ConvTranspose2d>();
+  ONAV_CHECK(t != nullptr);
+  return fold(*t, bn, true);
+}
+
+FoldedEncoder fold_encoder(const RedNetEncoderImpl& e) {
+  FoldedEncoder f;
+  f.stem = fold_at(e.stem, 0);
+  for (const nn::Sequential& stage : e.stages) {
+    std::vector<FoldedBlock> blocks;
+    for (size_t b = 0; b < stage->size(); ++b) {
+      const auto* block = stage->ptr(b)->as<ResBlock>();
+      ONAV_CHECK(block != nullptr);
+      FoldedBlock fb;
+      for (size_t i = 0; i < block->body_->size(); ++i) {
+        if (block->body_->ptr(i)->as<nn::Conv2d>() != nullptr) fb.body.push_back(fold_at(block->body_, i));
+      }
+      if (block->down_) fb.down = fold_at(block->down_, 0);
+      blocks.push_back(std::move(fb));
+    }
+    f.stages.push_back(std::move(blocks));
+  }
+  return f;
+}
+
+FoldedUp fold_up(const nn::Sequential& seq) { return {fold_at(seq, 0), fold_at(seq, 3)}; }
+
+// convolution + bias: x blocked (mkldnn), or dense for a transposed convolution
+torch::Tensor run(const FoldedConv& f, const torch::Tensor& x) {
+  if (f.transposed) return torch::conv_transpose2d(x, f.weight, f.bias, f.stride, f.padding);
+  return torch::mkldnn_convolution(x, f.weight, f.bias, {f.padding, f.padding}, {f.stride, f.stride}, {1, 1}, 1);
+}
+
+torch::Tensor run_relu(const FoldedConv& f, const torch::Tensor& x) { return run(f, x).relu_(); }
+
+torch::Tensor run_block(const FoldedBlock& b, const torch::Tensor& x) {
+  torch::Tensor y = x;
+  for (size_t i = 0; i + 1 < b.body.size(); ++i) y = run_relu(b.body[i], y);
+  y = run(b.body.back(), y);
+  y.add_(b.down ? run(*b.down, x) : x);
+  return y.relu_();
+}
+
+// a decoder block, blocked in and out; its transposed convolution runs on dense tensors
+torch::Tensor run_up(const FoldedUp& u, const torch::Tensor& x) {
+  return run_relu(u.conv, run_relu(u.up, x.to_dense()).to_mkldnn());
+}
+
+// (tensor, storage, version) of one parameter or buffer
+struct WeightStamp {
+  const void* tensor;
+  const void* data;
+  int64_t version;
+  bool operator==(const WeightStamp& o) const { return tensor == o.tensor && data == o.data && version == o.version; }
+};
+
+std::vector<WeightStamp> stamps(const nn::Module& m) {
+  std::vector<WeightStamp> s;
+  for (const torch::Tensor& t : m.parameters()) s.push_back({t.unsafeGetTensorImpl(), t.data_ptr(), t._version()});
+  for (const torch::Tensor& t : m.buffers()) s.push_back({t.unsafeGetTensorImpl(), t.data_ptr(), t._version()});
+  return s;
+}
+
 }  // namespace
+
+struct RedNetInference {
+  std::vector<WeightStamp> built_from;
+  FoldedEncoder rgb, depth;
+  std::vector<FoldedUp> up;
+  std::vector<FoldedConv> agents;
+  FoldedUp final_up;
+  FoldedConv classifier;
+};
 
 void validate(const SegmenterOptions& o) {
   if (o.backbone_depth != 18 && o.backbone_depth != 34 && o.backbone_depth != 50)
@@ -114,9 +241,64 @@ torch::Tensor RedNetImpl::forward(const torch::Tensor& rgb, const torch::Tensor&
   return classifier_(final_up_->forward(x));
 }
 
-torch::Tensor RedNetImpl::predict(const torch::Tensor& rgb, const torch::Tensor& depth) {
+RedNetImpl::~RedNetImpl() = default;
+
+void RedNetImpl::invalidate_inference() { inference_.reset(); }
+
+void RedNetImpl::train(bool on) {
+  if (on) inference_.reset();
+  nn::Module::train(on);
+}
+
+torch::Tensor RedNetImpl::predict_logits(const torch::Tensor& rgb, const torch::Tensor& depth) {
   torch::NoGradGuard no_grad;
-  return forward(rgb, depth).argmax(1);
+  // the module tree where the blocked path does not apply
+  const auto float_cpu = [](const torch::Tensor& t) { return t.device().is_cpu() && t.scalar_type() == torch::kFloat; };
+  if (is_training() || !at::hasMKLDNN() || !float_cpu(rgb) || !float_cpu(depth) || !float_cpu(classifier_->weight)) {
+    return forward(rgb, depth);
+  }
+  ONAV_CHECK(rgb.size(2) % 32 == 0 && rgb.size(3) % 32 == 0);
+
+  // the folded weights, rebuilt when any parameter or buffer changed since they were built
+  std::vector<WeightStamp> now = stamps(*this);
+  if (!inference_ || inference_->built_from != now) {
+    auto f = std::make_unique<RedNetInference>();
+    f->rgb = fold_encoder(*rgb_);
+    f->depth = fold_encoder(*depth_);
+    for (size_t j = 0; j < up_.size(); ++j) {
+      f->up.push_back(fold_up(up_[j]));
+      f->agents.push_back(fold(*agents_[j], nullptr, false));
+    }
+    f->final_up = fold_up(final_up_);
+    f->classifier = fold(*classifier_, nullptr, false);
+    f->built_from = std::move(now);
+    inference_ = std::move(f);
+  }
+  const RedNetInference& f = *inference_;
+
+  // the encoders on blocked tensors, depth fused into rgb after the stem and each stage
+  std::vector<torch::Tensor> features;
+  torch::Tensor r = run_relu(f.rgb.stem, rgb.contiguous().to_mkldnn());
+  torch::Tensor d = run_relu(f.depth.stem, depth.contiguous().to_mkldnn());
+  r.add_(d);
+  features.push_back(r);
+  r = torch::mkldnn_max_pool2d(r, {3, 3}, {2, 2}, {1, 1});
+  d = torch::mkldnn_max_pool2d(d, {3, 3}, {2, 2}, {1, 1});
+  for (size_t i = 0; i < 4; ++i) {
+    for (const FoldedBlock& b : f.rgb.stages[i]) r = run_block(b, r);
+    for (const FoldedBlock& b : f.depth.stages[i]) d = run_block(b, d);
+    r.add_(d);
+    features.push_back(r);
+  }
+
+  // the decoder with skips
+  torch::Tensor x = features[4];
+  for (size_t j = 0; j < f.up.size(); ++j) x = run_up(f.up[j], x).add_(run(f.agents[j], features[3 - j]));
+  return run(f.classifier, run_up(f.final_up, x)).to_dense();
+}
+
+torch::Tensor RedNetImpl::predict(const torch::Tensor& rgb, const torch::Tensor& depth) {
+  return predict_logits(rgb, depth).argmax(1);
 }
 
 int64_t count_parameters(const SegmenterOptions& options) {

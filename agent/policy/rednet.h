@@ -7,6 +7,7 @@
 
 #include <torch/torch.h>
 
+#include <memory>
 #include <vector>
 
 #include "agent/policy/segmenter.h"
@@ -28,16 +29,45 @@ class RedNetEncoderImpl : public torch::nn::Module {
 };
 TORCH_MODULE(RedNetEncoder);
 
+// The folded inference weights of a RedNet (rednet.cpp).
+struct RedNetInference;
+
+// forward() is the module tree as written (BatchNorm with batch statistics in training mode,
+// running statistics in eval mode; autograd through every parameter). predict() and
+// predict_logits() in eval mode run an inference path instead: each BatchNorm folded into the
+// convolution before it (w * gamma / sqrt(var + eps), beta - mean * gamma / sqrt(var + eps)),
+// conv + bias + ReLU on oneDNN's blocked tensors with weights reordered once (the transposed
+// convolutions on dense ones). Its logits equal forward()'s in eval mode within float
+// rounding. On a non-float or non-CPU net or input, or without oneDNN, it is forward().
+//
+// The folded weights are a cache built on the first eval-mode predict and rebuilt whenever
+// it is stale: every predict compares each parameter's and buffer's tensor, storage pointer
+// and version counter with the ones the cache was built from, so a checkpoint load, an
+// optimiser step, a training-mode forward (running statistics), `to()` or any in-place
+// libtorch op on a weight rebuilds it (rebuilding costs about one predict). Writes through
+// a raw data_ptr() bypass the version counter: call invalidate_inference() after them.
+// Entering training mode drops the cache. predict() on one net is not safe to call from
+// two threads at once.
 class RedNetImpl : public torch::nn::Module {
  public:
   explicit RedNetImpl(SegmenterOptions options);
+  ~RedNetImpl() override;
 
   // rgb: (N, 3, H, W) float in [0, 1]; depth: (N, 1, H, W) float in [0, 1]; H and W multiples
   // of 32. Returns logits (N, num_classes, H, W).
   torch::Tensor forward(const torch::Tensor& rgb, const torch::Tensor& depth);
 
+  // forward()'s logits without gradients; in eval mode through the folded inference path.
+  torch::Tensor predict_logits(const torch::Tensor& rgb, const torch::Tensor& depth);
+
   // Per-pixel mpcat40-free class ids (N, H, W) int64: 0 void, 1 + goal category. No gradients.
   torch::Tensor predict(const torch::Tensor& rgb, const torch::Tensor& depth);
+
+  // Drops the folded weights; the next eval-mode predict rebuilds them.
+  void invalidate_inference();
+
+  // as Module::train; entering training mode also drops the folded weights
+  void train(bool on = true) override;
 
   const SegmenterOptions& options() const { return options_; }
 
@@ -48,6 +78,7 @@ class RedNetImpl : public torch::nn::Module {
   std::vector<torch::nn::Conv2d> agents_;      // 1x1 skip projections
   torch::nn::Sequential final_up_{nullptr};    // back to full resolution
   torch::nn::Conv2d classifier_{nullptr};      // 1x1 to the class logits
+  std::unique_ptr<RedNetInference> inference_;  // null until the first eval-mode predict
 };
 TORCH_MODULE(RedNet);
 
