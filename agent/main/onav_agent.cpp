@@ -19,9 +19,9 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
-#include <cerrno>
 #include <cstdlib>
 #include <cstring>
 
@@ -77,7 +77,7 @@ int main(int argc, char** argv) {
   app.add_option("--domain", domain, "the DDS domain id")->capture_default_str()->check(CLI::Range(0, 230));
   app.add_option("--seed", seed, "the sampler's seed (per episode, with the episode's id); --init-*'s weights' seed")
       ->capture_default_str();
-  app.add_option("--name", name, "the agent's name in the results (default: the baseline's)");
+  app.add_option("--name", name, "the agent's name in the results (default: random, forward or policy)");
   app.add_option("--stop-probability", stop_probability, "random: STOP's probability per step")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 1.0));
