@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -95,6 +96,16 @@ bool eventually(F condition, double seconds) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   return true;
+}
+
+// Prints every `*.log` in `dir`, each under its name (what a failed test's processes said).
+inline void print_logs(const std::filesystem::path& dir) {
+  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+    if (entry.path().extension() != ".log") continue;
+    std::ifstream in(entry.path());
+    std::printf("---- %s\n%s\n", entry.path().filename().c_str(),
+                std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()).c_str());
+  }
 }
 
 }  // namespace onav::testing

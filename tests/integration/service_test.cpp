@@ -52,14 +52,7 @@ class ServiceTest : public ::testing::Test {
   }
   void TearDown() override {
     // the logs of every process, when something failed
-    if (HasFailure()) {
-      for (const auto& entry : fs::directory_iterator(dir_)) {
-        if (entry.path().extension() != ".log") continue;
-        std::ifstream in(entry.path());
-        std::printf("---- %s\n%s\n", entry.path().filename().c_str(),
-                    std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()).c_str());
-      }
-    }
+    if (HasFailure()) testing::print_logs(dir_);
     processes_.clear();
     if (!HasFailure()) fs::remove_all(dir_);
   }
