@@ -700,21 +700,27 @@ bool HouseBuilder::connected(const RoomState& room, const Rect& candidate,
   targets.insert(targets.end(), room.approach.begin(), room.approach.end());
   targets.push_back(approach);
   if (targets.empty()) return true;
+  // marks the free cells 4-connected to `start` (free and unseen) as seen; returns how many
   std::vector<uint8_t> seen(blocked.size(), 0);
-  std::vector<int> queue = {cell_of(targets[0])};
-  if (blocked[static_cast<size_t>(queue[0])]) return false;
-  seen[static_cast<size_t>(queue[0])] = 1;
-  for (size_t q = 0; q < queue.size(); ++q) {
-    const int c = queue[q], i = c % nx, j = c / nx;
-    const std::array<std::pair<int, int>, 4> next = {{{i + 1, j}, {i - 1, j}, {i, j + 1}, {i, j - 1}}};
-    for (const auto& [a, b] : next) {
-      if (a < 0 || b < 0 || a >= nx || b >= nz) continue;
-      const int n = b * nx + a;
-      if (blocked[static_cast<size_t>(n)] || seen[static_cast<size_t>(n)]) continue;
-      seen[static_cast<size_t>(n)] = 1;
-      queue.push_back(n);
+  auto flood = [&](int start) {
+    std::vector<int> queue = {start};
+    seen[static_cast<size_t>(start)] = 1;
+    for (size_t q = 0; q < queue.size(); ++q) {
+      const int c = queue[q], i = c % nx, j = c / nx;
+      const std::array<std::pair<int, int>, 4> next = {{{i + 1, j}, {i - 1, j}, {i, j + 1}, {i, j - 1}}};
+      for (const auto& [a, b] : next) {
+        if (a < 0 || b < 0 || a >= nx || b >= nz) continue;
+        const int n = b * nx + a;
+        if (blocked[static_cast<size_t>(n)] || seen[static_cast<size_t>(n)]) continue;
+        seen[static_cast<size_t>(n)] = 1;
+        queue.push_back(n);
+      }
     }
-  }
+    return queue.size();
+  };
+  const int first = cell_of(targets[0]);
+  if (blocked[static_cast<size_t>(first)]) return false;
+  flood(first);
   for (const Eigen::Vector2f& t : targets) {
     if (!seen[static_cast<size_t>(cell_of(t))]) return false;
   }
@@ -723,22 +729,7 @@ bool HouseBuilder::connected(const RoomState& room, const Rect& candidate,
   constexpr size_t kMaxPocketCells = 30;
   for (size_t start = 0; start < blocked.size(); ++start) {
     if (blocked[start] || seen[start]) continue;
-    size_t cells = 0;
-    std::vector<int> pocket = {static_cast<int>(start)};
-    seen[start] = 1;
-    for (size_t q = 0; q < pocket.size(); ++q) {
-      ++cells;
-      const int c = pocket[q], i = c % nx, j = c / nx;
-      const std::array<std::pair<int, int>, 4> next = {{{i + 1, j}, {i - 1, j}, {i, j + 1}, {i, j - 1}}};
-      for (const auto& [a, b] : next) {
-        if (a < 0 || b < 0 || a >= nx || b >= nz) continue;
-        const int n = b * nx + a;
-        if (blocked[static_cast<size_t>(n)] || seen[static_cast<size_t>(n)]) continue;
-        seen[static_cast<size_t>(n)] = 1;
-        pocket.push_back(n);
-      }
-    }
-    if (cells > kMaxPocketCells) return false;
+    if (flood(static_cast<int>(start)) > kMaxPocketCells) return false;
   }
   return true;
 }
