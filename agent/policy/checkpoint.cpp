@@ -70,18 +70,11 @@ std::string read_string(torch::serialize::InputArchive& archive, const char* key
   return v.toStringRef();
 }
 
-// What an archive's header says, before its kind is known.
-struct Header {
-  int64_t format_version = 0;
-  std::string architecture;  // the JSON under `kind`
-  std::string training;
-  int64_t frames = 0;
-  bool has_optimizer = false;
-};
-
-// Opens the archive and reads everything but the tensors. `kind` is "policy" or "segmenter":
-// an archive of the other kind is refused by name.
-Header open_archive(const std::string& path, const std::string& kind, torch::serialize::InputArchive* archive) {
+// Opens the archive and reads everything but the tensors into `info`; returns the
+// architecture's JSON. `kind` is "policy" or "segmenter": an archive of the other kind is
+// refused by name.
+std::string open_archive(const std::string& path, const std::string& kind, torch::serialize::InputArchive* archive,
+                         ArchiveInfo* info) {
   if (!std::filesystem::is_regular_file(path)) throw Error(path + ": no such checkpoint file");
   try {
     archive->load_from(path);
@@ -89,16 +82,15 @@ Header open_archive(const std::string& path, const std::string& kind, torch::ser
     throw Error(path + ": not a readable checkpoint (truncated, or not a libtorch archive): " +
                 first_line(e.what_without_backtrace()));
   }
-  Header h;
   c10::IValue v;
   if (!archive->try_read("format_version", v) || !v.isInt())
     throw Error(path + ": no format_version: not an onav checkpoint");
-  h.format_version = v.toInt();
-  if (h.format_version > kCheckpointFormatVersion)
-    throw Error(path + ": format version " + std::to_string(h.format_version) +
+  info->format_version = v.toInt();
+  if (info->format_version > kCheckpointFormatVersion)
+    throw Error(path + ": format version " + std::to_string(info->format_version) +
                 " is newer than this build reads (" + std::to_string(kCheckpointFormatVersion) + ")");
-  if (h.format_version < 1)
-    throw Error(path + ": format version " + std::to_string(h.format_version) + " is not valid");
+  if (info->format_version < 1)
+    throw Error(path + ": format version " + std::to_string(info->format_version) + " is not valid");
   const std::vector<std::string> keys = archive->keys();
   auto has = [&](const char* key) { return std::find(keys.begin(), keys.end(), key) != keys.end(); };
   if (!has(kind.c_str())) {
@@ -106,32 +98,22 @@ Header open_archive(const std::string& path, const std::string& kind, torch::ser
     if (has(other)) throw Error(path + ": this is a " + other + " checkpoint, not a " + kind + " one");
     throw Error(path + ": no '" + kind + "' configuration: not an onav " + kind + " checkpoint");
   }
-  h.architecture = read_string(*archive, kind.c_str(), path);
-  h.training = read_string(*archive, "training", path);
-  h.frames = read_int(*archive, "frames", path);
-  h.has_optimizer = has("optimizer");
-  return h;
+  const std::string architecture = read_string(*archive, kind.c_str(), path);
+  info->training = read_string(*archive, "training", path);
+  info->frames = read_int(*archive, "frames", path);
+  info->has_optimizer = has("optimizer");
+  return architecture;
 }
 
 CheckpointInfo open_checkpoint(const std::string& path, torch::serialize::InputArchive* archive) {
-  const Header h = open_archive(path, "policy", archive);
   CheckpointInfo info;
-  info.format_version = h.format_version;
-  info.policy = policy_options_from_json(h.architecture, path);
-  info.training = h.training;
-  info.frames = h.frames;
-  info.has_optimizer = h.has_optimizer;
+  info.policy = policy_options_from_json(open_archive(path, "policy", archive, &info), path);
   return info;
 }
 
 SegmenterInfo open_segmenter(const std::string& path, torch::serialize::InputArchive* archive) {
-  const Header h = open_archive(path, "segmenter", archive);
   SegmenterInfo info;
-  info.format_version = h.format_version;
-  info.segmenter = segmenter_options_from_json(h.architecture, path);
-  info.training = h.training;
-  info.frames = h.frames;
-  info.has_optimizer = h.has_optimizer;
+  info.segmenter = segmenter_options_from_json(open_archive(path, "segmenter", archive, &info), path);
   return info;
 }
 
@@ -164,9 +146,11 @@ void write_archive(const std::string& path, const std::string& kind, const std::
   if (ec) throw Error(path + ": cannot write the checkpoint: " + ec.message());
 }
 
-// Reads the weights into `net`, and the optimiser state when both are there.
+// Reads the weights into `net`, and the optimiser state when both are there; then counts and
+// hashes what was read into `info`.
 void read_weights(const std::string& path, torch::serialize::InputArchive& archive, torch::nn::Module& net,
-                  bool has_optimizer, torch::optim::Optimizer* optimizer) {
+                  torch::optim::Optimizer* optimizer, ArchiveInfo* info) {
+  const bool has_optimizer = info->has_optimizer;
   torch::serialize::InputArchive weights;
   if (!archive.try_read("weights", weights)) throw Error(path + ": no 'weights'");
   read_module(net, weights, "", path);
@@ -179,6 +163,18 @@ void read_weights(const std::string& path, torch::serialize::InputArchive& archi
       throw Error(path + ": the optimiser state does not fit the optimiser: " + first_line(e.what_without_backtrace()));
     }
   }
+  info->parameters = count_trainable(net);
+  info->weights_sha256 = weights_sha256(net);
+}
+
+// The lines every checkpoint's description ends with.
+std::string describe_archive(const ArchiveInfo& info) {
+  std::string s = "format version: " + std::to_string(info.format_version) + "\n";
+  s += "frames: " + std::to_string(info.frames) + "\n";
+  s += "training: " + info.training + "\n";
+  s += std::string("optimizer state: ") + (info.has_optimizer ? "yes" : "no") + "\n";
+  s += "weights_sha256: " + info.weights_sha256 + "\n";
+  return s;
 }
 
 }  // namespace
@@ -232,20 +228,16 @@ CheckpointInfo load_checkpoint(const std::string& path, PolicyNet net, torch::op
     for (const std::string& d : diff) s += (s.empty() ? "" : "; ") + d;
     throw Error(path + ": the checkpoint's architecture does not match the network's (checkpoint vs network): " + s);
   }
-  read_weights(path, archive, *net, info.has_optimizer, optimizer);
-  info.parameters = count_trainable(*net);
-  info.weights_sha256 = weights_sha256(*net);
+  read_weights(path, archive, *net, optimizer, &info);
   return info;
 }
 
 PolicyNet load_policy(const std::string& path, CheckpointInfo* info) {
-  CheckpointInfo header;
-  {
-    torch::serialize::InputArchive archive;
-    header = open_checkpoint(path, &archive);
-  }
-  PolicyNet net(header.policy);
-  CheckpointInfo loaded = load_checkpoint(path, net);
+  // one read of the file: the network is built from the header it was opened with
+  torch::serialize::InputArchive archive;
+  CheckpointInfo loaded = open_checkpoint(path, &archive);
+  PolicyNet net(loaded.policy);
+  read_weights(path, archive, *net, nullptr, &loaded);
   if (info) *info = loaded;
   return net;
 }
@@ -262,15 +254,7 @@ CheckpointInfo write_initial_checkpoint(const std::string& path, const PolicyOpt
   return read_checkpoint_info(path);
 }
 
-std::string describe(const CheckpointInfo& info) {
-  std::string s = describe(info.policy);
-  s += "format version: " + std::to_string(info.format_version) + "\n";
-  s += "frames: " + std::to_string(info.frames) + "\n";
-  s += "training: " + info.training + "\n";
-  s += std::string("optimizer state: ") + (info.has_optimizer ? "yes" : "no") + "\n";
-  s += "weights_sha256: " + info.weights_sha256 + "\n";
-  return s;
-}
+std::string describe(const CheckpointInfo& info) { return describe(info.policy) + describe_archive(info); }
 
 void save_segmenter(const std::string& path, const RedNet& net, const std::string& training, int64_t frames,
                     const torch::optim::Optimizer* optimizer) {
@@ -285,20 +269,15 @@ SegmenterInfo load_segmenter_checkpoint(const std::string& path, RedNet net, tor
     throw Error(path + ": the checkpoint's segmenter (ResNet-" + std::to_string(info.segmenter.backbone_depth) + ", " +
                 std::to_string(info.segmenter.num_classes) + " classes) does not match the network's (ResNet-" +
                 std::to_string(have.backbone_depth) + ", " + std::to_string(have.num_classes) + " classes)");
-  read_weights(path, archive, *net, info.has_optimizer, optimizer);
-  info.parameters = count_trainable(*net);
-  info.weights_sha256 = weights_sha256(*net);
+  read_weights(path, archive, *net, optimizer, &info);
   return info;
 }
 
 RedNet load_segmenter(const std::string& path, SegmenterInfo* info) {
-  SegmenterInfo header;
-  {
-    torch::serialize::InputArchive archive;
-    header = open_segmenter(path, &archive);
-  }
-  RedNet net(header.segmenter);
-  const SegmenterInfo loaded = load_segmenter_checkpoint(path, net);
+  torch::serialize::InputArchive archive;
+  SegmenterInfo loaded = open_segmenter(path, &archive);
+  RedNet net(loaded.segmenter);
+  read_weights(path, archive, *net, nullptr, &loaded);
   if (info) *info = loaded;
   return net;
 }
@@ -320,12 +299,7 @@ std::string describe(const SegmenterInfo& info) {
   std::string s = "segmenter: RedNet, ResNet-" + std::to_string(info.segmenter.backbone_depth) + " RGB and depth encoders, " +
                   std::to_string(info.segmenter.num_classes) + " classes (0 void, 1 + goal category)\n";
   s += "trainable parameters: " + std::to_string(info.parameters) + "\n";
-  s += "format version: " + std::to_string(info.format_version) + "\n";
-  s += "frames: " + std::to_string(info.frames) + "\n";
-  s += "training: " + info.training + "\n";
-  s += std::string("optimizer state: ") + (info.has_optimizer ? "yes" : "no") + "\n";
-  s += "weights_sha256: " + info.weights_sha256 + "\n";
-  return s;
+  return s + describe_archive(info);
 }
 
 }  // namespace onav::policy

@@ -22,15 +22,19 @@ namespace onav::policy {
 
 inline constexpr int64_t kCheckpointFormatVersion = 1;
 
-// What a checkpoint holds, besides the tensors.
-struct CheckpointInfo {
+// What any checkpoint holds besides its architecture and its tensors.
+struct ArchiveInfo {
   int64_t format_version = 0;
-  PolicyOptions policy;          // the architecture
-  std::string training = "{}";   // the training configuration (JSON)
-  int64_t frames = 0;            // environment frames trained on
-  bool has_optimizer = false;    // whether an optimiser state is stored
-  int64_t parameters = 0;        // trainable parameters of the architecture
-  std::string weights_sha256;    // lower-case hex SHA-256 of the weights alone (see checkpoint_net.h)
+  std::string training = "{}";  // the training configuration (JSON)
+  int64_t frames = 0;           // environment frames (a policy) or images (a segmenter) trained on
+  bool has_optimizer = false;   // whether an optimiser state is stored
+  int64_t parameters = 0;       // trainable parameters of the architecture
+  std::string weights_sha256;   // lower-case hex SHA-256 of the weights alone (see checkpoint_net.h)
+};
+
+// What a policy checkpoint holds, besides the tensors.
+struct CheckpointInfo : ArchiveInfo {
+  PolicyOptions policy;  // the architecture
 };
 
 // Reads a checkpoint, loads its weights into a network of its own architecture (so every
@@ -44,14 +48,8 @@ CheckpointInfo write_initial_checkpoint(const std::string& path, const PolicyOpt
 std::string describe(const CheckpointInfo& info);
 
 // What a segmenter checkpoint holds, besides the tensors.
-struct SegmenterInfo {
-  int64_t format_version = 0;
-  SegmenterOptions segmenter;   // the architecture
-  std::string training = "{}";  // the training configuration (JSON)
-  int64_t frames = 0;           // images trained on
-  bool has_optimizer = false;
-  int64_t parameters = 0;       // trainable parameters
-  std::string weights_sha256;   // as CheckpointInfo's
+struct SegmenterInfo : ArchiveInfo {
+  SegmenterOptions segmenter;  // the architecture
 };
 
 // Reads a segmenter checkpoint and loads it into a RedNet of its own architecture.
