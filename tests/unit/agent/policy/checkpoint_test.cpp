@@ -42,6 +42,23 @@ PolicyInput make_input(const PolicyOptions& o, uint64_t seed) {
   return in;
 }
 
+// an archive written by hand, as a defective writer might: `kind` ("policy" or "segmenter")
+// holds `config`, with `net`'s weights when given
+void write_by_hand(const std::string& path, const std::string& kind, const std::string& config,
+                   const torch::nn::Module* net) {
+  torch::serialize::OutputArchive archive;
+  archive.write("format_version", c10::IValue(kCheckpointFormatVersion));
+  archive.write(kind, c10::IValue(config));
+  archive.write("training", c10::IValue(std::string("{}")));
+  archive.write("frames", c10::IValue(int64_t{0}));
+  if (net) {
+    torch::serialize::OutputArchive weights(archive.compilation_unit());
+    net->save(weights);
+    archive.write("weights", weights);
+  }
+  archive.save_to(path);
+}
+
 // expects `f` to throw onav::Error whose message contains `text`
 template <typename F>
 void expect_error(F f, const std::string& text) {
@@ -135,15 +152,7 @@ TEST_F(CheckpointTest, RefusesWeightsThatDoNotFitTheirArchitecture) {
   PolicyOptions four;
   four.num_actions = 4;
   const PolicyNet net(four);
-  torch::serialize::OutputArchive archive;
-  archive.write("format_version", c10::IValue(kCheckpointFormatVersion));
-  archive.write("policy", c10::IValue(to_json(PolicyOptions{})));
-  archive.write("training", c10::IValue(std::string("{}")));
-  archive.write("frames", c10::IValue(int64_t{0}));
-  torch::serialize::OutputArchive weights(archive.compilation_unit());
-  net->save(weights);
-  archive.write("weights", weights);
-  archive.save_to(path("bad.ckpt"));
+  write_by_hand(path("bad.ckpt"), "policy", to_json(PolicyOptions{}), net.get());
   expect_error([&] { read_checkpoint_info(path("bad.ckpt")); },
                "'head_act.actor.weight' is [4, 196] in the checkpoint but [6, 196] in the network");
 }
@@ -153,15 +162,7 @@ TEST_F(CheckpointTest, RefusesWeightsTheNetworkDoesNotHave) {
   PolicyOptions tethered;
   tethered.tethered = true;
   const PolicyNet net(tethered);
-  torch::serialize::OutputArchive archive;
-  archive.write("format_version", c10::IValue(kCheckpointFormatVersion));
-  archive.write("policy", c10::IValue(to_json(PolicyOptions{})));
-  archive.write("training", c10::IValue(std::string("{}")));
-  archive.write("frames", c10::IValue(int64_t{0}));
-  torch::serialize::OutputArchive weights(archive.compilation_unit());
-  net->save(weights);
-  archive.write("weights", weights);
-  archive.save_to(path("extra.ckpt"));
+  write_by_hand(path("extra.ckpt"), "policy", to_json(PolicyOptions{}), net.get());
   expect_error([&] { read_checkpoint_info(path("extra.ckpt")); },
                "the weights hold 'head_tether', which the network does not have");
 }
@@ -239,12 +240,7 @@ TEST_F(CheckpointTest, PolicyAndSegmenterCheckpointsAreNotTakenForEachOther) {
   expect_error([&] { load_segmenter_checkpoint(path("seg.ckpt"), RedNet(deeper)); },
                "the checkpoint's segmenter (ResNet-18, 22 classes) does not match the network's (ResNet-34, 22 classes)");
   // a bad configuration is named
-  torch::serialize::OutputArchive archive;
-  archive.write("format_version", c10::IValue(kCheckpointFormatVersion));
-  archive.write("segmenter", c10::IValue(std::string("{\"backbone_depth\": 101, \"num_classes\": 22}")));
-  archive.write("training", c10::IValue(std::string("{}")));
-  archive.write("frames", c10::IValue(int64_t{0}));
-  archive.save_to(path("bad.ckpt"));
+  write_by_hand(path("bad.ckpt"), "segmenter", "{\"backbone_depth\": 101, \"num_classes\": 22}", nullptr);
   expect_error([&] { read_segmenter_info(path("bad.ckpt")); }, "backbone_depth is 101; it must be 18, 34 or 50");
 }
 
