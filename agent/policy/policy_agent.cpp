@@ -170,7 +170,7 @@ PolicyAgent::PolicyAgent(const PolicyAgentOptions& options) : impl_(std::make_un
     for (int c = 0; c < kNumGoalCategories; ++c) lut[static_cast<size_t>(1 + c)] = goal_category_mpcat40(c);
     m.class_to_mpcat40 = torch::tensor(lut, torch::kInt32);
   } else if (!options.segmenter.empty()) {
-    throw Error("--segmenter " + options.segmenter + " and --gt-semantics exclude each other");
+    throw Error("segmenter " + options.segmenter + " is named but the semantics are not to come from it");
   }
   m.hidden = m.net->initial_hidden(1);
   m.masks = torch::zeros({1, 1});
