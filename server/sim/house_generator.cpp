@@ -34,7 +34,6 @@ constexpr float kStairWidth = 1.1f;
 constexpr float kStairRun = kStairSteps * kStairTread;
 constexpr float kLanding = 1.2f;         // kept free at the foot and the head of the stair
 constexpr float kMinRoomSide = 2.6f;
-constexpr float kPi = 3.14159265358979f;
 
 // An axis-aligned rectangle of the floor plan (x, z), metres.
 struct Rect {

@@ -5,19 +5,14 @@
 
 #include "common/check.h"
 #include "common/categories.h"
+#include "common/random.h"
 #include "server/sim/shapes.h"
 
 namespace onav::sim::house {
 
-uint64_t Rng::next() {
-  // splitmix64
-  uint64_t z = (state_ += 0x9E3779B97F4A7C15ull);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return z ^ (z >> 31);
-}
+uint64_t Rng::next() { return splitmix64(&state_); }
 
-double Rng::unit() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }
+double Rng::unit() { return uniform01(next()); }
 
 float Rng::uniform(float lo, float hi) {
   return lo + static_cast<float>(unit()) * (hi - lo);

@@ -14,8 +14,8 @@
 
 namespace onav::sim::house {
 
-// A small, portable random stream (splitmix64): the same draws on every platform, unlike the
-// std distributions.
+// The generator's random stream: common/random.h's splitmix64 and uniform01 (the same draws on
+// every platform, unlike the std distributions), with the draws the makers need.
 class Rng {
  public:
   explicit Rng(uint64_t seed) : state_(seed) {}

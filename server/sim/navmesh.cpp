@@ -17,6 +17,7 @@
 #include <Eigen/Geometry>
 
 #include "common/check.h"
+#include "common/random.h"
 
 namespace onav::sim {
 
@@ -142,11 +143,6 @@ double polygon_area(const float* verts, const unsigned short* idx, int n) {
     area += 0.5 * (b - a).cross(c - a).norm();
   }
   return area;
-}
-
-// a uniform double in [0, 1) from 53 random bits (the same on every standard library)
-double uniform01(std::mt19937_64* rng) {
-  return static_cast<double>((*rng)() >> 11) * 0x1.0p-53;
 }
 
 // The scene's walkable triangles (either winding) in a uniform grid over x/z, to put points

@@ -29,6 +29,7 @@
 
 #include "common/check.h"
 #include "common/file.h"
+#include "common/hash.h"
 #include "common/categories.h"
 
 namespace onav::sim {
@@ -50,22 +51,6 @@ using Json = nlohmann::basic_json<std::map, std::vector, std::string, bool, std:
 std::string errno_text(int err) { return std::error_code(err, std::generic_category()).message(); }
 
 std::string mesh_name(InstanceId id) { return "instance_" + std::to_string(id); }
-
-// FNV-1a, 64 bits: ties a sidecar to the glb written with it
-uint64_t fnv1a64(std::string_view bytes) {
-  uint64_t h = 0xcbf29ce484222325ull;
-  for (unsigned char c : bytes) {
-    h ^= c;
-    h *= 0x100000001b3ull;
-  }
-  return h;
-}
-
-std::string hex64(uint64_t v) {
-  char buf[17];
-  std::snprintf(buf, sizeof(buf), "%016llx", static_cast<unsigned long long>(v));
-  return buf;
-}
 
 // ---------------------------------------------------------------------------------------------
 // files
@@ -440,6 +425,7 @@ std::string sidecar_json(const SceneData& data, const std::string& glb_bytes,
   root["name"] = data.name;
   root["closed_geometry"] = data.closed_geometry;
   root["glb_bytes"] = glb_bytes.size();
+  // FNV-1a 64 of the glb ties the sidecar to the glb written with it
   root["glb_fnv1a64"] = hex64(fnv1a64(glb_bytes));
   Json instances = Json::array();
   for (size_t i = 0; i < data.instances.size(); ++i) {

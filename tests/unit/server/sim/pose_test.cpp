@@ -1,13 +1,14 @@
 #include "server/sim/pose.h"
 
 #include <cmath>
+#include <numbers>
 
 #include <gtest/gtest.h>
 
 namespace onav::sim {
 namespace {
 
-constexpr float kPi = 3.14159265358979f;
+constexpr float kPi = std::numbers::pi_v<float>;
 
 TEST(Pose, YawRoundTripsAndTurnsLeft) {
   for (float yaw : {0.0f, 0.5f, -2.0f, 3.0f}) EXPECT_NEAR(yaw_of(yaw_rotation(yaw)), yaw, 1e-5f);

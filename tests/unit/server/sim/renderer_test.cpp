@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <numbers>
 
 #include "common/check.h"
 #include "common/categories.h"
@@ -15,7 +16,7 @@
 namespace onav::sim {
 namespace {
 
-constexpr float kPi = 3.14159265358979f;
+constexpr float kPi = std::numbers::pi_v<float>;
 constexpr InstanceId kFloorId = 10, kWallId = 20, kSideBoxId = 30, kBehindBoxId = 40;
 constexpr float kWallZ = -3.0f;      // the wall's face towards the origin
 constexpr float kWallLeftX = -0.5f;  // the wall's left edge
