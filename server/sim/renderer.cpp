@@ -18,7 +18,7 @@ namespace onav::sim {
 
 namespace {
 
-// vertex attribute locations, shared by both programs
+// vertex attribute locations (tests/bench/bare_draw.cpp uses the same)
 constexpr GLuint kPositionLoc = 0, kNormalLoc = 1, kColorLoc = 2, kIdLoc = 3;
 
 // grey for meshes without colours (Mesh::colors empty)
@@ -33,15 +33,8 @@ struct Vertex {
 };
 static_assert(sizeof(Vertex) == 24);
 
-// one vertex of the bare baseline's triangle soup: 16 bytes
-struct BareVertex {
-  float position[3];
-  uint8_t color[4];
-};
-static_assert(sizeof(BareVertex) == 16);
-
-// the shading both programs share: albedo * (ambient + headlight + sky), roughly in linear
-// light (sRGB approximated by a square), double-sided
+// the shading: albedo * (ambient + headlight + sky), roughly in linear light (sRGB
+// approximated by a square), double-sided; tests/bench/bare_draw.cpp copies it
 constexpr const char* kShade = R"(
 precision highp float;
 precision highp int;
@@ -100,31 +93,6 @@ void main() {
   o_depth = v_z;
 #endif
   o_id = v_id;
-}
-)";
-
-constexpr const char* kBareVertexShader = R"(
-layout(location = 0) in vec3 a_position;
-layout(location = 2) in vec3 a_color;
-uniform mat4 u_view;
-uniform mat4 u_projection;
-out vec3 v_eye;
-out vec3 v_color;
-void main() {
-  vec4 eye = u_view * vec4(a_position, 1.0);
-  v_eye = eye.xyz;
-  v_color = a_color;
-  gl_Position = u_projection * eye;
-}
-)";
-
-// the baseline has no normals: the face normal comes from screen-space derivatives
-constexpr const char* kBareFragmentShader = R"(
-in vec3 v_eye;
-in vec3 v_color;
-layout(location = 0) out vec4 o_color;
-void main() {
-  o_color = vec4(shade(v_color, cross(dFdx(v_eye), dFdy(v_eye)), v_eye), 1.0);
 }
 )";
 
@@ -282,10 +250,6 @@ struct SceneGpu {
   };
   std::vector<Range> ranges;
 
-  // the bare baseline's triangle soup, built on first use
-  GLuint bare_vao = 0, bare_vbo = 0;
-  GLsizei bare_vertices = 0;
-
   bool matches(const Scene& scene) const {
     return positions == scene.all_positions().data() && triangles == scene.triangle_count() &&
            instances == scene.instances().size();
@@ -294,9 +258,7 @@ struct SceneGpu {
     glDeleteVertexArrays(1, &vao);
     glDeleteBuffers(1, &vbo);
     glDeleteBuffers(1, &ibo);
-    glDeleteVertexArrays(1, &bare_vao);
-    glDeleteBuffers(1, &bare_vbo);
-    vao = vbo = ibo = bare_vao = bare_vbo = 0;
+    vao = vbo = ibo = 0;
   }
 };
 
@@ -313,9 +275,8 @@ struct Renderer::Impl {
   // else as the float's bits into R32UI
   bool depth_as_bits = false;
 
-  GLuint program = 0, bare_program = 0;
+  GLuint program = 0;
   GLint u_view = -1, u_projection = -1, u_sky = -1;
-  GLint u_bare_view = -1, u_bare_projection = -1, u_bare_sky = -1;
 
   // render()'s framebuffer: colour, depth output, ids and the z-buffer
   GLuint fbo = 0;
@@ -323,10 +284,6 @@ struct Renderer::Impl {
   int fbo_width = 0, fbo_height = 0;
   ReadFormat depth_read, ids_read;
   unsigned draw_mask = ~0u;  // outputs bound as draw buffers now
-
-  // render_bare()'s framebuffer
-  GLuint bare_fbo = 0, bare_rb_color = 0, bare_rb_z = 0;
-  int bare_width = 0, bare_height = 0;
 
   // state shadowed to skip redundant calls
   GLuint current_program = 0;
@@ -356,10 +313,6 @@ struct Renderer::Impl {
     u_view = glGetUniformLocation(program, "u_view");
     u_projection = glGetUniformLocation(program, "u_projection");
     u_sky = glGetUniformLocation(program, "u_sky");
-    bare_program = link(header + kBareVertexShader, header + kShade + kBareFragmentShader, "bare");
-    u_bare_view = glGetUniformLocation(bare_program, "u_view");
-    u_bare_projection = glGetUniformLocation(bare_program, "u_projection");
-    u_bare_sky = glGetUniformLocation(bare_program, "u_sky");
 
     // fixed state: z-test, and front faces clockwise in window space (y is negated)
     glEnable(GL_DEPTH_TEST);
@@ -375,9 +328,6 @@ struct Renderer::Impl {
     glGenRenderbuffers(1, &rb_depth);
     glGenRenderbuffers(1, &rb_ids);
     glGenRenderbuffers(1, &rb_z);
-    glGenFramebuffers(1, &bare_fbo);
-    glGenRenderbuffers(1, &bare_rb_color);
-    glGenRenderbuffers(1, &bare_rb_z);
     check_gl("creating the renderer's GL objects");
 
     log.info("renderer: " + description +
@@ -393,11 +343,9 @@ struct Renderer::Impl {
     }
     for (auto& [scene, gpu] : scenes) gpu.release();
     glDeleteProgram(program);
-    glDeleteProgram(bare_program);
     glDeleteFramebuffers(1, &fbo);
-    glDeleteFramebuffers(1, &bare_fbo);
-    const GLuint rbs[] = {rb_color, rb_depth, rb_ids, rb_z, bare_rb_color, bare_rb_z};
-    glDeleteRenderbuffers(6, rbs);
+    const GLuint rbs[] = {rb_color, rb_depth, rb_ids, rb_z};
+    glDeleteRenderbuffers(4, rbs);
   }
 
   void storage(GLuint rb, GLenum format, int w, int h) {
@@ -440,22 +388,6 @@ struct Renderer::Impl {
     const size_t pixels = static_cast<size_t>(w) * static_cast<size_t>(h);
     rgba.resize(pixels * 4);
     if (!depth_read.single_channel || !ids_read.single_channel) wide.resize(pixels * 4);
-  }
-
-  void bind_bare_targets(int w, int h) {
-    glBindFramebuffer(GL_FRAMEBUFFER, bare_fbo);
-    if (w == bare_width && h == bare_height) return;
-    storage(bare_rb_color, GL_RGBA8, w, h);
-    storage(bare_rb_z, GL_DEPTH_COMPONENT32F, w, h);
-    if (bare_width == 0) {
-      glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER,
-                                bare_rb_color);
-      glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, bare_rb_z);
-    }
-    check_complete("bare");
-    check_gl("sizing the bare framebuffer");
-    bare_width = w;
-    bare_height = h;
   }
 
   void use(GLuint p) {
@@ -584,38 +516,6 @@ struct Renderer::Impl {
     glBindVertexArray(0);
     check_gl(("uploading scene " + scene.name()).c_str());
     return scenes.emplace(&scene, std::move(gpu)).first->second;
-  }
-
-  // the baseline's soup: three vertices per triangle, positions and colours
-  void upload_bare(const Scene& scene, SceneGpu* gpu) {
-    const SceneData& data = scene.data();
-    std::vector<BareVertex> soup;
-    soup.reserve(scene.triangle_count() * 3);
-    for (const Mesh& m : data.meshes) {
-      for (uint32_t idx : m.indices) {
-        BareVertex v{};
-        std::copy(m.positions[idx].data(), m.positions[idx].data() + 3, v.position);
-        for (int k = 0; k < 3; ++k) v.color[k] = m.colors.empty() ? kDefaultGrey : m.colors[idx][k];
-        v.color[3] = 255;
-        soup.push_back(v);
-      }
-    }
-    glGenVertexArrays(1, &gpu->bare_vao);
-    glGenBuffers(1, &gpu->bare_vbo);
-    glBindVertexArray(gpu->bare_vao);
-    glBindBuffer(GL_ARRAY_BUFFER, gpu->bare_vbo);
-    glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(soup.size() * sizeof(BareVertex)),
-                 soup.data(), GL_STATIC_DRAW);
-    const auto stride = static_cast<GLsizei>(sizeof(BareVertex));
-    glEnableVertexAttribArray(kPositionLoc);
-    glVertexAttribPointer(kPositionLoc, 3, GL_FLOAT, GL_FALSE, stride,
-                          reinterpret_cast<const void*>(offsetof(BareVertex, position)));
-    glEnableVertexAttribArray(kColorLoc);
-    glVertexAttribPointer(kColorLoc, 3, GL_UNSIGNED_BYTE, GL_TRUE, stride,
-                          reinterpret_cast<const void*>(offsetof(BareVertex, color)));
-    glBindVertexArray(0);
-    check_gl(("uploading the bare soup of scene " + scene.name()).c_str());
-    gpu->bare_vertices = static_cast<GLsizei>(soup.size());
   }
 
   // view, projection and sky uniforms of the current program
@@ -751,35 +651,6 @@ struct Renderer::Impl {
     check_gl("rendering a frame");
   }
 
-  void render_bare(const Scene& scene, const Eigen::Isometry3f& world_from_camera,
-                   const CameraSpec& camera, std::vector<uint8_t>* out) {
-    ONAV_CHECK(out != nullptr);
-    validate(camera, max_size);
-    egl.make_current();
-    SceneGpu& gpu = gpu_of(scene);
-    if (gpu.bare_vao == 0) upload_bare(scene, &gpu);
-    const int w = camera.width, h = camera.height;
-
-    // one draw of every triangle, double-sided, into one target
-    bind_bare_targets(w, h);
-    viewport(w, h);
-    use(bare_program);
-    set_cull(false);
-    set_camera(u_bare_view, u_bare_projection, u_bare_sky, world_from_camera.inverse().matrix(),
-               projection(camera));
-    const GLfloat clear_color[4] = {0, 0, 0, 0};
-    const GLfloat far_z = 1.0f;
-    glClearBufferfv(GL_COLOR, 0, clear_color);
-    glClearBufferfv(GL_DEPTH, 0, &far_z);
-    glBindVertexArray(gpu.bare_vao);
-    glDrawArrays(GL_TRIANGLES, 0, gpu.bare_vertices);
-    glBindVertexArray(0);
-
-    out->resize(static_cast<size_t>(w) * static_cast<size_t>(h) * 4);
-    glReadBuffer(GL_COLOR_ATTACHMENT0);
-    glReadPixels(0, 0, w, h, GL_RGBA, GL_UNSIGNED_BYTE, out->data());
-    check_gl("rendering a bare frame");
-  }
 };
 
 Renderer::Renderer(RendererOptions options, const Log& log)
@@ -805,11 +676,6 @@ void Renderer::forget(const Scene& scene) {
 void Renderer::render(const Scene& scene, const Eigen::Isometry3f& world_from_camera,
                       const CameraSpec& camera, unsigned outputs, Frame* out) {
   impl_->render(scene, world_from_camera, camera, outputs, out);
-}
-
-void Renderer::render_bare(const Scene& scene, const Eigen::Isometry3f& world_from_camera,
-                           const CameraSpec& camera, std::vector<uint8_t>* rgba) {
-  impl_->render_bare(scene, world_from_camera, camera, rgba);
 }
 
 const RenderStats& Renderer::last_stats() const { return impl_->stats; }

@@ -83,11 +83,6 @@ class Renderer {
   void render(const Scene& scene, const Eigen::Isometry3f& world_from_camera,
               const CameraSpec& camera, unsigned outputs, Frame* out);
 
-  // The naive baseline of the benchmark: every triangle of the scene, non-indexed, in one draw
-  // call into one RGBA8 target, read back. Writes `rgba` (height x width x 4).
-  void render_bare(const Scene& scene, const Eigen::Isometry3f& world_from_camera,
-                   const CameraSpec& camera, std::vector<uint8_t>* rgba);
-
   const RenderStats& last_stats() const;
 
  private:

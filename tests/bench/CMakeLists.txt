@@ -1,5 +1,9 @@
+# The naive one-draw rendering baseline of the sim suite (renderer_test holds it to the
+# Renderer's shading); benchmark code, kept out of the simulator.
+onav_library(onav_bench_bare SOURCES bare_draw.cpp DEPS onav_sim_render PRIVATE_DEPS ${GLES_LIBRARY})
+
 onav_executable(onav-bench SOURCES onav_bench.cpp bench_sim.cpp bench_task.cpp bench_dds.cpp
-  DEPS onav_sim onav_task onav_idl CLI11::CLI11 nlohmann_json::nlohmann_json)
+  DEPS onav_sim onav_task onav_idl onav_bench_bare CLI11::CLI11 nlohmann_json::nlohmann_json)
 
 # The dds suite's gRPC comparison: built where libgrpc++-dev and protobuf-compiler-grpc are
 # installed (scripts/setup installs them); without them onav-bench dds says so and skips it.

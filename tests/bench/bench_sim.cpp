@@ -9,6 +9,7 @@
 #include "server/sim/navmesh.h"
 #include "server/sim/renderer.h"
 #include "server/sim/scene.h"
+#include "tests/bench/bare_draw.h"
 #include "tests/bench/bench.h"
 
 namespace onav::bench {
@@ -88,10 +89,11 @@ int run_sim(const Options& options) {
       fps_240 = fps;
       emit(suite, "render_triangles_drawn_per_frame", triangles / frames, "triangles",
            "after frustum culling, of " + std::to_string(scene->triangle_count()));
+      BareDraw bare;
       std::vector<uint8_t> rgba;
       k = 0;
       bare_240 = rate([&] {
-        renderer.render_bare(*scene, sim::camera_pose(poses[k++ % poses.size()], 0), camera, &rgba);
+        bare.render(*scene, sim::camera_pose(poses[k++ % poses.size()], 0), camera, &rgba);
       }, budget);
       emit(suite, "bare_egl_240x320_fps", bare_240, "fps",
            "all triangles, non-indexed, one draw, RGBA8 read back");

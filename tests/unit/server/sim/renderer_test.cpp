@@ -12,6 +12,7 @@
 #include "common/check.h"
 #include "common/categories.h"
 #include "server/sim/shapes.h"
+#include "tests/bench/bare_draw.h"
 
 namespace onav::sim {
 namespace {
@@ -78,6 +79,12 @@ size_t at(const Frame& f, int row, int col) {
 Renderer& shared_renderer() {
   static Renderer renderer({}, Log::silent());
   return renderer;
+}
+
+// the benchmark's naive baseline (tests/bench/bare_draw.h), in its own context
+bench::BareDraw& shared_bare_draw() {
+  static bench::BareDraw bare({}, Log::silent());
+  return bare;
 }
 
 TEST(Renderer, DescriptionNamesThePlatformAndIsLogged) {
@@ -272,7 +279,7 @@ TEST(Renderer, BareBaselineAgreesWithRender) {
     Frame f;
     std::vector<uint8_t> rgba;
     shared_renderer().render(*scene, pose, cam, kRgb, &f);
-    shared_renderer().render_bare(*scene, pose, cam, &rgba);
+    shared_bare_draw().render(*scene, pose, cam, &rgba);
     ASSERT_EQ(rgba.size(), 320u * 240u * 4u);
     for (auto [row, col] : {std::pair{120, 160}, std::pair{230, 160}}) {
       const size_t i = at(f, row, col);
@@ -394,7 +401,7 @@ TEST(Renderer, DISABLED_Throughput) {
       triangles += r.last_stats().triangles_drawn;
     });
     const double rgb_only = time([&](int k) { r.render(*scene, pose(k), cam, kRgb, &f); });
-    const double bare = time([&](int k) { r.render_bare(*scene, pose(k), cam, &rgba); });
+    const double bare = time([&](int k) { shared_bare_draw().render(*scene, pose(k), cam, &rgba); });
     std::printf("%dx%d: render all outputs %.0f fps (%.0f triangles drawn per frame), rgb only "
                 "%.0f fps, bare %.0f fps\n",
                 h, w, all, static_cast<double>(triangles) / (kFrames + 10), rgb_only, bare);
