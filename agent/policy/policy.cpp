@@ -30,6 +30,7 @@ void validate(const PolicyOptions& o) {
     throw Error("policy: frames of " + std::to_string(o.height) + "x" + std::to_string(o.width) +
                 " are too small (at least 64x64)");
   if (o.dropout < 0 || o.dropout >= 1) throw Error("policy: dropout must be in [0, 1)");
+  if (!(o.depth_scale > 0) || o.depth_scale > 1e3) throw Error("policy: depth_scale must be in (0, 1000]");
 }
 
 std::string to_json(const PolicyOptions& o) {
@@ -42,7 +43,8 @@ std::string to_json(const PolicyOptions& o) {
                   {"single_belief_size", o.single_belief_size},
                   {"height", o.height},
                   {"width", o.width},
-                  {"dropout", o.dropout}};
+                  {"dropout", o.dropout},
+                  {"depth_scale", o.depth_scale}};
   return j.dump();
 }
 
@@ -73,6 +75,9 @@ PolicyOptions policy_options_from_json(const std::string& text, const std::strin
   get("height", &o.height);
   get("width", &o.width);
   get("dropout", &o.dropout);
+  // checkpoints written before depth_scale existed fed the normalised depth as it is
+  if (j.contains("depth_scale")) get("depth_scale", &o.depth_scale);
+  else o.depth_scale = 1.0;
   try {
     validate(o);
   } catch (const Error& e) {
@@ -106,6 +111,8 @@ std::vector<std::string> differences(const PolicyOptions& a, const PolicyOptions
   if (a.height != b.height || a.width != b.width)
     d.push_back("frame: " + num(a.height) + "x" + num(a.width) + " vs " + num(b.height) + "x" + num(b.width));
   if (a.dropout != b.dropout) d.push_back("dropout: " + num(a.dropout) + " vs " + num(b.dropout));
+  if (a.depth_scale != b.depth_scale)
+    d.push_back("depth_scale: " + num(a.depth_scale) + " vs " + num(b.depth_scale));
   return d;
 }
 
@@ -115,13 +122,13 @@ std::string describe(const PolicyOptions& o) {
   const PolicyNet net(o);
   std::string s;
   char line[256];
-  std::snprintf(line, sizeof line, "policy: %d actions, %s, %s, SGE %s, %dx%d frames\n", o.num_actions,
+  std::snprintf(line, sizeof line, "policy: %d actions, %s, %s, SGE %s, %dx%d frames, depth x %g\n", o.num_actions,
                 o.tethered ? "tethered (head_act + head_tether)" : "one actor-critic head",
                 o.auxiliary_beliefs ? (std::to_string(o.beliefs.size()) + " beliefs of " +
                                        std::to_string(o.belief_size) + " fused by attention")
                                           .c_str()
                                     : ("one GRU of " + std::to_string(o.single_belief_size)).c_str(),
-                o.sge ? "on" : "off", o.height, o.width);
+                o.sge ? "on" : "off", o.height, o.width, o.depth_scale);
   s += line;
   std::snprintf(line, sizeof line,
                 "visual: [r,g,b,d] running mean/var, semantic Embedding(42, 4), input 8 x %d x %d, "

@@ -28,6 +28,9 @@ struct PolicyOptions {
   int single_belief_size = 512;  // the GRU's hidden size without auxiliary beliefs
   int height = 240, width = 320; // frame size the network is built for (pixels)
   double dropout = 0.1;          // GRU input and fused-belief dropout while training
+  double depth_scale = 0.1;      // the normalised depth [0, 1] enters the network times this
+                                 // (the release's clamp to [0, 10] and / 10: 0.1); part of the
+                                 // function the weights compute, so stored with them
 
   // Beliefs in the hidden state: beliefs.size(), or 1 without auxiliary beliefs.
   int num_beliefs() const { return auxiliary_beliefs ? static_cast<int>(beliefs.size()) : 1; }

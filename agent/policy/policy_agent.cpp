@@ -55,22 +55,40 @@ template std::vector<uint8_t> resize_nearest(const std::vector<uint8_t>&, int, i
 template std::vector<int32_t> resize_nearest(const std::vector<int32_t>&, int, int, int, int, int);
 template std::vector<float> resize_nearest(const std::vector<float>&, int, int, int, int, int);
 
-std::vector<float> resize_area(const std::vector<float>& src, int width, int height, int out_width, int out_height) {
-  ONAV_CHECK(src.size() == static_cast<size_t>(width) * height);
-  std::vector<std::vector<std::pair<int, float>>> wx(static_cast<size_t>(out_width));
-  for (int x = 0; x < out_width; ++x) wx[static_cast<size_t>(x)] = footprint(x, out_width, width);
-  std::vector<float> out(static_cast<size_t>(out_width) * out_height);
-  for (int y = 0; y < out_height; ++y) {
-    const std::vector<std::pair<int, float>> wy = footprint(y, out_height, height);
-    for (int x = 0; x < out_width; ++x) {
+AreaResize::AreaResize(int width, int height, int out_width, int out_height)
+    : width_(width), height_(height), out_width_(out_width), out_height_(out_height) {
+  auto table = [](int n, int m, std::vector<Weight>* weights, std::vector<int>* begin) {
+    begin->push_back(0);
+    for (int i = 0; i < n; ++i) {
+      for (const auto& [pixel, w] : footprint(i, n, m)) weights->push_back({pixel, w});
+      begin->push_back(static_cast<int>(weights->size()));
+    }
+  };
+  table(out_width, width, &x_weights_, &x_begin_);
+  table(out_height, height, &y_weights_, &y_begin_);
+}
+
+void AreaResize::apply(const float* src, float* dst) const {
+  for (int y = 0; y < out_height_; ++y) {
+    for (int x = 0; x < out_width_; ++x) {
       double sum = 0;
-      for (const auto& [sy, fy] : wy) {
-        const float* row = src.data() + static_cast<size_t>(sy) * width;
-        for (const auto& [sx, fx] : wx[static_cast<size_t>(x)]) sum += static_cast<double>(fy) * fx * row[sx];
+      for (int j = y_begin_[static_cast<size_t>(y)]; j < y_begin_[static_cast<size_t>(y) + 1]; ++j) {
+        const Weight& wy = y_weights_[static_cast<size_t>(j)];
+        const float* row = src + static_cast<size_t>(wy.pixel) * static_cast<size_t>(width_);
+        for (int i = x_begin_[static_cast<size_t>(x)]; i < x_begin_[static_cast<size_t>(x) + 1]; ++i) {
+          const Weight& wx = x_weights_[static_cast<size_t>(i)];
+          sum += static_cast<double>(wy.weight) * wx.weight * row[wx.pixel];
+        }
       }
-      out[static_cast<size_t>(y) * out_width + x] = static_cast<float>(sum);
+      dst[static_cast<size_t>(y) * static_cast<size_t>(out_width_) + static_cast<size_t>(x)] = static_cast<float>(sum);
     }
   }
+}
+
+std::vector<float> resize_area(const std::vector<float>& src, int width, int height, int out_width, int out_height) {
+  ONAV_CHECK(src.size() == static_cast<size_t>(width) * height);
+  std::vector<float> out(static_cast<size_t>(out_width) * out_height);
+  AreaResize(width, height, out_width, out_height).apply(src.data(), out.data());
   return out;
 }
 
@@ -116,7 +134,58 @@ struct PolicyAgent::Impl {
   // the last step
   std::vector<float> probabilities;
   float sge = 0;
-  std::vector<int32_t> semantic;
+  mutable std::vector<int32_t> semantic;  // read back from semantic_input by last_semantic()
+
+  // the network's input at its size, allocated at the first step of a frame size; the tables
+  // of the resize from that frame size
+  int frame_width = 0, frame_height = 0;
+  std::vector<int> nearest_x, nearest_y;  // destination column / row -> source column / row
+  AreaResize area;
+  torch::Tensor rgb_input, depth_input, semantic_input;  // (1, h, w, 3) u8, (1, h, w, 1) f32, (1, h, w) u8
+  torch::Tensor goal_input, gps_input, compass_input, sge_input;
+  torch::Tensor ones;  // (1, 1): the masks after the first step
+
+  // sizes the buffers and tables for frames of width x height
+  void prepare(int width, int height) {
+    const int w = info.policy.width, h = info.policy.height;
+    frame_width = width;
+    frame_height = height;
+    nearest_x.resize(static_cast<size_t>(w));
+    nearest_y.resize(static_cast<size_t>(h));
+    for (int x = 0; x < w; ++x) nearest_x[static_cast<size_t>(x)] = static_cast<int>(static_cast<int64_t>(x) * width / w);
+    for (int y = 0; y < h; ++y) nearest_y[static_cast<size_t>(y)] = static_cast<int>(static_cast<int64_t>(y) * height / h);
+    area = AreaResize(width, height, w, h);
+    rgb_input = torch::empty({1, h, w, 3}, torch::kUInt8);
+    depth_input = torch::empty({1, h, w, 1}, torch::kFloat32);
+    semantic_input = torch::empty({1, h, w}, torch::kUInt8);
+    goal_input = torch::zeros({1}, torch::kInt64);
+    gps_input = torch::zeros({1, 3}, torch::kFloat32);
+    compass_input = torch::zeros({1, 1}, torch::kFloat32);
+    sge_input = torch::zeros({1, 1}, torch::kFloat32);
+    ones = torch::ones({1, 1});
+    probabilities.resize(static_cast<size_t>(info.policy.num_actions));
+  }
+
+  // the semantic frame (mpcat40 ids, frame size) into semantic_input at the network's size,
+  // nearest; returns the count of the goal category's pixels there
+  int64_t fill_semantic(const int32_t* ids, int goal_mpcat40) {
+    const int w = info.policy.width, h = info.policy.height;
+    const bool same = frame_width == w && frame_height == h;
+    uint8_t* dst = semantic_input.data_ptr<uint8_t>();
+    int64_t goal_pixels = 0;
+    for (int y = 0; y < h; ++y) {
+      const int32_t* row = ids + static_cast<size_t>(same ? y : nearest_y[static_cast<size_t>(y)]) * frame_width;
+      for (int x = 0; x < w; ++x) {
+        const int32_t id = row[same ? x : nearest_x[static_cast<size_t>(x)]];
+        if (id < 0 || id >= kNumMpcat40)
+          throw Error("observation: semantic id " + std::to_string(id) + " is not an mpcat40 id (0.." +
+                      std::to_string(kNumMpcat40 - 1) + ")");
+        goal_pixels += id == goal_mpcat40;
+        *dst++ = static_cast<uint8_t>(id);
+      }
+    }
+    return goal_pixels;
+  }
 
   // the segmenter's prediction on the full frame, as mpcat40 ids (height x width)
   std::vector<int32_t> segment(const client::Observation& o) {
@@ -215,7 +284,7 @@ void PolicyAgent::reset(const client::SessionInfo& session, const client::Episod
   m.generator.set_current_seed(agent::episode_seed(m.options.seed, episode));
 }
 
-int PolicyAgent::act(const client::Observation& o) {
+Action PolicyAgent::act(const client::Observation& o) {
   Impl& m = *impl_;
   const PolicyOptions& p = m.info.policy;
   const size_t pixels = static_cast<size_t>(o.width) * static_cast<size_t>(o.height);
@@ -225,40 +294,62 @@ int PolicyAgent::act(const client::Observation& o) {
   if (o.objectgoal < 0 || o.objectgoal >= kNumGoalCategories)
     throw Error("observation: objectgoal " + std::to_string(o.objectgoal) + " is not a goal category (0..20)");
   const int w = p.width, h = p.height;
+  if (o.width != m.frame_width || o.height != m.frame_height) m.prepare(o.width, o.height);
   const bool same = o.width == w && o.height == h;
 
-  // the frame at the network's size
-  std::vector<uint8_t> rgb = same ? o.rgb : resize_nearest(o.rgb, o.width, o.height, 3, w, h);
-  std::vector<float> depth = same ? o.depth : resize_area(o.depth, o.width, o.height, w, h);
+  // the frame at the network's size: a frame of that size is read where it lies
+  torch::NoGradGuard no_grad;
+  PolicyInput in;
+  if (same) {
+    in.rgb = torch::from_blob(const_cast<uint8_t*>(o.rgb.data()), {1, h, w, 3}, torch::kUInt8);
+    in.depth = torch::from_blob(const_cast<float*>(o.depth.data()), {1, h, w, 1}, torch::kFloat32);
+  } else {
+    uint8_t* dst = m.rgb_input.data_ptr<uint8_t>();
+    for (int y = 0; y < h; ++y) {
+      const uint8_t* row = o.rgb.data() + static_cast<size_t>(m.nearest_y[static_cast<size_t>(y)]) * o.width * 3;
+      for (int x = 0; x < w; ++x) {
+        const uint8_t* px = row + static_cast<size_t>(m.nearest_x[static_cast<size_t>(x)]) * 3;
+        *dst++ = px[0], *dst++ = px[1], *dst++ = px[2];
+      }
+    }
+    m.area.apply(o.depth.data(), m.depth_input.data_ptr<float>());
+    in.rgb = m.rgb_input;
+    in.depth = m.depth_input;
+  }
+
+  // the semantic frame: the server's or the segmenter's, nearest-resized; SGE counted on it
+  const int goal_mpcat40 = goal_category_mpcat40(static_cast<int>(o.objectgoal));
+  int64_t goal_pixels = 0;
   if (m.use_segmenter) {
     const std::vector<int32_t> full = m.segment(o);
-    m.semantic = same ? full : resize_nearest(full, o.width, o.height, 1, w, h);
+    goal_pixels = m.fill_semantic(full.data(), goal_mpcat40);
   } else {
     if (o.semantic.size() != pixels)
       throw Error("observation: the session promised semantics but the frame carries " +
                   std::to_string(o.semantic.size()) + " of " + std::to_string(pixels) + " pixels");
-    m.semantic = same ? o.semantic : resize_nearest(o.semantic, o.width, o.height, 1, w, h);
+    goal_pixels = m.fill_semantic(o.semantic.data(), goal_mpcat40);
   }
-  m.sge = semantic_goal_fraction(m.semantic, o.objectgoal);
+  m.sge = static_cast<float>(static_cast<double>(goal_pixels) / (static_cast<double>(w) * h));
 
-  // the network's input: the semantic input is mpcat40 - 1 (void -1), embedded after + 1
-  torch::NoGradGuard no_grad;
-  PolicyInput in;
-  in.rgb = torch::from_blob(rgb.data(), {1, h, w, 3}, torch::kUInt8);
-  in.depth = torch::from_blob(depth.data(), {1, h, w, 1}, torch::kFloat32);
-  in.semantic = torch::from_blob(m.semantic.data(), {1, h, w}, torch::kInt32).to(torch::kInt64) - 1;
-  in.goal = torch::full({1}, o.objectgoal, torch::kInt64);
+  // the network's input: the semantic input as uint8 mpcat40 ids (the network's embedding
+  // index), 2-D gps as [right, 0, -forward]
+  in.semantic = m.semantic_input;
+  m.goal_input.data_ptr<int64_t>()[0] = o.objectgoal;
   const std::array<float, 3> gps = network_gps(o);
-  in.gps = torch::tensor({gps[0], gps[1], gps[2]}, torch::kFloat32).view({1, 3});
-  in.compass = torch::full({1, 1}, o.compass, torch::kFloat32);
-  in.sge = torch::full({1, 1}, m.sge, torch::kFloat32);
+  std::copy(gps.begin(), gps.end(), m.gps_input.data_ptr<float>());
+  m.compass_input.data_ptr<float>()[0] = o.compass;
+  m.sge_input.data_ptr<float>()[0] = m.sge;
+  in.goal = m.goal_input;
+  in.gps = m.gps_input;
+  in.compass = m.compass_input;
+  in.sge = m.sge_input;
 
   const ActResult r = m.net->act(in, m.hidden, m.masks, m.options.greedy, m.head, m.generator);
   m.hidden = r.hidden;
-  m.masks = torch::ones({1, 1});
+  m.masks = m.ones;
   const torch::Tensor probs = r.probabilities.reshape({-1}).contiguous();
-  m.probabilities.assign(probs.data_ptr<float>(), probs.data_ptr<float>() + probs.numel());
-  return static_cast<int>(r.actions.item<int64_t>());
+  std::copy(probs.data_ptr<float>(), probs.data_ptr<float>() + probs.numel(), m.probabilities.begin());
+  return static_cast<Action>(r.actions.item<int64_t>());
 }
 
 std::string PolicyAgent::describe() const {
@@ -278,6 +369,15 @@ const CheckpointInfo& PolicyAgent::checkpoint() const { return impl_->info; }
 int PolicyAgent::head() const { return impl_->head; }
 const std::vector<float>& PolicyAgent::last_probabilities() const { return impl_->probabilities; }
 float PolicyAgent::last_sge() const { return impl_->sge; }
-const std::vector<int32_t>& PolicyAgent::last_semantic() const { return impl_->semantic; }
+const std::vector<int32_t>& PolicyAgent::last_semantic() const {
+  const Impl& m = *impl_;
+  if (!m.semantic_input.defined()) {
+    m.semantic.clear();
+    return m.semantic;
+  }
+  const uint8_t* p = m.semantic_input.data_ptr<uint8_t>();
+  m.semantic.assign(p, p + m.semantic_input.numel());
+  return m.semantic;
+}
 
 }  // namespace onav::policy

@@ -62,7 +62,7 @@ class PolicyAgent : public agent::Agent {
   // the session's.
   void reset(const client::SessionInfo& session, const client::EpisodeInfo& episode,
              const client::Observation& first) override;
-  int act(const client::Observation& observation) override;
+  Action act(const client::Observation& observation) override;
 
   // What was loaded and how it plays: one line ("checkpoint X (6 actions, tethered), head 1,
   // semantics from segmenter Y (ResNet-50), sampled, seed 0").
@@ -71,7 +71,7 @@ class PolicyAgent : public agent::Agent {
   int head() const;  // the head that acts: 0 or 1
 
   // The last step's: the acting head's distribution over actions, the SGE fed to the network,
-  // and the semantic frame it saw (mpcat40 ids at the network's size).
+  // and the semantic frame it saw (mpcat40 ids at the network's size, read back on demand).
   const std::vector<float>& last_probabilities() const;
   float last_sge() const;
   const std::vector<int32_t>& last_semantic() const;
@@ -93,6 +93,27 @@ std::vector<T> resize_nearest(const std::vector<T>& src, int width, int height, 
 // over its footprint, partial pixels weighted by their overlap (OpenCV's INTER_AREA when
 // shrinking).
 std::vector<float> resize_area(const std::vector<float>& src, int width, int height, int out_width, int out_height);
+
+// The area resize between two fixed sizes, its footprint tables built once: apply() allocates
+// nothing. src: (height x width), dst: (out_height x out_width).
+class AreaResize {
+ public:
+  AreaResize() = default;
+  AreaResize(int width, int height, int out_width, int out_height);
+  void apply(const float* src, float* dst) const;
+  bool fits(int width, int height, int out_width, int out_height) const {
+    return width == width_ && height == height_ && out_width == out_width_ && out_height == out_height_;
+  }
+
+ private:
+  struct Weight {
+    int pixel;
+    float weight;
+  };
+  int width_ = 0, height_ = 0, out_width_ = 0, out_height_ = 0;
+  std::vector<Weight> x_weights_, y_weights_;      // every destination column's / row's footprint
+  std::vector<int> x_begin_, y_begin_;             // (out + 1) offsets into the weights
+};
 
 // The 3-D gps the network takes: 2-D [forward, right] -> [right, 0, -forward]; 3-D as is.
 std::array<float, 3> network_gps(const client::Observation& observation);

@@ -25,11 +25,18 @@ torch::Tensor normalise(const torch::Tensor& x, const torch::Tensor& mean, const
 // (N, 3, H, W) float rgb / 255 and (N, 1, H, W) float depth, both NCHW-contiguous: a permuted
 // (channels-last) view would carry its strides into the backbone, where every convolution
 // would copy its input back
-std::pair<torch::Tensor, torch::Tensor> rgb_and_depth(const PolicyInput& input) {
+std::pair<torch::Tensor, torch::Tensor> rgb_and_depth(const PolicyInput& input, double depth_scale) {
   torch::Tensor rgb = (input.rgb.to(torch::kFloat32).permute({0, 3, 1, 2}) / 255.0).contiguous();
   torch::Tensor depth = input.depth.to(torch::kFloat32);
-  depth = (depth.dim() == 4 ? depth.permute({0, 3, 1, 2}) : depth.unsqueeze(1)).contiguous();
-  return {rgb, depth};
+  depth = (depth.dim() == 4 ? depth.permute({0, 3, 1, 2}) : depth.unsqueeze(1)) * depth_scale;
+  return {rgb, depth.contiguous()};
+}
+
+// per-channel mean and biased variance of x (N, C, H, W) over N, H and W, float64
+std::pair<torch::Tensor, torch::Tensor> channel_moments(const torch::Tensor& x) {
+  const torch::Tensor mean = x.mean({0, 2, 3}, /*keepdim=*/false, torch::kFloat64);
+  const torch::Tensor var = (x.to(torch::kFloat64) - mean.view({1, -1, 1, 1})).square().mean({0, 2, 3});
+  return {mean, var};
 }
 
 }  // namespace
@@ -46,13 +53,18 @@ torch::Tensor RunningMeanVarImpl::forward(const torch::Tensor& x) { return norma
 
 void RunningMeanVarImpl::update(const torch::Tensor& x) {
   torch::NoGradGuard no_grad;
-  // the batch's per-channel statistics
-  const torch::Tensor flat = x.detach().transpose(0, 1).reshape({x.size(1), -1}).to(torch::kFloat64);
-  const double n = static_cast<double>(flat.size(1));
-  const torch::Tensor batch_mean = flat.mean(1);
-  const torch::Tensor batch_var = flat.var(1, /*unbiased=*/false);
+  const auto [m, v] = channel_moments(x.detach());
+  fold(m, v, static_cast<double>(x.size(0)));
+}
 
-  // Chan et al.'s parallel Welford combination
+void RunningMeanVarImpl::fold(const torch::Tensor& batch_mean_in, const torch::Tensor& batch_var_in, double images) {
+  torch::NoGradGuard no_grad;
+  torch::Tensor batch = torch::stack({batch_mean_in.to(torch::kFloat64), batch_var_in.to(torch::kFloat64)});
+  double n = images;
+  if (merge) merge(&batch, &n);
+  const torch::Tensor batch_mean = batch[0], batch_var = batch[1];
+
+  // Chan et al.'s parallel combination, the batch weighing its image count
   const torch::Tensor c = count.to(torch::kFloat64);
   const torch::Tensor total = c + n;
   const torch::Tensor delta = batch_mean - mean.to(torch::kFloat64);
@@ -117,11 +129,8 @@ VisualEncoderImpl::VisualEncoderImpl(const PolicyOptions& options) {
   w = out_size(out_size(w, 7, 2, 3), 3, 2, 1);
   for (int i = 0; i < 3; ++i) h = out_size(h, 3, 2, 1), w = out_size(w, 3, 2, 1);
   fc_ = register_module("fc", nn::Linear(kCompressed * h * w, options.belief_size));
-
-  // Kaiming-normal convolutions (the release's ResNetEncoder); GroupNorm stays 1 / 0
-  for (const std::shared_ptr<nn::Module>& m : modules(/*include_self=*/false)) {
-    if (auto* c = m->as<nn::Conv2d>()) nn::init::kaiming_normal_(c->weight, 0.0, torch::kFanIn, torch::kReLU);
-  }
+  // convolutions and the linear layer keep PyTorch's default initialisation (libtorch draws
+  // the same): the release defines a Kaiming initialiser but never calls it
 }
 
 torch::Tensor VisualEncoderImpl::forward(const torch::Tensor& x) {
@@ -179,7 +188,7 @@ PolicyNetImpl::PolicyNetImpl(PolicyOptions options) : options_(std::move(options
 }
 
 torch::Tensor PolicyNetImpl::rgbd(const PolicyInput& input) const {
-  const auto [rgb, depth] = rgb_and_depth(input);
+  const auto [rgb, depth] = rgb_and_depth(input, options_.depth_scale);
   return torch::cat({rgb, depth}, 1);
 }
 
@@ -189,54 +198,89 @@ torch::Tensor PolicyNetImpl::initial_hidden(int64_t n) const {
 
 PolicyOutput PolicyNetImpl::forward(const PolicyInput& input, const torch::Tensor& hidden,
                                     const torch::Tensor& masks) {
-  const int64_t n = input.rgb.size(0);
+  return forward_sequence(input, hidden, masks, 1);
+}
+
+PolicyOutput PolicyNetImpl::forward_sequence(const PolicyInput& input, const torch::Tensor& hidden,
+                                             const torch::Tensor& masks, int64_t steps) {
+  const int64_t rows = input.rgb.size(0);
+  ONAV_CHECK(steps > 0 && rows % steps == 0);
+  const int64_t n = rows / steps;
   ONAV_CHECK(input.rgb.size(1) == options_.height && input.rgb.size(2) == options_.width);
   ONAV_CHECK(hidden.size(0) == n && hidden.size(1) == options_.num_beliefs() &&
              hidden.size(2) == options_.hidden_size());
+  ONAV_CHECK(masks.numel() == rows);
   PolicyOutput out;
+
+  // the running statistics learn from a training batch before it is normalised
+  const auto [rgb, depth] = rgb_and_depth(input, options_.depth_scale);
+  if (is_training()) {
+    torch::NoGradGuard no_grad;
+    const auto [rgb_mean, rgb_var] = channel_moments(rgb);
+    const auto [d_mean, d_var] = channel_moments(depth);
+    running_stats->fold(torch::cat({rgb_mean, d_mean}), torch::cat({rgb_var, d_var}), static_cast<double>(rows));
+  }
 
   // the visual input: depth, rgb (normalised by the running statistics of [r, g, b, d], taken
   // in the order [d, r, g, b] so that every piece is contiguous and the concatenations copy
   // blocks) and the semantic embedding
-  const auto [rgb, depth] = rgb_and_depth(input);
   const torch::Tensor drgb_order = torch::tensor({3, 0, 1, 2}, torch::kInt64);
   const torch::Tensor normalised =
       normalise(torch::cat({depth, rgb}, 1), running_stats->mean.index_select(0, drgb_order),
                 running_stats->var.index_select(0, drgb_order));
-  const torch::Tensor semantic = input.semantic.defined()
-                                     ? input.semantic.to(torch::kInt64) + 1
-                                     : torch::zeros({n, options_.height, options_.width}, torch::kInt64);
+  torch::Tensor semantic;
+  if (!input.semantic.defined()) semantic = torch::zeros({rows, options_.height, options_.width}, torch::kInt64);
+  else if (input.semantic.scalar_type() == torch::kUInt8) semantic = input.semantic.to(torch::kInt64);
+  else semantic = input.semantic.to(torch::kInt64) + 1;
   const torch::Tensor sem = semantic_embedding_(semantic).permute({0, 3, 1, 2}).contiguous();
   out.visual = visual_(torch::cat({normalised, sem}, 1));
 
   // the step embedding
   std::vector<torch::Tensor> parts = {out.visual, goal_embedding_(input.goal.to(torch::kInt64)),
-                                      input.gps.to(torch::kFloat32).view({n, 3}),
-                                      input.compass.to(torch::kFloat32).view({n, 1})};
-  if (options_.sge) parts.push_back(input.sge.to(torch::kFloat32).view({n, 1}));
+                                      input.gps.to(torch::kFloat32).view({rows, 3}),
+                                      input.compass.to(torch::kFloat32).view({rows, 1})};
+  if (options_.sge) parts.push_back(input.sge.to(torch::kFloat32).view({rows, 1}));
   const torch::Tensor step = torch::cat(parts, 1);
 
+  // where an episode starts after the first step: the GRUs run over the spans between
+  const torch::Tensor m = masks.to(torch::kFloat32).reshape({steps, n});
+  std::vector<int64_t> bounds = {0};
+  if (steps > 1) {
+    const torch::Tensor starts = (m.slice(0, 1) == 0).any(1).nonzero().reshape({-1}).contiguous();
+    for (int64_t i = 0; i < starts.numel(); ++i) bounds.push_back(starts[i].item<int64_t>() + 1);
+  }
+  bounds.push_back(steps);
+
   // the beliefs, zeroed where an episode starts; each its own input dropout mask
-  const torch::Tensor h0 = hidden * masks.to(torch::kFloat32).view({n, 1, 1});
-  std::vector<torch::Tensor> outputs;
+  const int64_t hs = options_.hidden_size();
+  std::vector<torch::Tensor> dropped, outputs;
   for (size_t k = 0; k < beliefs_.size(); ++k) {
-    const torch::Tensor in = torch::dropout(step, options_.dropout, is_training()).unsqueeze(0);
-    const torch::Tensor hk = h0.select(1, static_cast<int64_t>(k)).unsqueeze(0).contiguous();
-    outputs.push_back(std::get<0>(beliefs_[k]->forward(in, hk)).squeeze(0));
+    dropped.push_back(torch::dropout(step, options_.dropout, is_training()));
+    const torch::Tensor x = dropped.back().view({steps, n, -1});
+    torch::Tensor h = hidden.select(1, static_cast<int64_t>(k)).unsqueeze(0).contiguous();
+    std::vector<torch::Tensor> spans;
+    for (size_t b = 0; b + 1 < bounds.size(); ++b) {
+      h = h * m[bounds[b]].view({1, n, 1});
+      auto [y, h_next] = beliefs_[k]->forward(x.slice(0, bounds[b], bounds[b + 1]), h);
+      spans.push_back(y);
+      h = h_next;
+    }
+    outputs.push_back((spans.size() == 1 ? spans[0] : torch::cat(spans, 0)).reshape({rows, hs}));
   }
   out.hidden = torch::stack(outputs, 1);
 
-  // the fusion: attention of the step's query over the beliefs
+  // the fusion: attention over the beliefs, the query from belief 0's dropped input (the
+  // release's; the same as the step embedding at evaluation, where dropout is off)
   if (options_.auxiliary_beliefs) {
-    const torch::Tensor q = query_(step);
-    const torch::Tensor scores =
-        (out.hidden * q.unsqueeze(1)).sum(-1) / std::sqrt(static_cast<double>(options_.hidden_size()));
+    const torch::Tensor q = query_(dropped[0]);
+    const torch::Tensor scores = (out.hidden * q.unsqueeze(1)).sum(-1) / std::sqrt(static_cast<double>(hs));
     out.attention = torch::softmax(scores, -1);
     out.attention_entropy = -(out.attention * torch::log_softmax(scores, -1)).sum(-1);
     out.fused = torch::dropout((out.attention.unsqueeze(-1) * out.hidden).sum(1), options_.dropout, is_training());
   } else {
-    out.fused = out.hidden.select(1, 0);
-    out.attention_entropy = torch::zeros({n});
+    // the single belief keeps the output dropout (the release)
+    out.fused = torch::dropout(out.hidden.select(1, 0), options_.dropout, is_training());
+    out.attention_entropy = torch::zeros({rows});
   }
 
   // the heads

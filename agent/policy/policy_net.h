@@ -8,6 +8,7 @@
 
 #include <torch/torch.h>
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -15,17 +16,28 @@
 
 namespace onav::policy {
 
-// Running mean and variance of the four channels [r, g, b, d] (Welford, batched). Buffers:
-// mean (4), var (4), count (scalar, initially 1e4). Updated only by update() during training.
+// Running mean and variance of the four channels [r, g, b, d] (Welford, batched), counted in
+// images: a batch of N frames adds N to the count, whatever their size (spec/METHOD.md).
+// Buffers: mean (4), var (4), count (scalar, initially 1e4). PolicyNet updates them in its
+// training-mode forward only, from the batch, before normalising it; acting (eval) uses them
+// frozen.
 class RunningMeanVarImpl : public torch::nn::Module {
  public:
+  // Combines one worker's batch statistics with the other workers' before they are folded in
+  // (distributed training): `batch` is (2, C) float64 [mean; var] to be averaged in place over
+  // the workers, `images` the batch's image count to be summed in place. Unset: one worker.
+  using Merge = std::function<void(torch::Tensor* batch, double* images)>;
+
   explicit RunningMeanVarImpl(int64_t channels);
   // x: (N, C, H, W); returns (x - mean) / sqrt(max(var, 1e-2)).
   torch::Tensor forward(const torch::Tensor& x);
-  // folds x's per-channel statistics into the running ones.
+  // folds x's per-channel statistics (over N, H and W) into the running ones, counting N.
   void update(const torch::Tensor& x);
+  // folds a batch's per-channel mean and (biased) variance, taken over `images` images.
+  void fold(const torch::Tensor& batch_mean, const torch::Tensor& batch_var, double images);
 
   torch::Tensor mean, var, count;
+  Merge merge;
 };
 TORCH_MODULE(RunningMeanVar);
 
@@ -79,8 +91,10 @@ TORCH_MODULE(ActorCritic);
 // One step of observations, batch N. Frames are H x W as the options say.
 struct PolicyInput {
   torch::Tensor rgb;       // (N, H, W, 3) uint8 (or float 0..255)
-  torch::Tensor depth;     // (N, H, W, 1) or (N, H, W) float, normalised to [0, 1]
-  torch::Tensor semantic;  // (N, H, W) int64 mpcat40 ids, -1 = void
+  torch::Tensor depth;     // (N, H, W, 1) or (N, H, W) float, normalised to [0, 1] (the
+                           // network multiplies it by PolicyOptions::depth_scale)
+  torch::Tensor semantic;  // (N, H, W) int64 mpcat40 ids - 1 (-1 = void), or uint8 mpcat40
+                           // ids (0 = void); undefined: all void
   torch::Tensor goal;      // (N) int64 goal category 0..20
   torch::Tensor gps;       // (N, 3) float metres, episode frame (2-D gps: height zeroed)
   torch::Tensor compass;   // (N, 1) float radians
@@ -90,7 +104,8 @@ struct PolicyInput {
 struct PolicyOutput {
   std::vector<torch::Tensor> logits;  // per head: (N, A)
   std::vector<torch::Tensor> values;  // per head: (N, 1)
-  torch::Tensor hidden;               // (N, K, hidden) the new beliefs (= the belief outputs)
+  torch::Tensor hidden;               // (N, K, hidden) the new beliefs (= the belief outputs);
+                                      // of a sequence, each step's (rows as the input's)
   torch::Tensor fused;                // (N, hidden) the fused belief, after dropout
   torch::Tensor visual;               // (N, belief_size) the visual embedding
   torch::Tensor attention;            // (N, K) attention weights; undefined without attention
@@ -110,8 +125,17 @@ class PolicyNetImpl : public torch::nn::Module {
   explicit PolicyNetImpl(PolicyOptions options);
 
   // One step. hidden: (N, K, hidden_size); masks: (N, 1) float, 0 where an episode starts
-  // (the beliefs are zeroed there before the step).
+  // (the beliefs are zeroed there before the step). In training mode this updates the running
+  // statistics from the batch first (spec/METHOD.md), then applies dropout.
   PolicyOutput forward(const PolicyInput& input, const torch::Tensor& hidden, const torch::Tensor& masks);
+
+  // `steps` consecutive steps of N environments at once (the PPO update's replay): the input's
+  // and the masks' rows are time-major (row s * N + e is environment e's step s), hidden is
+  // (N, K, hidden_size) before step 0. The CNN runs once on all rows; each GRU runs over the
+  // spans between episode starts. Every output has one row per input row; out.hidden's last N
+  // rows are the beliefs after the last step.
+  PolicyOutput forward_sequence(const PolicyInput& input, const torch::Tensor& hidden, const torch::Tensor& masks,
+                                int64_t steps);
 
   // Acts with head `head` (0, or 1 when tethered): samples from the distribution with
   // `generator` or, when greedy, takes its argmax. Runs without gradients; the module's mode

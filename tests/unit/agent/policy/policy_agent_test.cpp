@@ -126,7 +126,21 @@ class PolicyAgentTest : public ::testing::Test {
   }
   // a random 240x320 frame; `scale` 2 gives the 480x640 frame that resizes back to it exactly
   // (every pixel a 2x2 block)
-  static client::Observation frame(uint32_t seed, int scale = 1, int step = 0) {
+  // a frame's buffers and the observation that views them
+  struct Frame {
+    std::vector<uint8_t> rgb;
+    std::vector<float> depth;
+    std::vector<int32_t> semantic;
+    client::Observation header;
+    client::Observation view() const {
+      client::Observation o = header;
+      o.rgb = rgb;
+      o.depth = depth;
+      o.semantic = semantic;
+      return o;
+    }
+  };
+  static Frame frame(uint32_t seed, int scale = 1, int step = 0) {
     std::mt19937 rng(seed);
     const int w = 320, h = 240;
     std::vector<uint8_t> rgb(static_cast<size_t>(w * h * 3));
@@ -135,25 +149,26 @@ class PolicyAgentTest : public ::testing::Test {
     for (auto& v : rgb) v = static_cast<uint8_t>(rng() % 256);
     for (auto& v : depth) v = static_cast<float>(rng() % 1000) / 1000.0f;
     for (size_t i = 0; i < sem.size(); ++i) sem[i] = static_cast<int32_t>(rng() % 4 == 0 ? 3 : rng() % 42);
-    client::Observation o;
+    Frame f;
+    client::Observation& o = f.header;
     o.width = w * scale;
     o.height = h * scale;
-    o.rgb.resize(static_cast<size_t>(o.width * o.height * 3));
-    o.depth.resize(static_cast<size_t>(o.width * o.height));
-    o.semantic.resize(o.depth.size());
+    f.rgb.resize(static_cast<size_t>(o.width * o.height * 3));
+    f.depth.resize(static_cast<size_t>(o.width * o.height));
+    f.semantic.resize(f.depth.size());
     for (int y = 0; y < o.height; ++y) {
       for (int x = 0; x < o.width; ++x) {
         const size_t s = static_cast<size_t>((y / scale) * w + x / scale), d = static_cast<size_t>(y * o.width + x);
-        for (int c = 0; c < 3; ++c) o.rgb[3 * d + static_cast<size_t>(c)] = rgb[3 * s + static_cast<size_t>(c)];
-        o.depth[d] = depth[s];
-        o.semantic[d] = sem[s];
+        for (int c = 0; c < 3; ++c) f.rgb[3 * d + static_cast<size_t>(c)] = rgb[3 * s + static_cast<size_t>(c)];
+        f.depth[d] = depth[s];
+        f.semantic[d] = sem[s];
       }
     }
     o.gps = {0.25f * static_cast<float>(step), -0.1f, 0};
     o.compass = 0.1f * static_cast<float>(step);
     o.objectgoal = 0;
     o.step = step;
-    return o;
+    return f;
   }
   static PolicyAgentOptions options(const std::string& checkpoint) {
     PolicyAgentOptions o;
@@ -167,9 +182,9 @@ class PolicyAgentTest : public ::testing::Test {
                                  int scale, std::vector<int>* actions = nullptr) {
     std::vector<float> probs;
     agent.begin(s);
-    agent.reset(s, episode(id), frame(1, scale));
+    agent.reset(s, episode(id), frame(1, scale).view());
     for (int t = 0; t < steps; ++t) {
-      const int a = agent.act(frame(static_cast<uint32_t>(1 + t), scale, t));
+      const int a = static_cast<int>(agent.act(frame(static_cast<uint32_t>(1 + t), scale, t).view()));
       if (actions) actions->push_back(a);
       probs.insert(probs.end(), agent.last_probabilities().begin(), agent.last_probabilities().end());
     }
@@ -200,10 +215,10 @@ TEST_F(PolicyAgentTest, FeedsTheNetworkTheInputTheMethodSays) {
   PolicyAgent agent(o);
   const client::SessionInfo s = session(client::Mode::kGt, 320, 240);
   agent.begin(s);
-  client::Observation f = frame(9, 1, 4);
-  f.objectgoal = 0;
-  agent.reset(s, episode("7"), f);
-  const int action = agent.act(f);
+  Frame f = frame(9, 1, 4);
+  f.header.objectgoal = 0;
+  agent.reset(s, episode("7"), f.view());
+  const int action = static_cast<int>(agent.act(f.view()));
 
   PolicyNet net = load_policy(path("six.ckpt"));
   net->eval();
@@ -212,8 +227,8 @@ TEST_F(PolicyAgentTest, FeedsTheNetworkTheInputTheMethodSays) {
   in.depth = torch::from_blob(f.depth.data(), {1, 240, 320, 1}, torch::kFloat32).clone();
   in.semantic = torch::from_blob(f.semantic.data(), {1, 240, 320}, torch::kInt32).to(torch::kInt64) - 1;
   in.goal = torch::zeros({1}, torch::kInt64);
-  in.gps = torch::tensor({f.gps[1], 0.0f, -f.gps[0]}).view({1, 3});
-  in.compass = torch::full({1, 1}, f.compass);
+  in.gps = torch::tensor({f.header.gps[1], 0.0f, -f.header.gps[0]}).view({1, 3});
+  in.compass = torch::full({1, 1}, f.header.compass);
   const double chairs = static_cast<double>(std::count(f.semantic.begin(), f.semantic.end(), 3));
   in.sge = torch::full({1, 1}, static_cast<float>(chairs / (240.0 * 320.0)));
   const ActResult r = net->act(in, net->initial_hidden(1), torch::zeros({1, 1}), true, 0, at::Generator());
@@ -244,13 +259,13 @@ TEST_F(PolicyAgentTest, BeliefsResetAndEachEpisodeReplaysExactly) {
   EXPECT_EQ(play(fresh, s, "3", 8, 1, &fresh_actions), first);
   EXPECT_EQ(fresh_actions, first_actions);
   // within an episode the beliefs carry over: the same frame twice gives two distributions
-  agent.reset(s, episode("5"), frame(2));
-  agent.act(frame(2));
+  agent.reset(s, episode("5"), frame(2).view());
+  agent.act(frame(2).view());
   const std::vector<float> once = agent.last_probabilities();
-  agent.act(frame(2));
+  agent.act(frame(2).view());
   EXPECT_NE(agent.last_probabilities(), once);
-  agent.reset(s, episode("5"), frame(2));
-  agent.act(frame(2));
+  agent.reset(s, episode("5"), frame(2).view());
+  agent.act(frame(2).view());
   EXPECT_EQ(agent.last_probabilities(), once);
 }
 
@@ -320,12 +335,12 @@ TEST_F(PolicyAgentTest, RefusesASessionItCannotPlayBeforeAnyEpisode) {
   EXPECT_NE(message([&] { PolicyAgent a(swapped); }).find("is a policy checkpoint, not a segmenter"), std::string::npos);
   // a frame that is not what the session said
   six.begin(session(client::Mode::kGt, 320, 240));
-  client::Observation bad = frame(1);
+  Frame bad = frame(1);
   bad.depth.pop_back();
-  EXPECT_NE(message([&] { six.act(bad); }).find("observation: 320x240"), std::string::npos);
-  client::Observation goal = frame(1);
-  goal.objectgoal = 21;
-  EXPECT_NE(message([&] { six.act(goal); }).find("objectgoal 21 is not a goal category"), std::string::npos);
+  EXPECT_NE(message([&] { six.act(bad.view()); }).find("observation: 320x240"), std::string::npos);
+  Frame goal = frame(1);
+  goal.header.objectgoal = 21;
+  EXPECT_NE(message([&] { six.act(goal.view()); }).find("objectgoal 21 is not a goal category"), std::string::npos);
 }
 
 TEST_F(PolicyAgentTest, ASegmenterGivesTheSemanticsInChallengeMode) {
@@ -337,11 +352,11 @@ TEST_F(PolicyAgentTest, ASegmenterGivesTheSemanticsInChallengeMode) {
   // the challenge's 480x640 (multiples of 32) and a 240x320 frame (padded for RedNet)
   for (const int scale : {2, 1}) {
     client::SessionInfo s = session(client::Mode::kChallenge, 320 * scale, 240 * scale);
-    client::Observation f = frame(3, scale);
+    Frame f = frame(3, scale);
     f.semantic.clear();  // challenge mode sends none
     agent.begin(s);
-    agent.reset(s, episode("1"), f);
-    const int a = agent.act(f);
+    agent.reset(s, episode("1"), f.view());
+    const int a = static_cast<int>(agent.act(f.view()));
     EXPECT_GE(a, 0);
     EXPECT_LT(a, 6);
     // only void and the goal categories' mpcat40 ids

@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "common/check.h"
 
 namespace onav::policy {
@@ -155,16 +157,91 @@ TEST_F(PolicyNetTest, BeliefsResetAtEpisodeStart) {
   EXPECT_FALSE(torch::equal(fresh.hidden, carried.hidden));
 }
 
-TEST_F(PolicyNetTest, RunningStatisticsFollowWelford) {
+TEST_F(PolicyNetTest, RunningStatisticsFollowWelfordCountedInImages) {
   RunningMeanVar s(4);
   const torch::Tensor x = torch::randn({2, 4, 8, 8}) * 3 + 1;
   s->update(x);
-  // the initial count of 1e4 at mean 0, var 1, then 128 samples per channel
+  // the initial count of 1e4 at mean 0, var 1, then a batch of 2 images (not 128 pixels)
   const torch::Tensor per = x.transpose(0, 1).reshape({4, -1}).to(torch::kFloat64);
-  const double n0 = 1e4, n = 128;
-  const torch::Tensor mean = per.mean(1) * n / (n0 + n);
-  EXPECT_TRUE(torch::allclose(s->mean.to(torch::kFloat64), mean, 1e-5, 1e-6));
+  const double n0 = 1e4, n = 2;
+  const torch::Tensor bm = per.mean(1), bv = per.var(1, /*unbiased=*/false);
+  const torch::Tensor mean = bm * n / (n0 + n);
+  const torch::Tensor var = (n0 + bv * n + bm * bm * n0 * n / (n0 + n)) / (n0 + n);
+  EXPECT_TRUE(torch::allclose(s->mean.to(torch::kFloat64), mean, 1e-5, 1e-7));
+  EXPECT_TRUE(torch::allclose(s->var.to(torch::kFloat64), var, 1e-5, 1e-7));
   EXPECT_EQ(s->count.item<double>(), n0 + n);
+  // the statistics keep moving: a second batch moves them as much again
+  s->update(x);
+  EXPECT_EQ(s->count.item<double>(), n0 + 2 * n);
+}
+
+TEST_F(PolicyNetTest, OnlyTheTrainingForwardUpdatesTheStatisticsBeforeNormalising) {
+  PolicyOptions o;
+  PolicyNet net = make_policy_net(o, 1);
+  const PolicyInput in = make_input(o, 3, 2);
+  net->eval();
+  net->forward(in, net->initial_hidden(3), torch::zeros({3, 1}));
+  EXPECT_EQ(net->running_stats->count.item<double>(), 1e4);
+
+  // training: the count grows by the batch's 3 images and the batch is normalised with the
+  // updated statistics (the network with those statistics preset, in eval mode, agrees)
+  PolicyNet twin = make_policy_net(o, 1);
+  net->train();
+  torch::manual_seed(5);
+  const PolicyOutput trained = net->forward(in, net->initial_hidden(3), torch::zeros({3, 1}));
+  EXPECT_EQ(net->running_stats->count.item<double>(), 1e4 + 3);
+  const torch::Tensor rgbd = twin->rgbd(in);
+  twin->running_stats->update(rgbd);
+  EXPECT_TRUE(torch::allclose(twin->running_stats->mean, net->running_stats->mean, 1e-6, 1e-7));
+  twin->eval();
+  const PolicyOutput frozen = twin->forward(in, twin->initial_hidden(3), torch::zeros({3, 1}));
+  EXPECT_TRUE(torch::allclose(frozen.visual, trained.visual, 1e-4, 1e-5));  // phi has no dropout
+}
+
+TEST_F(PolicyNetTest, DepthEntersScaledByTheConfiguredFactor) {
+  PolicyOptions a, b;
+  a.depth_scale = 0.1;
+  b.depth_scale = 1.0;
+  PolicyNet na = make_policy_net(a, 4), nb = make_policy_net(b, 4);
+  na->eval();
+  nb->eval();
+  PolicyInput in = make_input(a, 1, 3);
+  const PolicyOutput oa = na->forward(in, na->initial_hidden(1), torch::zeros({1, 1}));
+  in.depth = in.depth * 0.1;
+  const PolicyOutput ob = nb->forward(in, nb->initial_hidden(1), torch::zeros({1, 1}));
+  EXPECT_TRUE(torch::allclose(oa.logits[0], ob.logits[0], 1e-5, 1e-6));
+  EXPECT_EQ(a.depth_scale, policy_options_from_json(to_json(a), "t").depth_scale);
+  EXPECT_FALSE(differences(a, b).empty());
+}
+
+TEST_F(PolicyNetTest, ASequenceEqualsItsStepsOneByOne) {
+  // 3 steps of 2 environments, an episode starting at step 2 of environment 1
+  PolicyOptions o;
+  PolicyNet net = make_policy_net(o, 2);
+  net->eval();
+  const PolicyInput in = make_input(o, 6, 9);
+  const torch::Tensor masks = torch::tensor({1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 0.0f}).view({6, 1});
+  const torch::Tensor h0 = torch::randn({2, 6, 196});
+  const PolicyOutput seq = net->forward_sequence(in, h0, masks, 3);
+  torch::Tensor h = h0;
+  for (int64_t s = 0; s < 3; ++s) {
+    PolicyInput step;
+    auto rows = [&](const torch::Tensor& t) { return t.slice(0, 2 * s, 2 * s + 2); };
+    step.rgb = rows(in.rgb), step.depth = rows(in.depth), step.semantic = rows(in.semantic);
+    step.goal = rows(in.goal), step.gps = rows(in.gps), step.compass = rows(in.compass), step.sge = rows(in.sge);
+    const PolicyOutput one = net->forward(step, h, rows(masks));
+    EXPECT_TRUE(torch::allclose(one.hidden, rows(seq.hidden), 1e-5, 1e-6)) << s;
+    EXPECT_TRUE(torch::allclose(one.logits[0], rows(seq.logits[0]), 1e-5, 1e-6)) << s;
+    h = one.hidden;
+  }
+}
+
+TEST_F(PolicyNetTest, ConvolutionsKeepPyTorchsDefaultInitialisation) {
+  // kaiming_uniform(a = sqrt(5)): bound 1 / sqrt(fan_in); the stem's fan_in is 8 * 7 * 7
+  PolicyNet net = make_policy_net(PolicyOptions{}, 3);
+  const torch::Tensor w = net->named_parameters()["visual.backbone.stem_conv.weight"];
+  EXPECT_LE(w.abs().max().item<double>(), 1.0 / std::sqrt(8.0 * 49.0) + 1e-6);
+  EXPECT_GT(w.abs().max().item<double>(), 0.9 / std::sqrt(8.0 * 49.0));
 }
 
 TEST_F(PolicyNetTest, DescribeNamesTheCount) {
