@@ -681,6 +681,30 @@ NavMesh::~NavMesh() = default;
 
 const NavMeshParams& NavMesh::params() const { return impl_->params; }
 int NavMesh::polygon_count() const { return static_cast<int>(impl_->poly_ref.size()); }
+
+namespace {
+template <class T>
+size_t vector_bytes(const std::vector<T>& v) {
+  return v.capacity() * sizeof(T);
+}
+}  // namespace
+
+size_t NavMesh::bytes() const {
+  const Impl& m = *impl_;
+  size_t n = sizeof(Impl);
+  const dtNavMesh* nav = m.nav.get();
+  for (int i = 0; i < nav->getMaxTiles(); ++i) {
+    const dtMeshTile* tile = nav->getTile(i);
+    if (tile != nullptr && tile->header != nullptr) n += static_cast<size_t>(tile->dataSize);
+  }
+  n += vector_bytes(m.tile_base) + vector_bytes(m.poly_ref) + vector_bytes(m.poly_island) +
+       vector_bytes(m.poly_area) + vector_bytes(m.island_area) + vector_bytes(m.cumulative_area);
+  for (const auto& v : m.island_polys) n += vector_bytes(v);
+  for (const auto& v : m.island_cumulative) n += vector_bytes(v);
+  n += vector_bytes(m.surface.start) + vector_bytes(m.surface.cell_tris) + vector_bytes(m.surface.tris);
+  return n;
+}
+
 int NavMesh::island_count() const { return static_cast<int>(impl_->island_area.size()); }
 
 float NavMesh::island_area(int island) const {

@@ -48,6 +48,9 @@ class NavMesh {
 
   const NavMeshParams& params() const;
   int polygon_count() const;
+  // The memory the navmesh holds (Detour's tiles, the island and sampling tables, the surface
+  // grid), bytes; what caches bound.
+  size_t bytes() const;
   // Number of islands (connected components of polygons).
   int island_count() const;
   // Walkable area of an island, m^2.

@@ -242,6 +242,8 @@ struct SceneGpu {
   size_t instances = 0;
 
   GLuint vao = 0, vbo = 0, ibo = 0;
+  size_t bytes = 0;         // of the VBO and IBO
+  uint64_t last_used = 0;   // the renderer's use counter at the last render or upload
   // the instances with triangles, in IBO order
   struct Range {
     uint32_t first = 0;   // first index
@@ -295,6 +297,8 @@ struct Renderer::Impl {
   std::vector<uint32_t> wide;  // four channels of 32 bits, for RGBA fallback reads
 
   std::unordered_map<const Scene*, SceneGpu> scenes;
+  size_t scene_bytes = 0;  // of every uploaded scene
+  uint64_t uses = 0;
 
   Impl(RendererOptions o, const Log& log)
       : options(o), egl(o.cuda_device, o.force_surfaceless, log) {
@@ -413,12 +417,37 @@ struct Renderer::Impl {
   SceneGpu& gpu_of(const Scene& scene) {
     auto it = scenes.find(&scene);
     if (it != scenes.end()) {
-      if (it->second.matches(scene)) return it->second;
+      if (it->second.matches(scene)) {
+        it->second.last_used = ++uses;
+        return it->second;
+      }
       // a new scene at a freed one's address
-      it->second.release();
-      scenes.erase(it);
+      release(it);
     }
-    return upload(scene);
+    SceneGpu& gpu = upload(scene);
+    gpu.last_used = ++uses;
+    scene_bytes += gpu.bytes;
+    evict(&scene);
+    return gpu;
+  }
+
+  void release(std::unordered_map<const Scene*, SceneGpu>::iterator it) {
+    scene_bytes -= it->second.bytes;
+    it->second.release();
+    scenes.erase(it);
+  }
+
+  // releases the scenes rendered least recently, other than `keep`, while over the bound
+  void evict(const Scene* keep) {
+    while (scene_bytes > options.max_scene_bytes) {
+      auto oldest = scenes.end();
+      for (auto it = scenes.begin(); it != scenes.end(); ++it) {
+        if (it->first == keep) continue;
+        if (oldest == scenes.end() || it->second.last_used < oldest->second.last_used) oldest = it;
+      }
+      if (oldest == scenes.end()) return;
+      release(oldest);
+    }
   }
 
   SceneGpu& upload(const Scene& scene) {
@@ -515,6 +544,7 @@ struct Renderer::Impl {
                            reinterpret_cast<const void*>(offsetof(Vertex, id)));
     glBindVertexArray(0);
     check_gl(("uploading scene " + scene.name()).c_str());
+    gpu.bytes = vertices.size() * sizeof(Vertex) + indices.size() * sizeof(uint32_t);
     return scenes.emplace(&scene, std::move(gpu)).first->second;
   }
 
@@ -669,9 +699,11 @@ void Renderer::forget(const Scene& scene) {
   auto it = impl_->scenes.find(&scene);
   if (it == impl_->scenes.end()) return;
   impl_->egl.make_current();
-  it->second.release();
-  impl_->scenes.erase(it);
+  impl_->release(it);
 }
+
+size_t Renderer::uploaded_scenes() const { return impl_->scenes.size(); }
+size_t Renderer::uploaded_bytes() const { return impl_->scene_bytes; }
 
 void Renderer::render(const Scene& scene, const Eigen::Isometry3f& world_from_camera,
                       const CameraSpec& camera, unsigned outputs, Frame* out) {

@@ -28,6 +28,10 @@ struct RendererOptions {
   bool force_surfaceless = false;
   // Cull instances whose bounds are outside the view frustum.
   bool frustum_culling = true;
+  // Bytes of uploaded vertex and index buffers kept: beyond it the scenes rendered least
+  // recently are released (and uploaded again when next rendered). The scene rendered last
+  // always stays.
+  size_t max_scene_bytes = size_t{1} << 30;
 };
 
 // A pinhole camera.
@@ -72,10 +76,13 @@ class Renderer {
   // "nvidia-device 0: NVIDIA H100 ..., OpenGL ES 3.2 NVIDIA ...".
   const std::string& description() const;
 
-  // Uploads a scene's meshes (once per scene; cached by address until forget()). The scene
-  // must outlive its use here.
+  // Uploads a scene's meshes (once per scene; cached by address until forget() or until
+  // evicted under RendererOptions::max_scene_bytes). The scene must outlive its use here.
   void upload(const Scene& scene);
   void forget(const Scene& scene);
+  // The scenes uploaded now, and the bytes of their buffers.
+  size_t uploaded_scenes() const;
+  size_t uploaded_bytes() const;
 
   // Renders `scene` (uploaded on first use) from a camera at `world_from_camera` (x right,
   // y up, looking along -z) into `out`, reading back `outputs`. `out`'s buffers are resized

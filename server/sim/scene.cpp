@@ -124,10 +124,27 @@ std::shared_ptr<const Scene> Scene::build(SceneData data, const NavMeshParams& p
   }
   scene->navmesh_ = NavMesh::build(scene->all_positions_, scene->all_indices_, params);
   scene->data_ = std::move(data);
+  scene->bytes_ = scene->count_bytes();
   return scene;
 }
 
 Scene::~Scene() = default;
+
+size_t Scene::count_bytes() const {
+  auto bytes_of = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
+  size_t n = sizeof(Scene) + navmesh_->bytes() + bytes_of(data_.name);
+  for (const Mesh& m : data_.meshes) {
+    n += sizeof(Mesh) + bytes_of(m.positions) + bytes_of(m.normals) + bytes_of(m.colors) +
+         bytes_of(m.indices);
+  }
+  for (const Instance& inst : data_.instances) {
+    n += sizeof(Instance) + bytes_of(inst.name) + bytes_of(inst.raw_category);
+  }
+  for (const Room& r : data_.rooms) n += sizeof(Room) + bytes_of(r.type);
+  n += bytes_of(data_.levels) + bytes_of(mpcat40_by_id_) + bytes_of(all_positions_) +
+       bytes_of(all_indices_);
+  return n;
+}
 
 const Instance* Scene::find(InstanceId id) const {
   for (const Instance& inst : data_.instances) {

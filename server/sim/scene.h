@@ -112,10 +112,14 @@ class Scene {
   const std::vector<uint32_t>& all_indices() const { return all_indices_; }
 
   const NavMesh& navmesh() const { return *navmesh_; }
+  // The memory the scene holds (meshes, tables, the triangle soup, the navmesh), bytes; what
+  // the scene cache bounds.
+  size_t bytes() const { return bytes_; }
   const NavMeshParams& navmesh_params() const { return navmesh_params_; }
 
  private:
   Scene() = default;
+  size_t count_bytes() const;
 
   SceneData data_;
   Eigen::AlignedBox3f bounds_;
@@ -125,6 +129,7 @@ class Scene {
   std::vector<uint32_t> all_indices_;
   NavMeshParams navmesh_params_;
   std::unique_ptr<const NavMesh> navmesh_;
+  size_t bytes_ = 0;
 };
 
 }  // namespace onav::sim

@@ -79,10 +79,13 @@ std::shared_ptr<const Scene> SceneCache::get(const fs::path& path) {
   for (;;) {
     const auto it = scenes_.find(key);
     if (it == scenes_.end()) break;
-    if (it->second) return it->second;
+    if (it->second.scene) {
+      it->second.last_used = ++uses_;
+      return it->second.scene;
+    }
     load_finished().wait(lock);
   }
-  scenes_.emplace(key, nullptr);
+  scenes_.emplace(key, Entry{});
   lock.unlock();
 
   // load without the lock, so that other scenes load (and loaded ones are served) meanwhile
@@ -98,17 +101,38 @@ std::shared_ptr<const Scene> SceneCache::get(const fs::path& path) {
     throw;
   }
   lock.lock();
-  scenes_[key] = scene;
+  scenes_[key] = Entry{scene, ++uses_};
+  bytes_ += scene->bytes();
+  evict(key);
   lock.unlock();
   load_finished().notify_all();
   return scene;
 }
 
+void SceneCache::evict(const fs::path& keep) {
+  while (bytes_ > max_bytes_) {
+    // the least recently used loaded scene (a linear scan: a cache holds tens of scenes)
+    auto oldest = scenes_.end();
+    for (auto it = scenes_.begin(); it != scenes_.end(); ++it) {
+      if (!it->second.scene || it->first == keep) continue;
+      if (oldest == scenes_.end() || it->second.last_used < oldest->second.last_used) oldest = it;
+    }
+    if (oldest == scenes_.end()) return;
+    bytes_ -= oldest->second.scene->bytes();
+    scenes_.erase(oldest);
+  }
+}
+
 size_t SceneCache::size() const {
   std::lock_guard lock(mutex_);
   size_t n = 0;
-  for (const auto& [key, scene] : scenes_) n += scene ? 1 : 0;
+  for (const auto& [key, entry] : scenes_) n += entry.scene ? 1 : 0;
   return n;
+}
+
+size_t SceneCache::bytes() const {
+  std::lock_guard lock(mutex_);
+  return bytes_;
 }
 
 }  // namespace onav::sim

@@ -2,15 +2,20 @@
 // from shapes.h with known geometry, checked pixel by pixel against the pinhole model.
 #include "server/sim/renderer.h"
 
+#include <malloc.h>
+#include <unistd.h>
+
 #include <gtest/gtest.h>
 
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <numbers>
 
 #include "common/check.h"
 #include "common/categories.h"
+#include "server/sim/house_generator.h"
 #include "server/sim/shapes.h"
 #include "tests/bench/bare_draw.h"
 
@@ -352,6 +357,89 @@ TEST(Renderer, ForgetAndReupload) {
   renderer.forget(*scene);
   renderer.render(*scene, camera_at({0, 0.88f, 0}), camera_of(160, 120), kDepth, &f);
   EXPECT_NEAR(f.depth[at(f, 60, 80)], 3.0f, 0.01f);
+}
+
+// the process's resident memory (/proc/self/statm), bytes, after glibc has returned its free
+// heap to the system (else memory freed earlier hides what is live)
+size_t resident_bytes() {
+  ::malloc_trim(0);
+  std::ifstream statm("/proc/self/statm");
+  size_t pages = 0, resident = 0;
+  statm >> pages >> resident;
+  return resident * static_cast<size_t>(::sysconf(_SC_PAGESIZE));
+}
+
+TEST(Renderer, EvictsTheScenesRenderedLeastRecentlyBeyondItsBytes) {
+  const auto a = room_scene(true), b = room_scene(false), c = room_scene(true, true);
+  Renderer probe({}, Log::silent());
+  probe.upload(*a);
+  const size_t room_bytes = probe.uploaded_bytes();
+  ASSERT_GT(room_bytes, 0u);
+  probe.upload(*b);
+  EXPECT_EQ(probe.uploaded_bytes(), 2 * room_bytes) << "the same geometry, double-sided or not";
+
+  // room for two rooms: c, larger than a room, evicts b (a was rendered after it), then a
+  RendererOptions options;
+  options.max_scene_bytes = 2 * room_bytes;
+  Renderer r(options, Log::silent());
+  Frame f;
+  r.render(*a, camera_at({0, 0.88f, 0}), camera_of(64, 48), kDepth, &f);
+  r.render(*b, camera_at({0, 0.88f, 0}), camera_of(64, 48), kDepth, &f);
+  r.render(*a, camera_at({0, 0.88f, 0}), camera_of(64, 48), kDepth, &f);
+  EXPECT_EQ(r.uploaded_scenes(), 2u);
+  r.render(*c, camera_at({0, 0.88f, 0}), camera_of(64, 48), kDepth, &f);
+  EXPECT_EQ(r.uploaded_scenes(), 1u);
+  EXPECT_GT(r.uploaded_bytes(), room_bytes);
+  // an evicted scene renders as before (uploaded again)
+  r.render(*b, camera_at({0, 0.88f, 0}), camera_of(160, 120), kDepth, &f);
+  EXPECT_NEAR(f.depth[at(f, 60, 80)], 3.0f, 0.01f);
+
+  // a bound below one scene keeps the scene rendered last
+  RendererOptions tiny;
+  tiny.max_scene_bytes = 1;
+  Renderer t(tiny, Log::silent());
+  t.upload(*a);
+  t.upload(*b);
+  EXPECT_EQ(t.uploaded_scenes(), 1u);
+  EXPECT_EQ(t.uploaded_bytes(), room_bytes);
+}
+
+TEST(Renderer, TwentyScenesThroughUploadsOfFourKeepResidentMemoryFlat) {
+  constexpr int kScenes = 20, kHeld = 4;
+  std::vector<std::shared_ptr<const Scene>> scenes;
+  for (int seed = 0; seed < kScenes; ++seed) scenes.push_back(Scene::build(generate_house(static_cast<uint64_t>(seed))));
+
+  // the bound: the buffers of the first four scenes
+  size_t bound = 0;
+  {
+    Renderer probe({}, Log::silent());
+    for (int i = 0; i < kHeld; ++i) probe.upload(*scenes[static_cast<size_t>(i)]);
+    bound = probe.uploaded_bytes();
+  }
+  const size_t per_scene = bound / kHeld;
+
+  // five cycles of four scenes, each rendered once
+  RendererOptions options;
+  options.max_scene_bytes = bound;
+  Renderer r(options, Log::silent());
+  Frame f;
+  size_t after_first = 0, most_held = 0;
+  for (int cycle = 0; cycle < kScenes / kHeld; ++cycle) {
+    for (int i = 0; i < kHeld; ++i) {
+      const Scene& scene = *scenes[static_cast<size_t>(cycle * kHeld + i)];
+      r.render(scene, camera_at(scene.bounds().center()), camera_of(160, 120), kAllOutputs, &f);
+      most_held = std::max(most_held, r.uploaded_scenes());
+    }
+    if (cycle == 0) after_first = resident_bytes();
+  }
+  const size_t after_last = resident_bytes();
+  std::printf("uploaded bytes %zu per scene, bound %zu; resident after the first cycle %.1f MB, "
+              "after the last %.1f MB; at most %zu scenes uploaded\n",
+              per_scene, bound, after_first / 1e6, after_last / 1e6, most_held);
+  EXPECT_LE(r.uploaded_bytes(), bound + 2 * per_scene);
+  EXPECT_LE(most_held, static_cast<size_t>(2 * kHeld));
+  // without eviction the last cycle would hold 16 more scenes' buffers than the first
+  EXPECT_LE(after_last, after_first + per_scene) << "resident memory grew";
 }
 
 // Frames per second for the report (no assertion): a scene of a few thousand triangles, all
