@@ -121,7 +121,7 @@ SegmenterInfo open_segmenter(const std::string& path, torch::serialize::InputArc
 // temporary beside the file and a rename: a reader never sees half a checkpoint.
 void write_archive(const std::string& path, const std::string& kind, const std::string& architecture,
                    const torch::nn::Module& net, const std::string& training, int64_t frames,
-                   const torch::optim::Optimizer* optimizer) {
+                   const torch::optim::Optimizer* optimizer, const ArchiveExtraWriter& extra = {}) {
   torch::serialize::OutputArchive archive;
   archive.write("format_version", c10::IValue(kCheckpointFormatVersion));
   archive.write(kind, c10::IValue(architecture));
@@ -135,6 +135,7 @@ void write_archive(const std::string& path, const std::string& kind, const std::
     optimizer->save(state);
     archive.write("optimizer", state);
   }
+  if (extra) extra(&archive);
   const std::string tmp = path + ".tmp";
   try {
     archive.save_to(tmp);
@@ -213,11 +214,12 @@ std::string weights_sha256(const torch::nn::Module& module) {
 }
 
 void save_checkpoint(const std::string& path, const PolicyNet& net, const std::string& training, int64_t frames,
-                     const torch::optim::Optimizer* optimizer) {
-  write_archive(path, "policy", to_json(net->options()), *net, training, frames, optimizer);
+                     const torch::optim::Optimizer* optimizer, const ArchiveExtraWriter& extra) {
+  write_archive(path, "policy", to_json(net->options()), *net, training, frames, optimizer, extra);
 }
 
-CheckpointInfo load_checkpoint(const std::string& path, PolicyNet net, torch::optim::Optimizer* optimizer) {
+CheckpointInfo load_checkpoint(const std::string& path, PolicyNet net, torch::optim::Optimizer* optimizer,
+                               const ArchiveExtraReader& extra) {
   torch::serialize::InputArchive archive;
   CheckpointInfo info = open_checkpoint(path, &archive);
 
@@ -229,6 +231,7 @@ CheckpointInfo load_checkpoint(const std::string& path, PolicyNet net, torch::op
     throw Error(path + ": the checkpoint's architecture does not match the network's (checkpoint vs network): " + s);
   }
   read_weights(path, archive, *net, optimizer, &info);
+  if (extra) extra(&archive);
   return info;
 }
 

@@ -4,6 +4,7 @@
 
 #include <torch/torch.h>
 
+#include <functional>
 #include <string>
 
 #include "agent/policy/checkpoint.h"
@@ -17,13 +18,20 @@ namespace onav::policy {
 // and the raw bytes of the contiguous CPU tensor. Lower-case hex.
 std::string weights_sha256(const torch::nn::Module& module);
 
+// More top-level entries of an archive beside the policy's (a trainer's checkpoint: its
+// auxiliary modules and its state). Readers of a policy checkpoint ignore them.
+using ArchiveExtraWriter = std::function<void(torch::serialize::OutputArchive* archive)>;
+using ArchiveExtraReader = std::function<void(torch::serialize::InputArchive* archive)>;
+
 // Writes `net` to `path` (replacing it through a temporary file). `training` is a JSON string.
 void save_checkpoint(const std::string& path, const PolicyNet& net, const std::string& training, int64_t frames,
-                     const torch::optim::Optimizer* optimizer = nullptr);
+                     const torch::optim::Optimizer* optimizer = nullptr, const ArchiveExtraWriter& extra = {});
 
 // Loads a checkpoint into `net`, whose architecture must be the checkpoint's, and into
-// `optimizer` when given and stored. Throws onav::Error naming what does not match.
-CheckpointInfo load_checkpoint(const std::string& path, PolicyNet net, torch::optim::Optimizer* optimizer = nullptr);
+// `optimizer` when given and stored; then hands the archive to `extra`. Throws onav::Error
+// naming what does not match.
+CheckpointInfo load_checkpoint(const std::string& path, PolicyNet net, torch::optim::Optimizer* optimizer = nullptr,
+                               const ArchiveExtraReader& extra = {});
 
 // Builds a network of the checkpoint's architecture and loads it.
 PolicyNet load_policy(const std::string& path, CheckpointInfo* info = nullptr);

@@ -1,0 +1,103 @@
+// trainer/config.cpp: every shipped configuration loads; unknown, missing and bad keys are
+// refused naming the file and the key; the effective configuration reads back the same.
+#include "trainer/config.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "common/check.h"
+
+namespace onav::trainer {
+namespace {
+
+namespace fs = std::filesystem;
+
+const fs::path kConfigs = fs::path(ONAV_SOURCE_DIR) / "trainer" / "configs";
+
+std::string error_of(const std::string& path) {
+  try {
+    load_config(path);
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+class ConfigTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("onav-config-test-" + std::to_string(::getpid()));
+    fs::create_directories(dir_);
+    fs::copy_file(kConfigs / "base-6.yaml", dir_ / "base-6.yaml");
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string write(const std::string& name, const std::string& text) {
+    std::ofstream(dir_ / name) << text;
+    return (dir_ / name).string();
+  }
+  fs::path dir_;
+};
+
+TEST_F(ConfigTest, EveryShippedConfigurationLoadsOrIsRefusedByName) {
+  int loaded = 0;
+  for (const auto& e : fs::directory_iterator(kConfigs)) {
+    const std::string name = e.path().filename().string();
+    if (name == "predicted-semantics.yaml") {
+      EXPECT_NE(error_of(e.path()).find("run.semantics"), std::string::npos) << error_of(e.path());
+      EXPECT_NE(error_of(e.path()).find("not implemented"), std::string::npos);
+    } else if (name == "sparse-finetune.yaml") {
+      EXPECT_NE(error_of(e.path()).find("run.warm_start"), std::string::npos) << error_of(e.path());
+    } else {
+      EXPECT_EQ(error_of(e.path()), "") << name;
+      ++loaded;
+    }
+  }
+  EXPECT_GE(loaded, 11);
+  const TrainConfig t = load_config(kConfigs / "tether-6.yaml");
+  EXPECT_TRUE(t.policy.tethered);
+  EXPECT_EQ(t.aux.cpca_long.k, 32);
+  EXPECT_EQ(t.policy.depth_scale, 0.1);
+  const TrainConfig only = load_config(kConfigs / "only-gid.yaml");
+  EXPECT_EQ(only.aux.tasks, std::vector<std::string>{"gid"});
+  EXPECT_EQ(only.policy.beliefs.size(), 6u);  // the others stay as dummy tasks
+}
+
+TEST_F(ConfigTest, UnknownMissingAndBadKeysNameFileAndKey) {
+  const std::string typo = write("typo.yaml", "extends: base-6.yaml\nppo:\n  lrr: 0.1\n");
+  EXPECT_NE(error_of(typo).find("typo.yaml:3: unknown key 'ppo.lrr'"), std::string::npos) << error_of(typo);
+
+  const std::string bad = write("bad.yaml", "extends: base-6.yaml\nppo:\n  lr: fast\n");
+  EXPECT_NE(error_of(bad).find("bad.yaml:3: key 'ppo.lr': 'fast' is not a number"), std::string::npos) << error_of(bad);
+
+  const std::string range = write("range.yaml", "extends: base-6.yaml\nppo:\n  minibatches: 3\n");
+  EXPECT_NE(error_of(range).find("range.yaml:3: key 'ppo.minibatches': must divide ppo.envs"), std::string::npos)
+      << error_of(range);
+
+  const std::string missing = write("missing.yaml", "ppo:\n  lr: 0.1\n");
+  EXPECT_NE(error_of(missing).find("missing.yaml: key 'run.seed' is missing"), std::string::npos) << error_of(missing);
+
+  const std::string task = write("task.yaml", "extends: base-6.yaml\naux:\n  tasks: [cpca_short, nope]\n");
+  EXPECT_NE(error_of(task).find("key 'aux.tasks': 'nope' is not one of policy.beliefs"), std::string::npos)
+      << error_of(task);
+
+  const std::string loop = write("loop.yaml", "extends: loop.yaml\n");
+  EXPECT_NE(error_of(loop).find("extends itself"), std::string::npos) << error_of(loop);
+  EXPECT_NE(error_of((dir_ / "absent.yaml").string()).find("no such configuration file"), std::string::npos);
+}
+
+TEST_F(ConfigTest, TheEffectiveConfigurationReadsBackTheSame) {
+  const TrainConfig a = load_config(kConfigs / "no-aux.yaml");
+  const std::string yaml = to_yaml(a);
+  const TrainConfig b = config_from_yaml(yaml, "config.yaml");
+  EXPECT_EQ(to_yaml(b), yaml);
+  EXPECT_FALSE(b.policy.auxiliary_beliefs);
+  EXPECT_TRUE(b.aux.tasks.empty());
+  EXPECT_EQ(b.ppo.lr, 2.5e-4);
+  EXPECT_NE(to_json(b).find("\"lr\":0.00025"), std::string::npos) << to_json(b);
+}
+
+}  // namespace
+}  // namespace onav::trainer

@@ -1,0 +1,138 @@
+// trainer/trainer.cpp on a real (tiny) generated split: a run of K updates and a run of K / 2
+// resumed for K / 2 end with the same weights; the checkpoint is what onav-agent loads; export
+// keeps the policy; a configuration that differs is refused on resume.
+#include "trainer/trainer.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "agent/policy/checkpoint.h"
+#include "agent/policy/policy_agent.h"
+#include "common/check.h"
+#include "server/sim/renderer.h"
+#include "server/task/episode_generator.h"
+
+namespace onav::trainer {
+namespace {
+
+namespace fs = std::filesystem;
+
+const fs::path kConfigs = fs::path(ONAV_SOURCE_DIR) / "trainer" / "configs";
+
+class RunTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new fs::path(fs::temp_directory_path() / ("onav-train-test-" + std::to_string(::getpid())));
+    fs::create_directories(*dir_);
+    // one generated house, a handful of train episodes
+    sim::Renderer renderer({}, Log::silent());
+    task::SplitOptions options;
+    options.train_scenes = 1;
+    options.val_scenes = 0;
+    options.test_scenes = 0;
+    options.episodes_per_scene = 6;
+    options.seed = 3;
+    options.view_points.grid = 0.25f;
+    options.view_points.render_width = 64;
+    options.view_points.render_height = 48;
+    task::generate_split(*dir_ / "split", options, &renderer);
+  }
+  static void TearDownTestSuite() {
+    fs::remove_all(*dir_);
+    delete dir_;
+  }
+
+  // the default configuration, small: 2 environments x 4 steps of 64x96 frames, every task
+  // with windows that fit, every term kept
+  static TrainConfig tiny() {
+    TrainConfig c = load_config((kConfigs / "tether-6.yaml").string());
+    c.split = (*dir_ / "split").string();
+    c.seed = 7;
+    c.threads = 1;
+    c.policy.height = 64;
+    c.policy.width = 96;
+    c.ppo.envs = 2;
+    c.ppo.rollout = 4;
+    c.ppo.epochs = 2;
+    c.ppo.minibatches = 2;
+    c.checkpoint_every = 1;
+    c.max_episode_steps = 6;  // episodes end inside the rollouts
+    for (AuxTaskConfig* t : {&c.aux.cpca_short, &c.aux.cpca_long, &c.aux.pbl, &c.aux.gid, &c.aux.adp, &c.aux.coverage}) {
+      t->k = 2;
+      t->p = 0.5;
+    }
+    c.tether.switch_frames = 8;  // the behaviour head switches after the first update
+    return c;
+  }
+  static RunOptions options(const std::string& name, int64_t frames, bool resume = false) {
+    RunOptions o;
+    o.out = (*dir_ / name).string();
+    o.frames = frames;
+    o.resume = resume;
+    o.progress = false;
+    return o;
+  }
+  static fs::path* dir_;
+};
+fs::path* RunTest::dir_ = nullptr;
+
+TEST_F(RunTest, AResumedRunEndsWithTheSameWeights) {
+  const TrainConfig c = tiny();
+  const RunSummary whole = train(c, options("whole", 32), Log::silent());
+  EXPECT_EQ(whole.updates, 4);
+  EXPECT_EQ(whole.frames, 32);
+  const RunSummary first = train(c, options("halves", 16), Log::silent());
+  EXPECT_EQ(first.updates, 2);
+  EXPECT_NE(first.weights_sha256, whole.weights_sha256);
+  const RunSummary second = train(c, options("halves", 32, true), Log::silent());
+  EXPECT_EQ(second.updates, 4);
+  EXPECT_EQ(second.weights_sha256, whole.weights_sha256);
+
+  // every update logged once, each checkpoint written
+  std::ifstream metrics(*dir_ / "halves" / "metrics.jsonl");
+  int lines = 0;
+  for (std::string line; std::getline(metrics, line);) lines += !line.empty();
+  EXPECT_EQ(lines, 4);
+  EXPECT_TRUE(fs::exists(*dir_ / "halves" / "checkpoints" / "ckpt.4.ckpt"));
+  EXPECT_EQ(latest_checkpoint((*dir_ / "halves").string()), (*dir_ / "halves" / "checkpoints" / "ckpt.4.ckpt").string());
+  EXPECT_TRUE(fs::exists(*dir_ / "halves" / "config.yaml"));
+
+  // a run directory that holds a run is not overwritten; a changed configuration is refused
+  EXPECT_THROW(train(c, options("halves", 32), Log::silent()), Error);
+  TrainConfig other = c;
+  other.ppo.lr = 1e-3;
+  try {
+    train(other, options("halves", 40, true), Log::silent());
+    ADD_FAILURE() << "a changed configuration resumed";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("another configuration"), std::string::npos) << e.what();
+  }
+}
+
+TEST_F(RunTest, TheCheckpointIsWhatOnavAgentPlays) {
+  const TrainConfig c = tiny();
+  const RunSummary s = train(c, options("agent", 8), Log::silent());
+  // onav-agent's loader takes the trainer's checkpoint as it is
+  policy::PolicyAgentOptions o;
+  o.checkpoint = s.last_checkpoint;
+  policy::PolicyAgent agent(o);
+  EXPECT_EQ(agent.checkpoint().weights_sha256, s.weights_sha256);
+  EXPECT_EQ(agent.checkpoint().frames, 8);
+  EXPECT_TRUE(agent.checkpoint().has_optimizer);
+  EXPECT_EQ(agent.head(), 1);  // tethered: auto plays the tethered head
+  EXPECT_NE(agent.checkpoint().training.find("\"lr\""), std::string::npos);
+
+  // export: the policy alone, the same weights
+  const std::string exported = (*dir_ / "agent" / "policy.ckpt").string();
+  export_policy(s.last_checkpoint, exported);
+  const policy::CheckpointInfo info = policy::read_checkpoint_info(exported);
+  EXPECT_EQ(info.weights_sha256, s.weights_sha256);
+  EXPECT_FALSE(info.has_optimizer);
+  EXPECT_LT(fs::file_size(exported), fs::file_size(s.last_checkpoint));
+}
+
+}  // namespace
+}  // namespace onav::trainer

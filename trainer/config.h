@@ -1,0 +1,112 @@
+// The trainer's configuration (spec/METHOD.md): a YAML file, which may extend another
+// (`extends: base.yaml`, relative to the file). Every key is required once the chain is
+// merged (trainer/configs/base.yaml names them all); an unknown key, a missing one or a bad
+// value throws onav::Error naming the file, the key and the reason, before any work.
+// No libtorch and no yaml-cpp type here.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "agent/policy/policy.h"
+
+namespace onav::trainer {
+
+// How a 3-D position falls into exploration voxels / coverage cells: floor (the default) or
+// truncation toward zero (the release: the cells around the origin are twice as wide).
+enum class VoxelRounding { kFloor, kTruncate };
+
+struct RewardConfig {
+  bool shaped = true;             // false: sparse (success only, no slack, no exploration)
+  double slack = -1e-4;           // paid on every step, the last one included
+  bool exploration = true;        // the visit-count bonus
+  double exploration_scale = 0.25;
+  double exploration_decay = 0.995;  // bonus at step t: scale * decay^(t + 1) / v
+  double success = 2.5;
+  double voxel_size = 2.5;        // metres, 3-D cubes of the exploration reward
+  double cell_size = 0.5;         // metres, 3-D cells of the mini coverage
+  VoxelRounding rounding = VoxelRounding::kFloor;
+};
+
+// One auxiliary task's settings (the table of spec/METHOD.md).
+struct AuxTaskConfig {
+  int k = 0;              // window length
+  double beta = 0;        // loss weight
+  double p = 0;           // subsampling probability
+};
+
+struct AuxConfig {
+  // tasks whose loss counts; every other belief is a "dummy" task (its belief stays, its loss
+  // is zero), as the release ran ablations
+  std::vector<std::string> tasks = policy::all_beliefs();
+  AuxTaskConfig cpca_short{4, 0.05, 0.2};
+  AuxTaskConfig cpca_long{32, 0.05, 0.2};
+  AuxTaskConfig pbl{8, 0.15, 0.2};
+  AuxTaskConfig gid{4, 0.1, 0.2};
+  AuxTaskConfig adp{6, 0.25, 0.2};
+  AuxTaskConfig coverage{16, 0.025, 0.4};
+  double dropout = 0.1;   // the fresh dropout on the beliefs the tasks read
+  double pbl_phi_norm = 0.002, pbl_prediction_norm = 0.02;  // PBL's unmasked norm terms
+
+  const AuxTaskConfig& task(const std::string& name) const;
+  bool enabled(const std::string& name) const;
+};
+
+struct PpoConfig {
+  int envs = 4;                  // environments of this process
+  int rollout = 128;             // steps per environment per update
+  int epochs = 4;
+  int minibatches = 2;           // split by environment
+  double lr = 2.5e-4;
+  double adam_eps = 1e-5;
+  double clip = 0.2;             // on the ratio
+  double value_clip = 0.2;       // V_c = V_old + clamp(V - V_old, -c, c)
+  double value_coef = 0.5;       // L_V enters as value_coef * L_V
+  double entropy_coef = -1;      // < 0: the paper's, 0.01 (4 actions) or 0.0075 (6)
+  double attention_entropy_coef = 0.075;
+  double gamma = 0.99, lambda = 0.95;
+  double max_grad_norm = 0.5;
+
+  double entropy(int num_actions) const {
+    return entropy_coef >= 0 ? entropy_coef : (num_actions == 4 ? 0.01 : 0.0075);
+  }
+};
+
+struct TetherConfig {
+  int64_t switch_frames = 100000000;  // the behaviour head becomes 1 from this frame count
+};
+
+struct TrainConfig {
+  std::string source;            // the file it was read from (not a key)
+
+  // run
+  uint64_t seed = 0;
+  int64_t frames = 125000000;    // environment frames to train for (all workers)
+  int checkpoint_every = 1000;   // updates
+  std::string split;             // a directory written by `onav-dataset split`
+  std::string semantics = "ground_truth";  // or "predicted" (not implemented: refused)
+  std::string warm_start;        // a checkpoint to start from (weights, optimiser, frames); "" none
+  int threads = 2;               // libtorch's CPU threads
+  int max_episode_steps = 500;
+
+  policy::PolicyOptions policy;  // the network; height / width are the rendered frame's
+  RewardConfig reward;
+  AuxConfig aux;
+  PpoConfig ppo;
+  TetherConfig tether;
+};
+
+// Reads a configuration and everything it extends. Throws onav::Error naming the file and
+// key on any problem.
+TrainConfig load_config(const std::string& path);
+
+// The effective configuration as YAML (what RUN_DIR/config.yaml holds: read back by
+// load_config, it gives the same configuration) and as JSON (the checkpoint's "training").
+std::string to_yaml(const TrainConfig& config);
+std::string to_json(const TrainConfig& config);
+// The configuration from the YAML text to_yaml wrote (a checkpoint's or a run's); `source`
+// names it in errors.
+TrainConfig config_from_yaml(const std::string& text, const std::string& source);
+
+}  // namespace onav::trainer

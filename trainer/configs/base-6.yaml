@@ -1,0 +1,61 @@
+# The paper's 6-action agent with every auxiliary task (spec/METHOD.md): every key the trainer
+# reads is here; the other configurations extend this file and change what they name.
+run:
+  seed: 0
+  frames: 125000000          # ~125 M frames an agent (the paper)
+  checkpoint_every: 1000     # updates (the release); 4 envs x 128 steps: ~0.5 M frames
+  split: ""                  # a directory written by onav-dataset split; or --split DIR
+  semantics: ground_truth    # predicted: a RedNet on each training frame (not implemented yet)
+  warm_start: ""             # a checkpoint to start from (fine-tuning)
+  threads: 2
+  max_episode_steps: 500
+policy:
+  num_actions: 6
+  tethered: false
+  auxiliary_beliefs: true
+  beliefs: [cpca_short, cpca_long, pbl, gid, adp, coverage]
+  sge: true
+  belief_size: 196
+  single_belief_size: 512
+  height: 240
+  width: 320
+  dropout: 0.1
+  depth_scale: 0.1           # the release: depth / 10 after the challenge's normalisation
+reward:
+  shaped: true
+  slack: -1.0e-4
+  exploration: true
+  exploration_scale: 0.25
+  exploration_decay: 0.995
+  success: 2.5
+  voxel_size: 2.5
+  cell_size: 0.5
+  voxel_rounding: floor      # the release truncates toward zero
+aux:
+  tasks: [cpca_short, cpca_long, pbl, gid, adp, coverage]
+  cpca_short: {k: 4, beta: 0.05, p: 0.2}
+  cpca_long: {k: 32, beta: 0.05, p: 0.2}   # the paper: 16; the release: 32
+  pbl: {k: 8, beta: 0.15, p: 0.2}
+  gid: {k: 4, beta: 0.1, p: 0.2}
+  adp: {k: 6, beta: 0.25, p: 0.2}
+  coverage: {k: 16, beta: 0.025, p: 0.4}
+  dropout: 0.1
+  pbl_phi_norm: 0.002
+  pbl_prediction_norm: 0.02
+ppo:
+  envs: 4
+  rollout: 128
+  epochs: 4
+  minibatches: 2
+  lr: 2.5e-4
+  adam_eps: 1.0e-5
+  clip: 0.2
+  value_clip: 0.2
+  value_coef: 0.5
+  entropy_coef: -1           # < 0: 0.01 with 4 actions, 0.0075 with 6
+  attention_entropy_coef: 0.075
+  gamma: 0.99
+  lambda: 0.95
+  max_grad_norm: 0.5
+tether:
+  switch_frames: 100000000   # the behaviour head becomes the tethered one (the release: 1e8)

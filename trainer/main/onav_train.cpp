@@ -1,0 +1,145 @@
+// onav-train: the paper's trainer (spec/METHOD.md).
+//   onav-train run --config FILE --out RUN_DIR [--split DIR] [--frames N] [--resume] [--threads N]
+//   onav-train export CKPT --out FILE
+//   onav-train plot RUN_DIR [--out FILE.png]
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <atomic>
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "agent/policy/threads.h"
+#include "common/check.h"
+#include "common/log.h"
+#include "trainer/config.h"
+#include "trainer/trainer.h"
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+void on_signal(int) { g_stop.store(true); }
+
+namespace fs = std::filesystem;
+
+// metrics.jsonl -> a table gnuplot reads, then gnuplot draws the curves to a PNG
+int plot(const std::string& run_dir, std::string out) {
+  const fs::path metrics = fs::path(run_dir) / "metrics.jsonl";
+  std::ifstream in(metrics);
+  if (!in) throw onav::Error(metrics.string() + ": no metrics to plot");
+  if (out.empty()) out = (fs::path(run_dir) / "curves.png").string();
+  const fs::path table = fs::path(run_dir) / "curves.tsv";
+  const std::vector<std::string> columns = {"frames", "episode_success", "episode_spl", "loss_value", "loss_policy",
+                                            "entropy", "reward_exploration", "frames_per_s"};
+  {
+    std::ofstream t(table);
+    std::string line;
+    int rows = 0;
+    while (std::getline(in, line)) {
+      if (line.empty()) continue;
+      const nlohmann::json j = nlohmann::json::parse(line);
+      for (size_t c = 0; c < columns.size(); ++c) {
+        const auto it = j.find(columns[c]);
+        t << (c ? "\t" : "");
+        if (it == j.end() || it->is_null()) t << "NaN";
+        else t << it->get<double>();
+      }
+      t << "\n";
+      ++rows;
+    }
+    if (rows == 0) throw onav::Error(metrics.string() + ": no updates to plot");
+  }
+  const fs::path script = fs::path(run_dir) / "curves.gp";
+  {
+    std::ofstream g(script);
+    g << "set terminal pngcairo size 1400,900 noenhanced\n";
+    g << "set output '" << out << "'\n";
+    g << "set datafile missing 'NaN'\nset multiplot layout 2,3 title '" << run_dir << "'\nset xlabel 'frames'\n";
+    const std::vector<std::pair<int, std::string>> panels = {{2, "success"}, {3, "SPL"},         {4, "value loss"},
+                                                             {5, "policy loss"}, {6, "entropy"}, {7, "exploration reward"}};
+    for (const auto& [col, title] : panels)
+      g << "set title '" << title << "'\nplot '" << table.string() << "' using 1:" << col << " with lines notitle\n";
+    g << "unset multiplot\n";
+  }
+  const std::string cmd = "gnuplot '" + script.string() + "'";
+  const int rc = std::system(cmd.c_str());
+  if (rc != 0)
+    throw onav::Error("gnuplot failed (exit " + std::to_string(rc) + "; is gnuplot installed? scripts/setup installs it)");
+  std::printf("%s\n", out.c_str());
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"onav-train: trains the paper's agent (spec/METHOD.md)"};
+  app.require_subcommand(1);
+
+  std::string config_path, out, split;
+  int64_t frames = -1;
+  int threads = -1;
+  bool resume = false, quiet = false;
+  CLI::App* run = app.add_subcommand("run", "train a policy");
+  run->add_option("--config", config_path, "a YAML configuration (trainer/configs/)")->required();
+  run->add_option("--out", out, "the run directory")->required();
+  run->add_option("--split", split, "a directory written by onav-dataset split (overrides run.split)");
+  run->add_option("--frames", frames, "environment frames to train for (overrides run.frames)");
+  run->add_flag("--resume", resume, "continue from the run directory's latest checkpoint");
+  run->add_option("--threads", threads, "libtorch CPU threads (overrides run.threads)");
+  run->add_flag("--quiet", quiet, "no progress line");
+
+  std::string checkpoint, export_out;
+  CLI::App* exp = app.add_subcommand("export", "write a checkpoint's policy alone (what onav-agent needs)");
+  exp->add_option("checkpoint", checkpoint, "a trainer checkpoint")->required();
+  exp->add_option("--out", export_out, "the policy checkpoint to write")->required();
+
+  std::string plot_dir, plot_out;
+  CLI::App* pl = app.add_subcommand("plot", "draw a run's curves to a PNG (gnuplot)");
+  pl->add_option("run_dir", plot_dir, "the run directory")->required();
+  pl->add_option("--out", plot_out, "the PNG (default RUN_DIR/curves.png)");
+
+  CLI11_PARSE(app, argc, argv);
+  try {
+    if (app.got_subcommand(run)) {
+      onav::trainer::TrainConfig config = onav::trainer::load_config(config_path);
+      const int n = threads > 0 ? threads : config.threads;
+      // libgomp reads its wait policy at load: re-execute with it set when more than one
+      // thread runs (onav-agent does the same)
+      if (n > 1 && !onav::policy::openmp_waits_passively()) {
+        ::setenv(onav::policy::kOmpWaitPolicyVariable, onav::policy::kOmpWaitPolicyValue, 1);
+        ::execv("/proc/self/exe", argv);
+        throw onav::Error(std::string("cannot re-execute with OMP_WAIT_POLICY=passive: ") + std::strerror(errno));
+      }
+      std::signal(SIGINT, on_signal);
+      std::signal(SIGTERM, on_signal);
+      onav::trainer::RunOptions options;
+      options.out = out;
+      options.split = split;
+      options.frames = frames;
+      options.threads = threads;
+      options.resume = resume;
+      options.progress = !quiet;
+      options.stop = &g_stop;
+      const onav::trainer::RunSummary s = onav::trainer::train(config, options, onav::Log::standard());
+      std::printf("updates %lld frames %lld frames_per_s %.2f checkpoint %s weights_sha256 %s%s\n",
+                  static_cast<long long>(s.updates), static_cast<long long>(s.frames), s.frames_per_second,
+                  s.last_checkpoint.c_str(), s.weights_sha256.c_str(), s.stopped ? " (stopped by a signal)" : "");
+      return 0;
+    }
+    if (app.got_subcommand(exp)) {
+      onav::trainer::export_policy(checkpoint, export_out);
+      std::printf("%s\n", export_out.c_str());
+      return 0;
+    }
+    if (app.got_subcommand(pl)) return plot(plot_dir, plot_out);
+  } catch (const onav::Error& e) {
+    std::fprintf(stderr, "onav-train: %s\n", e.what());
+    return 2;
+  }
+  return 1;
+}

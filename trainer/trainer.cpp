@@ -1,0 +1,500 @@
+#include "trainer/trainer.h"
+
+#include <torch/torch.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <deque>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <regex>
+
+#include "agent/policy/checkpoint_net.h"
+#include "agent/policy/policy_net.h"
+#include "agent/policy/threads.h"
+#include "common/check.h"
+#include "common/file.h"
+#include "common/random.h"
+#include "trainer/auxiliary.h"
+#include "trainer/ppo.h"
+#include "trainer/vector_env.h"
+
+namespace onav::trainer {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using policy::PolicyInput;
+using policy::PolicyNet;
+using policy::PolicyOutput;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+// ---- the rollout ----------------------------------------------------------------------------
+
+// T + 1 observations of N environments (slot T: the bootstrap, the next rollout's slot 0), the
+// T actions with each head's log-probability, value and reward, and the beliefs before slot 0.
+struct Rollout {
+  int64_t steps = 0, envs = 0, height = 0, width = 0, heads = 0;
+  torch::Tensor rgb, depth, semantic;          // (T+1, N, H, W, 3) u8, (T+1, N, H, W, 1) f32, (T+1, N, H, W) u8
+  torch::Tensor goal, gps, compass, sge;       // (T+1, N) i64, (T+1, N, 3), (T+1, N, 1), (T+1, N, 1)
+  torch::Tensor masks, visits, coverage;       // (T+1, N) f32: 0 where an episode starts; v_s; C_s
+  torch::Tensor actions;                       // (T, N) i64
+  torch::Tensor log_probs, values, rewards;    // (T, N, heads), (T+1, N, heads), (T, N, heads)
+  torch::Tensor hidden0;                       // (N, K, hidden)
+
+  Rollout(int64_t t, int64_t n, const policy::PolicyOptions& p, int64_t num_heads)
+      : steps(t), envs(n), height(p.height), width(p.width), heads(num_heads) {
+    rgb = torch::zeros({t + 1, n, height, width, 3}, torch::kUInt8);
+    depth = torch::zeros({t + 1, n, height, width, 1}, torch::kFloat32);
+    semantic = torch::zeros({t + 1, n, height, width}, torch::kUInt8);
+    goal = torch::zeros({t + 1, n}, torch::kInt64);
+    gps = torch::zeros({t + 1, n, 3});
+    compass = torch::zeros({t + 1, n, 1});
+    sge = torch::zeros({t + 1, n, 1});
+    masks = torch::zeros({t + 1, n});
+    visits = torch::zeros({t + 1, n});
+    coverage = torch::zeros({t + 1, n});
+    actions = torch::zeros({t, n}, torch::kInt64);
+    log_probs = torch::zeros({t, n, heads});
+    values = torch::zeros({t + 1, n, heads});
+    rewards = torch::zeros({t, n, heads});
+  }
+
+  // environment i's current observation into slot s
+  void write(int64_t s, int i, const Observation& o, const VectorEnv& env) {
+    const int64_t pixels = height * width, row = s * envs + i;
+    ONAV_CHECK(o.width == width && o.height == height && o.gps_size == 3);
+    ONAV_CHECK(static_cast<int64_t>(o.rgb.size()) == 3 * pixels && static_cast<int64_t>(o.semantic.size()) == pixels);
+    std::memcpy(rgb.data_ptr<uint8_t>() + row * pixels * 3, o.rgb.data(), static_cast<size_t>(pixels) * 3);
+    std::memcpy(depth.data_ptr<float>() + row * pixels, o.depth.data(), static_cast<size_t>(pixels) * sizeof(float));
+    uint8_t* sem = semantic.data_ptr<uint8_t>() + row * pixels;
+    for (int64_t p = 0; p < pixels; ++p) sem[p] = static_cast<uint8_t>(o.semantic[static_cast<size_t>(p)]);
+    goal.data_ptr<int64_t>()[row] = o.objectgoal;
+    std::copy(o.gps.begin(), o.gps.end(), gps.data_ptr<float>() + row * 3);
+    compass.data_ptr<float>()[row] = o.compass;
+    sge.data_ptr<float>()[row] = env.sge(i);
+    masks.data_ptr<float>()[row] = env.first(i) ? 0.0f : 1.0f;
+    visits.data_ptr<float>()[row] = static_cast<float>(env.visits(i));
+    coverage.data_ptr<float>()[row] = static_cast<float>(env.cells(i));
+  }
+
+  // slot s of every environment
+  PolicyInput step_input(int64_t s) const {
+    PolicyInput in;
+    in.rgb = rgb[s];
+    in.depth = depth[s];
+    in.semantic = semantic[s];
+    in.goal = goal[s];
+    in.gps = gps[s];
+    in.compass = compass[s];
+    in.sge = sge[s];
+    return in;
+  }
+
+  // slots 0..T-1 of environments idx, rows time-major
+  static torch::Tensor rows(const torch::Tensor& x, const torch::Tensor& idx, int64_t t) {
+    const torch::Tensor y = x.slice(0, 0, t).index_select(1, idx);
+    std::vector<int64_t> shape = {t * idx.size(0)};
+    for (int64_t d = 2; d < y.dim(); ++d) shape.push_back(y.size(d));
+    return y.reshape(shape);
+  }
+  PolicyInput batch_input(const torch::Tensor& idx) const {
+    PolicyInput in;
+    in.rgb = rows(rgb, idx, steps);
+    in.depth = rows(depth, idx, steps);
+    in.semantic = rows(semantic, idx, steps);
+    in.goal = rows(goal, idx, steps);
+    in.gps = rows(gps, idx, steps);
+    in.compass = rows(compass, idx, steps);
+    in.sge = rows(sge, idx, steps);
+    return in;
+  }
+
+  // the bootstrap slot becomes the next rollout's first
+  void roll() {
+    for (torch::Tensor* x : {&rgb, &depth, &semantic, &goal, &gps, &compass, &sge, &masks, &visits, &coverage})
+      (*x)[0].copy_((*x)[steps]);
+  }
+};
+
+// ---- the run's state ------------------------------------------------------------------------
+
+struct Counters {
+  int64_t update = 0, frames = 0, episodes = 0;
+  std::deque<EpisodeRecord> recent;  // the last 100 finished episodes (running success)
+
+  json to_json() const {
+    json r = json::array();
+    for (const EpisodeRecord& e : recent) r.push_back({e.success, e.spl, e.softspl, e.steps, e.reward});
+    return {{"update", update}, {"frames", frames}, {"episodes", episodes}, {"recent", r}};
+  }
+  void from_json(const json& j) {
+    update = j.at("update").get<int64_t>();
+    frames = j.at("frames").get<int64_t>();
+    episodes = j.at("episodes").get<int64_t>();
+    recent.clear();
+    for (const json& e : j.at("recent"))
+      recent.push_back({e[0].get<float>(), e[1].get<float>(), e[2].get<float>(), e[3].get<int>(), e[4].get<float>()});
+  }
+};
+
+std::string checkpoint_path(const std::string& run_dir, int64_t update) {
+  return (fs::path(run_dir) / "checkpoints" / ("ckpt." + std::to_string(update) + ".ckpt")).string();
+}
+
+std::string duration_text(double s) {
+  if (!std::isfinite(s) || s < 0) return "?";
+  const int64_t total = static_cast<int64_t>(s);
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%lldh%02lldm%02llds", static_cast<long long>(total / 3600),
+                static_cast<long long>(total / 60 % 60), static_cast<long long>(total % 60));
+  return buf;
+}
+
+class Trainer {
+ public:
+  Trainer(const TrainConfig& config, const RunOptions& options, const Log& log)
+      : config_(config), options_(options), log_(log) {
+    heads_ = config_.policy.tethered ? 2 : 1;
+    net_ = policy::make_policy_net(config_.policy, config_.seed);
+    aux_ = AuxiliaryTasks(config_.policy, config_.aux);
+    generator_ = at::detail::createCPUGenerator(mix64(config_.seed ^ 0x7261696eull));
+    std::vector<torch::Tensor> params = net_->parameters();
+    for (const torch::Tensor& p : aux_->parameters()) params.push_back(p);
+    params_ = params;
+    optimizer_ = std::make_unique<torch::optim::Adam>(
+        params, torch::optim::AdamOptions(config_.ppo.lr).eps(config_.ppo.adam_eps).weight_decay(0));
+    env_ = std::make_unique<VectorEnv>(config_, config_.split, config_.seed, 0, log_);
+    rollout_ = std::make_unique<Rollout>(config_.ppo.rollout, config_.ppo.envs, config_.policy, heads_);
+  }
+
+  RunSummary run() {
+    fs::create_directories(fs::path(options_.out) / "checkpoints");
+    if (options_.resume) resume();
+    else begin();
+    write_file_atomically(fs::path(options_.out) / "config.yaml", to_yaml(config_));
+
+    RunSummary summary;
+    const Clock::time_point t0 = Clock::now();
+    const int64_t frames0 = counters_.frames;
+    std::ofstream metrics(fs::path(options_.out) / "metrics.jsonl", std::ios::app);
+    int64_t last_saved = -1;
+    while (counters_.frames < config_.frames) {
+      json line = update();
+      const double elapsed = seconds_since(t0);
+      const double fps = static_cast<double>(counters_.frames - frames0) / std::max(elapsed, 1e-9);
+      line["frames_per_s"] = fps;
+      metrics << line.dump() << "\n" << std::flush;
+      if (options_.progress) progress(fps);
+      if (counters_.update % config_.checkpoint_every == 0) {
+        summary.last_checkpoint = save();
+        last_saved = counters_.update;
+      }
+      if (options_.stop && options_.stop->load()) {
+        summary.stopped = true;
+        break;
+      }
+    }
+    if (last_saved != counters_.update) summary.last_checkpoint = save();
+    summary.updates = counters_.update;
+    summary.frames = counters_.frames;
+    summary.weights_sha256 = policy::weights_sha256(*net_);
+    summary.frames_per_second = static_cast<double>(counters_.frames - frames0) / std::max(seconds_since(t0), 1e-9);
+    return summary;
+  }
+
+ private:
+  // a fresh run: the environments' first episodes, or a warm start's weights and optimiser
+  void begin() {
+    if (!latest_checkpoint(options_.out).empty())
+      throw Error(options_.out + ": the run directory already holds checkpoints; use --resume or another --out");
+    if (!config_.warm_start.empty()) {
+      const policy::CheckpointInfo info =
+          policy::load_checkpoint(config_.warm_start, net_, nullptr, [&](torch::serialize::InputArchive* a) {
+            torch::serialize::InputArchive nested;
+            if (!aux_->tasks().empty() && a->try_read("auxiliary", nested)) aux_->load(nested);
+          });
+      counters_.frames = info.frames;
+      log_.info("warm start from " + config_.warm_start + " (" + std::to_string(info.frames) + " frames)");
+    }
+    env_->start();
+    hidden_ = net_->initial_hidden(config_.ppo.envs);
+    for (int i = 0; i < env_->size(); ++i) rollout_->write(0, i, env_->observe(i), *env_);
+  }
+
+  void resume() {
+    const std::string path = latest_checkpoint(options_.out);
+    if (path.empty()) throw Error(options_.out + ": --resume but the run directory holds no checkpoint");
+    std::string env_state;
+    policy::load_checkpoint(path, net_, optimizer_.get(), [&](torch::serialize::InputArchive* a) {
+      c10::IValue yaml;
+      if (!a->try_read("config_yaml", yaml) || !yaml.isString())
+        throw Error(path + ": not a trainer checkpoint (no config_yaml): it cannot be resumed");
+      // the run continues as it was configured; only its length may change
+      TrainConfig stored = config_from_yaml(yaml.toStringRef(), path);
+      TrainConfig mine = config_;
+      mine.frames = stored.frames;
+      mine.split = stored.split;
+      mine.threads = stored.threads;
+      if (to_yaml(mine) != to_yaml(stored))
+        throw Error(path + ": the checkpoint was trained with another configuration than " + config_.source +
+                    " (only run.frames, run.split and run.threads may change on --resume)");
+      torch::serialize::InputArchive nested, state;
+      a->read("auxiliary", nested);
+      aux_->load(nested);
+      a->read("trainer", state);
+      c10::IValue v;
+      state.read("counters", v);
+      counters_.from_json(json::parse(v.toStringRef()));
+      state.read("envs", v);
+      env_state = v.toStringRef();
+      torch::Tensor g;
+      state.read("generator", g);
+      generator_.set_state(g);
+      state.read("torch_generator", g);
+      at::Generator global = at::detail::getDefaultCPUGenerator();
+      global.set_state(g);
+      state.read("hidden", hidden_);
+    });
+    if (!optimizer_) throw Error(path + ": no optimiser state");
+    env_->restore(env_state);
+    for (int i = 0; i < env_->size(); ++i) rollout_->write(0, i, env_->observe(i), *env_);
+    log_.info("resumed " + path + " at update " + std::to_string(counters_.update) + ", " +
+              std::to_string(counters_.frames) + " frames");
+  }
+
+  std::string save() {
+    const std::string path = checkpoint_path(options_.out, counters_.update);
+    policy::save_checkpoint(path, net_, to_json(config_), counters_.frames, optimizer_.get(),
+                            [&](torch::serialize::OutputArchive* a) {
+                              torch::serialize::OutputArchive nested(a->compilation_unit());
+                              aux_->save(nested);
+                              a->write("auxiliary", nested);
+                              torch::serialize::OutputArchive state(a->compilation_unit());
+                              state.write("counters", c10::IValue(counters_.to_json().dump()));
+                              state.write("envs", c10::IValue(env_->state()));
+                              state.write("generator", generator_.get_state());
+                              state.write("torch_generator", at::detail::getDefaultCPUGenerator().get_state());
+                              state.write("hidden", hidden_);
+                              a->write("trainer", state);
+                              a->write("config_yaml", c10::IValue(to_yaml(config_)));
+                            });
+    return path;
+  }
+
+  void progress(double fps) {
+    double success = 0;
+    for (const EpisodeRecord& e : counters_.recent) success += e.success;
+    const size_t n = counters_.recent.size();
+    std::fprintf(stderr, "onav-train: update %lld, %lld / %lld frames, %.1f frames/s, ETA %s, success %.3f (last %zu episodes)\n",
+                 static_cast<long long>(counters_.update), static_cast<long long>(counters_.frames),
+                 static_cast<long long>(config_.frames), fps,
+                 duration_text(static_cast<double>(config_.frames - counters_.frames) / std::max(fps, 1e-9)).c_str(),
+                 n ? success / static_cast<double>(n) : 0.0, n);
+  }
+
+  // one rollout and one PPO update; the metrics line
+  json update() {
+    Rollout& ro = *rollout_;
+    const int64_t t = ro.steps, n = ro.envs;
+    const int b = config_.policy.tethered && counters_.frames >= config_.tether.switch_frames ? 1 : 0;
+    const double env_s0 = env_->step_seconds(), render_s0 = env_->render_seconds();
+    json m;
+
+    // ---- the rollout: acting batched over the environments, in eval mode
+    const Clock::time_point t_roll = Clock::now();
+    double act_s = 0;
+    double slack = 0, exploration = 0, success_reward = 0;
+    net_->eval();
+    ro.hidden0 = hidden_.clone();
+    for (int64_t s = 0; s < t; ++s) {
+      const Clock::time_point t_act = Clock::now();
+      torch::Tensor actions;
+      {
+        torch::NoGradGuard no_grad;
+        const PolicyOutput out = net_->forward(ro.step_input(s), hidden_, ro.masks[s].view({n, 1}));
+        const torch::Tensor log_b = torch::log_softmax(out.logits[static_cast<size_t>(b)], -1);
+        actions = at::multinomial(log_b.exp(), 1, false, generator_).squeeze(-1);
+        for (int k = 0; k < heads_; ++k) {
+          const torch::Tensor lp = torch::log_softmax(out.logits[static_cast<size_t>(k)], -1);
+          ro.log_probs[s].select(1, k).copy_(lp.gather(-1, actions.unsqueeze(-1)).squeeze(-1));
+          ro.values[s].select(1, k).copy_(out.values[static_cast<size_t>(k)].squeeze(-1));
+        }
+        ro.actions[s].copy_(actions);
+        hidden_ = out.hidden;
+      }
+      act_s += seconds_since(t_act);
+      const int64_t* a = actions.data_ptr<int64_t>();
+      float* r = ro.rewards[s].data_ptr<float>();
+      for (int i = 0; i < n; ++i) {
+        const EnvStep st = env_->step(i, static_cast<int>(a[i]));
+        r[i * heads_] = st.reward.act;
+        if (heads_ == 2) r[i * heads_ + 1] = st.reward.tether;
+        slack += st.reward.slack;
+        exploration += st.reward.exploration;
+        success_reward += st.reward.success;
+      }
+      for (int i = 0; i < n; ++i) ro.write(s + 1, i, env_->observe(i), *env_);
+    }
+    // the bootstrap values of slot T (a terminal step's m_{s+1} = 0 drops them)
+    {
+      const Clock::time_point t_act = Clock::now();
+      torch::NoGradGuard no_grad;
+      const PolicyOutput out = net_->forward(ro.step_input(t), hidden_, ro.masks[t].view({n, 1}));
+      for (int k = 0; k < heads_; ++k) ro.values[t].select(1, k).copy_(out.values[static_cast<size_t>(k)].squeeze(-1));
+      act_s += seconds_since(t_act);
+    }
+    const double rollout_s = seconds_since(t_roll);
+
+    // ---- the returns of each head: GAE, importance-weighted for the head that does not act
+    const Clock::time_point t_learn = Clock::now();
+    const Returns returns =
+        head_returns(ro.rewards, ro.values, ro.masks, ro.log_probs, b, config_.ppo.gamma, config_.ppo.lambda);
+
+    // ---- PPO epochs over minibatches of whole trajectories, in train mode
+    net_->train();
+    aux_->train();
+    const int64_t per = n / config_.ppo.minibatches;
+    std::map<std::string, double> sums;
+    int batches = 0;
+    for (int e = 0; e < config_.ppo.epochs; ++e) {
+      const torch::Tensor perm = at::randperm(n, generator_, torch::kInt64);
+      for (int mb = 0; mb < config_.ppo.minibatches; ++mb) {
+        const torch::Tensor idx = perm.slice(0, mb * per, (mb + 1) * per);
+        const torch::Tensor masks = Rollout::rows(ro.masks, idx, t).view({t * per, 1});
+        const PolicyOutput out = net_->forward_sequence(ro.batch_input(idx), ro.hidden0.index_select(0, idx), masks, t);
+        const torch::Tensor actions = Rollout::rows(ro.actions, idx, t);
+        const HeadLosses heads = head_losses(
+            out.logits, out.values, actions, Rollout::rows(ro.log_probs, idx, t),
+            Rollout::rows(ro.values.slice(0, 0, t), idx, t), Rollout::rows(returns.advantages, idx, t),
+            Rollout::rows(returns.returns, idx, t), b, config_.ppo.clip, config_.ppo.value_clip);
+        const torch::Tensor &policy_loss = heads.policy, &value_loss = heads.value, &entropy = heads.entropy;
+        const torch::Tensor attention_entropy = out.attention_entropy.mean();
+
+        // the auxiliary losses on the same trajectories
+        AuxBatch ab;
+        ab.steps = t;
+        ab.envs = per;
+        ab.visual = out.visual;
+        ab.beliefs = out.hidden;
+        ab.actions = actions;
+        ab.starts = masks.view({-1}) == 0;
+        ab.visits = Rollout::rows(ro.visits, idx, t);
+        ab.coverage = Rollout::rows(ro.coverage, idx, t);
+        const std::map<std::string, torch::Tensor> aux = aux_->losses(ab, generator_);
+        torch::Tensor aux_total = torch::zeros({});
+        for (const auto& [name, l] : aux) aux_total = aux_total + l;
+
+        const torch::Tensor total = config_.ppo.value_coef * value_loss + policy_loss + aux_total -
+                                    config_.ppo.entropy(config_.policy.num_actions) * entropy -
+                                    config_.ppo.attention_entropy_coef * attention_entropy;
+        optimizer_->zero_grad();
+        total.backward();
+        const double grad_norm = torch::nn::utils::clip_grad_norm_(params_, config_.ppo.max_grad_norm);
+        optimizer_->step();
+
+        sums["loss_total"] += total.item<double>();
+        sums["loss_value"] += value_loss.item<double>();
+        sums["loss_policy"] += policy_loss.item<double>();
+        sums["entropy"] += entropy.item<double>();
+        sums["attention_entropy"] += attention_entropy.item<double>();
+        sums["grad_norm"] += grad_norm;
+        for (const auto& [name, l] : aux) sums["loss_aux_" + name] += l.item<double>();
+        ++batches;
+      }
+    }
+    const double learn_s = seconds_since(t_learn);
+    ro.roll();
+
+    // ---- counters and the metrics line
+    ++counters_.update;
+    counters_.frames += t * n;
+    std::vector<EpisodeRecord> done = env_->take_finished();
+    double ep_success = 0, ep_spl = 0;
+    for (const EpisodeRecord& e : done) {
+      ep_success += e.success;
+      ep_spl += e.spl;
+      counters_.recent.push_back(e);
+      if (counters_.recent.size() > 100) counters_.recent.pop_front();
+    }
+    counters_.episodes += static_cast<int64_t>(done.size());
+    m["update"] = counters_.update;
+    m["frames"] = counters_.frames;
+    m["behaviour_head"] = b;
+    for (const auto& [k, v] : sums) m[k] = v / batches;
+    for (const std::string& name : policy::all_beliefs())
+      if (!m.contains("loss_aux_" + name)) m["loss_aux_" + name] = 0.0;  // dummy tasks
+    const double steps = static_cast<double>(t * n);
+    m["reward_slack"] = slack / steps;
+    m["reward_exploration"] = exploration / steps;
+    m["reward_success"] = success_reward / steps;
+    m["episodes"] = done.size();
+    m["episode_success"] = done.empty() ? json(nullptr) : json(ep_success / static_cast<double>(done.size()));
+    m["episode_spl"] = done.empty() ? json(nullptr) : json(ep_spl / static_cast<double>(done.size()));
+    m["time_env_s"] = env_->step_seconds() - env_s0;
+    m["time_render_s"] = env_->render_seconds() - render_s0;
+    m["time_act_s"] = act_s;
+    m["time_rollout_s"] = rollout_s;
+    m["time_learn_s"] = learn_s;
+    return m;
+  }
+
+  TrainConfig config_;
+  RunOptions options_;
+  const Log& log_;
+  int heads_ = 1;
+  PolicyNet net_{nullptr};
+  AuxiliaryTasks aux_{nullptr};
+  at::Generator generator_;
+  std::vector<torch::Tensor> params_;
+  std::unique_ptr<torch::optim::Adam> optimizer_;
+  std::unique_ptr<VectorEnv> env_;
+  std::unique_ptr<Rollout> rollout_;
+  torch::Tensor hidden_;
+  Counters counters_;
+};
+
+}  // namespace
+
+RunSummary train(const TrainConfig& config_in, const RunOptions& options, const Log& log) {
+  TrainConfig config = config_in;
+  if (!options.split.empty()) config.split = options.split;
+  if (options.frames >= 0) config.frames = options.frames;
+  if (options.threads > 0) config.threads = options.threads;
+  if (config.split.empty()) throw Error(config.source + ": no split (run.split is empty and no --split given)");
+  if (options.out.empty()) throw Error("no run directory (--out)");
+  policy::configure_cpu_threads(config.threads);
+  Trainer trainer(config, options, log);
+  return trainer.run();
+}
+
+void export_policy(const std::string& checkpoint, const std::string& out) {
+  policy::CheckpointInfo info;
+  const PolicyNet net = policy::load_policy(checkpoint, &info);
+  policy::save_checkpoint(out, net, info.training, info.frames);
+}
+
+std::string latest_checkpoint(const std::string& run_dir) {
+  const fs::path dir = fs::path(run_dir) / "checkpoints";
+  if (!fs::is_directory(dir)) return "";
+  static const std::regex kName(R"(ckpt\.(\d+)\.ckpt)");
+  int64_t best = -1;
+  std::string path;
+  for (const fs::directory_entry& e : fs::directory_iterator(dir)) {
+    std::smatch m;
+    const std::string name = e.path().filename().string();
+    if (!std::regex_match(name, m, kName)) continue;
+    const int64_t u = std::stoll(m[1].str());
+    if (u > best) best = u, path = e.path().string();
+  }
+  return path;
+}
+
+}  // namespace onav::trainer

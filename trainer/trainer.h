@@ -1,0 +1,54 @@
+// The training loop (spec/METHOD.md): rollouts of the environments with batched acting, the
+// returns of each head (GAE; the tethered update's importance-weighted returns), PPO epochs
+// over minibatches of whole environment trajectories with the auxiliary losses, Adam, and
+// the run directory: RUN_DIR/config.yaml, RUN_DIR/metrics.jsonl (one JSON object per update),
+// RUN_DIR/checkpoints/ckpt.<update>.ckpt. No libtorch type here.
+//
+// A trainer checkpoint is a policy checkpoint (agent/policy/checkpoint.h: onav-agent plays it
+// as it is) with three more top-level entries: `auxiliary` (the auxiliary tasks' modules),
+// `trainer` (the update count, every generator's state, the beliefs and masks of the
+// environments, the environments' episodes and actions so far, counters) and `config_yaml`
+// (the effective configuration). Its optimiser state covers the policy and the auxiliary
+// modules, in that order.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <string>
+
+#include "common/log.h"
+#include "trainer/config.h"
+
+namespace onav::trainer {
+
+struct RunOptions {
+  std::string out;               // the run directory
+  std::string split;             // overrides the configuration's run.split when not empty
+  int64_t frames = -1;           // overrides run.frames when >= 0
+  int threads = -1;              // overrides run.threads when > 0
+  bool resume = false;           // continue from the run directory's latest checkpoint
+  bool progress = true;          // the progress line on stderr
+  const std::atomic<bool>* stop = nullptr;  // set (by a signal handler) to end after this update
+};
+
+// What a run did.
+struct RunSummary {
+  int64_t updates = 0, frames = 0;   // at the end, counted from the run's start
+  std::string last_checkpoint;       // path of the checkpoint written last
+  std::string weights_sha256;        // of the policy at the end
+  double frames_per_second = 0;      // of this process's work (resumed runs: since the resume)
+  bool stopped = false;              // ended by `stop`
+};
+
+// Trains. Throws onav::Error on bad input (a split without train episodes, a run directory
+// that already holds a run when not resuming, a checkpoint that does not fit the configuration).
+RunSummary train(const TrainConfig& config, const RunOptions& options, const Log& log);
+
+// Writes the policy of a trainer checkpoint alone (weights, architecture, configuration,
+// frames): what onav-agent needs.
+void export_policy(const std::string& checkpoint, const std::string& out);
+
+// The latest RUN_DIR/checkpoints/ckpt.<update>.ckpt, "" when none.
+std::string latest_checkpoint(const std::string& run_dir);
+
+}  // namespace onav::trainer
