@@ -263,7 +263,13 @@ class Trainer {
       global.set_state(g);
       state.read("hidden", hidden_);
     });
-    if (!optimizer_) throw Error(path + ": no optimiser state");
+    // libtorch's zero_grad() zeroes gradients and keeps them, so Adam keeps stepping (by its
+    // moments) every parameter that ever had one, as the release's PyTorch did; a resumed
+    // run gives those parameters a zero gradient to continue exactly
+    for (torch::Tensor& p : params_) {
+      if (optimizer_->state().count(c10::guts::to_string(p.unsafeGetTensorImpl())))
+        p.mutable_grad() = torch::zeros_like(p);
+    }
     env_->restore(env_state);
     for (int i = 0; i < env_->size(); ++i) rollout_->write(0, i, env_->observe(i), *env_);
     log_.info("resumed " + path + " at update " + std::to_string(counters_.update) + ", " +
@@ -307,6 +313,22 @@ class Trainer {
     const int b = config_.policy.tethered && counters_.frames >= config_.tether.switch_frames ? 1 : 0;
     const double env_s0 = env_->step_seconds(), render_s0 = env_->render_seconds();
     json m;
+    if (std::getenv("ONAV_TRAIN_DEBUG")) {
+      double adam = 0;
+      for (const auto& kv : optimizer_->state()) {
+        const auto& st = static_cast<const torch::optim::AdamParamState&>(*kv.second);
+        adam += st.exp_avg().sum().item<double>() + st.exp_avg_sq().sum().item<double>() + static_cast<double>(st.step());
+      }
+      std::fprintf(stderr, "DEBUG update %lld net %s aux %s adam %.17g (%zu) gen %.17g global %.17g hidden %.17g rgb %.17g depth %.17g masks %.17g vis %.17g cov %.17g sge %.17g gps %.17g\n",
+                   static_cast<long long>(counters_.update), policy::weights_sha256(*net_).substr(0, 12).c_str(),
+                   policy::weights_sha256(*aux_).substr(0, 12).c_str(), adam, optimizer_->state().size(),
+                   generator_.get_state().to(torch::kFloat64).sum().item<double>(),
+                   at::detail::getDefaultCPUGenerator().get_state().to(torch::kFloat64).sum().item<double>(),
+                   hidden_.sum().item<double>(), ro.rgb[0].to(torch::kFloat64).sum().item<double>(),
+                   ro.depth[0].to(torch::kFloat64).sum().item<double>(), ro.masks[0].sum().item<double>(),
+                   ro.visits[0].sum().item<double>(), ro.coverage[0].sum().item<double>(), ro.sge[0].sum().item<double>(),
+                   ro.gps[0].sum().item<double>());
+    }
 
     // ---- the rollout: acting batched over the environments, in eval mode
     const Clock::time_point t_roll = Clock::now();

@@ -14,6 +14,7 @@
 #include "common/check.h"
 #include "server/sim/renderer.h"
 #include "server/task/episode_generator.h"
+#include "trainer/vector_env.h"
 
 namespace onav::trainer {
 namespace {
@@ -79,6 +80,34 @@ class RunTest : public ::testing::Test {
 };
 fs::path* RunTest::dir_ = nullptr;
 
+TEST_F(RunTest, RestoredEnvironmentsContinueExactly) {
+  const TrainConfig c = tiny();
+  VectorEnv a(c, c.split, c.seed, 0, Log::silent());
+  a.start();
+  for (int t = 0; t < 9; ++t)
+    for (int i = 0; i < a.size(); ++i) {
+      a.step(i, 1 + (t + i) % 3);
+      a.observe(i);
+    }
+  VectorEnv b(c, c.split, c.seed, 0, Log::silent());
+  b.restore(a.state());
+  for (int t = 0; t < 9; ++t)
+    for (int i = 0; i < a.size(); ++i) {
+      const Observation& x = a.observe(i);
+      const Observation& y = b.observe(i);
+      ASSERT_TRUE(std::equal(x.rgb.begin(), x.rgb.end(), y.rgb.begin())) << t << " " << i;
+      ASSERT_TRUE(std::equal(x.depth.begin(), x.depth.end(), y.depth.begin())) << t << " " << i;
+      ASSERT_EQ(x.gps, y.gps);
+      ASSERT_EQ(a.visits(i), b.visits(i));
+      ASSERT_EQ(a.cells(i), b.cells(i));
+      ASSERT_EQ(a.first(i), b.first(i));
+      ASSERT_EQ(a.sge(i), b.sge(i));
+      const EnvStep p = a.step(i, t % 4), q = b.step(i, t % 4);
+      ASSERT_EQ(p.reward.act, q.reward.act);
+      ASSERT_EQ(p.done, q.done);
+    }
+}
+
 TEST_F(RunTest, AResumedRunEndsWithTheSameWeights) {
   const TrainConfig c = tiny();
   const RunSummary whole = train(c, options("whole", 32), Log::silent());
@@ -87,6 +116,8 @@ TEST_F(RunTest, AResumedRunEndsWithTheSameWeights) {
   const RunSummary first = train(c, options("halves", 16), Log::silent());
   EXPECT_EQ(first.updates, 2);
   EXPECT_NE(first.weights_sha256, whole.weights_sha256);
+  EXPECT_EQ(first.weights_sha256,
+            policy::read_checkpoint_info((*dir_ / "whole" / "checkpoints" / "ckpt.2.ckpt").string()).weights_sha256);
   const RunSummary second = train(c, options("halves", 32, true), Log::silent());
   EXPECT_EQ(second.updates, 4);
   EXPECT_EQ(second.weights_sha256, whole.weights_sha256);
