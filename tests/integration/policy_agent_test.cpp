@@ -61,7 +61,7 @@ class PolicyAgentTest : public ::testing::Test {
     return start(ONAV_SERVER_BIN, args, "server-" + run.filename().string());
   }
   Process* agent(const std::string& log, std::vector<std::string> extra) {
-    std::vector<std::string> args = {"--domain", std::to_string(domain_), "--seed", "3", "--threads", "1"};
+    std::vector<std::string> args = {"play", "--domain", std::to_string(domain_), "--seed", "3", "--threads", "1"};
     args.insert(args.end(), extra.begin(), extra.end());
     return start(ONAV_AGENT_BIN, args, log);
   }
@@ -76,7 +76,7 @@ class PolicyAgentTest : public ::testing::Test {
   }
   std::string checkpoint(const std::string& name, std::vector<std::string> extra = {}) {
     const std::string file = (dir_ / name).string();
-    std::vector<std::string> args = {"--init-checkpoint", file, "--seed", "21"};
+    std::vector<std::string> args = {"init-checkpoint", file, "--seed", "21"};
     args.insert(args.end(), extra.begin(), extra.end());
     run_agent(args, "init-" + name);
     return file;
@@ -126,9 +126,9 @@ TEST_F(PolicyAgentTest, AFreshCheckpointPlaysTheSplitWithTheServersSemanticsAndR
 TEST_F(PolicyAgentTest, TheTetheredPolicyPlaysTheChallengeWithASegmenter) {
   const std::string ckpt = checkpoint("tethered.ckpt", {"--tether"});
   const std::string seg = (dir_ / "rednet18.ckpt").string();
-  EXPECT_NE(run_agent({"--init-segmenter", seg, "--backbone", "18", "--seed", "2"}, "init-seg").find("RedNet ResNet-18"),
+  EXPECT_NE(run_agent({"init-segmenter", seg, "--backbone", "18", "--seed", "2"}, "init-seg").find("RedNet ResNet-18"),
             std::string::npos);
-  EXPECT_NE(run_agent({"--describe", "--segmenter", seg}, "describe-seg").find("weights_sha256: "), std::string::npos);
+  EXPECT_NE(run_agent({"describe", "--segmenter", seg}, "describe-seg").find("weights_sha256: "), std::string::npos);
   const fs::path run = dir_ / "challenge";
   Process* s = server(run, "challenge");
   Process* a = agent("agent", {"--checkpoint", ckpt, "--segmenter", seg, "--name", "tethered+rednet"});

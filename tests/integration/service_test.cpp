@@ -73,8 +73,8 @@ class ServiceTest : public ::testing::Test {
     return start(ONAV_SERVER_BIN, args, log);
   }
   Process* agent(const std::string& name, std::vector<std::string> extra = {}, uint32_t domain = 0) {
-    std::vector<std::string> args = {
-        "--baseline", "random", "--name", name, "--domain", std::to_string(domain ? domain : domain_), "--quiet"};
+    std::vector<std::string> args = {"play", "--baseline", "random", "--name", name,
+                                     "--domain", std::to_string(domain ? domain : domain_), "--quiet"};
     // defaults that `extra` may override: short episodes (~10 steps), a fixed seed
     for (const auto& [option, value] : {std::pair{"--stop-probability", "0.1"}, std::pair{"--seed", "7"}}) {
       if (std::find(extra.begin(), extra.end(), option) == extra.end()) args.insert(args.end(), {option, value});
@@ -151,8 +151,8 @@ TEST_F(ServiceTest, ARandomAgentCompletesTheSplit) {
 TEST_F(ServiceTest, AKilledAgentCostsItsEpisodeAndTheNextAgentFinishes) {
   Process* s = server();
   // forward never calls STOP: it is always in the middle of a 500-step episode
-  Process* a = start(ONAV_AGENT_BIN, {"--baseline", "forward", "--name", "doomed", "--domain", std::to_string(domain_)},
-                     "doomed");
+  Process* a = start(ONAV_AGENT_BIN,
+                     {"play", "--baseline", "forward", "--name", "doomed", "--domain", std::to_string(domain_)}, "doomed");
   ASSERT_TRUE(testing::eventually(
       [&] { return s->output().find("opened: agent 'doomed'") != std::string::npos || a->wait(0) >= 0; }, 30));
   ASSERT_EQ(a->wait(0), -1) << a->output();
@@ -441,8 +441,8 @@ TEST_F(ServiceTest, TheClientSeesTheModeAndTheLimits) {
 
 TEST_F(ServiceTest, SigtermGivesBackTheEpisodesInFlight) {
   Process* s = server();
-  Process* a = start(ONAV_AGENT_BIN, {"--baseline", "forward", "--domain", std::to_string(domain_), "--timeout", "3"},
-                     "forward");
+  Process* a = start(ONAV_AGENT_BIN,
+                     {"play", "--baseline", "forward", "--domain", std::to_string(domain_), "--timeout", "3"}, "forward");
   ASSERT_TRUE(testing::eventually([&] { return fs::exists(run_ / "claims") && !no_claims(); }, 30)) << s->output();
   s->kill(SIGTERM);
   EXPECT_EQ(s->wait(10), 128 + SIGTERM) << s->output();
