@@ -7,14 +7,17 @@
 
 namespace onav {
 
-// splitmix64 (Steele, Lea and Flood 2014): advances `*state` by the golden gamma and returns
-// the mix of the new state.
-constexpr uint64_t splitmix64(uint64_t* state) {
-  uint64_t z = (*state += 0x9E3779B97F4A7C15ull);
+// splitmix64's finaliser alone (Stafford's mix 13): a bijection of 64 bits in which every
+// input bit moves every output bit (hash tables over packed keys).
+constexpr uint64_t splitmix64_mix(uint64_t z) {
   z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
   z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
   return z ^ (z >> 31);
 }
+
+// splitmix64 (Steele, Lea and Flood 2014): advances `*state` by the golden gamma and returns
+// the mix of the new state.
+constexpr uint64_t splitmix64(uint64_t* state) { return splitmix64_mix(*state += 0x9E3779B97F4A7C15ull); }
 
 // The first splitmix64 draw from state `x`: a bijection that spreads `x` over all 64 bits
 // (seeds derived from seeds).

@@ -24,6 +24,11 @@ TEST(Random, Mix64IsTheFirstDraw) {
   }
 }
 
+TEST(Random, SplitMix64IsTheMixOfTheAdvancedState) {
+  EXPECT_EQ(splitmix64_mix(0), 0u);
+  EXPECT_EQ(splitmix64_mix(0x9E3779B97F4A7C15ull), 0xe220a8397b1dcdafull);
+}
+
 TEST(Random, Uniform01UsesTheTop53Bits) {
   EXPECT_EQ(uniform01(uint64_t{0}), 0.0);
   EXPECT_EQ(uniform01(uint64_t{1} << 63), 0.5);
