@@ -1,7 +1,7 @@
 # The agent side: the DDS client every agent links (it knows nothing of the server), the
 # baseline agents, and onav-agent.
 onav_library(onav_client SOURCES client/env_client.cpp DEPS onav_common PRIVATE_DEPS onav_idl)
-onav_library(onav_baselines SOURCES baselines/baselines.cpp DEPS onav_client)
+onav_library(onav_baselines SOURCES baselines/baselines.cpp DEPS onav_common)
 
 # The paper's policy network and its checkpoints (libtorch; only onav-agent and the trainer
 # link it, and only agent/policy's .cpp files and tests include torch).

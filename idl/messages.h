@@ -13,6 +13,7 @@
 #include <string>
 #include <string_view>
 
+#include "common/vocabulary.h"
 #include "idl/objectnav.h"  // generated
 
 namespace onav::msg {
@@ -47,6 +48,22 @@ void view(dds_sequence_long* seq, std::span<const int32_t> data);
 inline std::span<const uint8_t> elements(const dds_sequence_octet& s) { return {s._buffer, s._length}; }
 inline std::span<const float> elements(const dds_sequence_float& s) { return {s._buffer, s._length}; }
 inline std::span<const int32_t> elements(const dds_sequence_long& s) { return {s._buffer, s._length}; }
+
+// The vocabulary (common/vocabulary.h) to and from the wire, each in one place for both
+// directions. to_wire of an observation points the wire's sequences at the observation's
+// images (views: no copy; `semantic` only when `with_semantics`); from_wire of one gives views
+// of the sample's buffers, valid as long as the sample. from_wire of hello fills the sensors and
+// rules, not `session`, `server` or `num_episodes` (they travel outside HelloInfo).
+int32_t to_wire(Mode mode);
+Mode mode_from_wire(int32_t mode);  // an unknown value reads as challenge
+void to_wire(const SessionInfo& session, objectnav_HelloInfo* out);
+void from_wire(const objectnav_HelloInfo& hello, SessionInfo* out);
+void to_wire(const EpisodeInfo& episode, objectnav_EpisodeInfo* out);
+void from_wire(const objectnav_EpisodeInfo& episode, EpisodeInfo* out);
+void to_wire(const Observation& observation, bool with_semantics, objectnav_Observation* out);
+void from_wire(const objectnav_Observation& observation, Observation* out);
+void to_wire(const Metrics& metrics, objectnav_Metrics* out);
+void from_wire(const objectnav_Metrics& metrics, Metrics* out);
 
 // "hello", "num_episodes", "reset", "episode_over", "act_on_environment", "get_metrics",
 // "goodbye"; "call 17" for anything else.

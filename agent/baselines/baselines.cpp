@@ -9,20 +9,17 @@ namespace onav::agent {
 
 namespace {
 
-constexpr int kStop = 0, kMoveForward = 1, kTurnLeft = 2;
-
 class RandomBaseline : public Agent {
  public:
   RandomBaseline(uint64_t seed, float stop_probability) : seed_(seed), stop_(stop_probability) {}
   std::string name() const override { return "random"; }
-  void reset(const client::SessionInfo& session, const client::EpisodeInfo& episode,
-             const client::Observation&) override {
+  void reset(const SessionInfo& session, const EpisodeInfo& episode, const Observation&) override {
     num_actions_ = session.num_actions;
     rng_.seed(episode_seed(seed_, episode));
   }
-  int act(const client::Observation&) override {
-    if (std::uniform_real_distribution<float>(0, 1)(rng_) < stop_) return kStop;
-    return std::uniform_int_distribution<int>(1, num_actions_ - 1)(rng_);
+  Action act(const Observation&) override {
+    if (std::uniform_real_distribution<float>(0, 1)(rng_) < stop_) return Action::kStop;
+    return static_cast<Action>(std::uniform_int_distribution<int>(1, num_actions_ - 1)(rng_));
   }
 
  private:
@@ -36,22 +33,23 @@ class ForwardBaseline : public Agent {
  public:
   explicit ForwardBaseline(float forward_step) : forward_step_(forward_step) {}
   std::string name() const override { return "forward"; }
-  void reset(const client::SessionInfo&, const client::EpisodeInfo&, const client::Observation& first) override {
-    last_ = -1;
+  void reset(const SessionInfo&, const EpisodeInfo&, const Observation& first) override {
+    last_ = Action::kStop;
     gps_ = first.gps;
   }
-  int act(const client::Observation& observation) override {
-    // how far the last action moved the agent
-    const float dx = observation.gps[0] - gps_[0], dy = observation.gps[1] - gps_[1];
-    const bool blocked = last_ == kMoveForward && std::hypot(dx, dy) < 0.8f * forward_step_;
+  Action act(const Observation& observation) override {
+    // how far the last action moved the agent (the horizontal part of 2-D or 3-D gps)
+    const float dx = observation.gps[0] - gps_[0];
+    const float dy = observation.gps_size == 3 ? observation.gps[2] - gps_[2] : observation.gps[1] - gps_[1];
+    const bool blocked = last_ == Action::kMoveForward && std::hypot(dx, dy) < 0.8f * forward_step_;
     gps_ = observation.gps;
-    last_ = blocked ? kTurnLeft : kMoveForward;
+    last_ = blocked ? Action::kTurnLeft : Action::kMoveForward;
     return last_;
   }
 
  private:
   float forward_step_;
-  int last_ = -1;
+  Action last_ = Action::kStop;
   std::array<float, 3> gps_ = {0, 0, 0};
 };
 

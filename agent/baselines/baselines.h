@@ -1,4 +1,5 @@
-// Baseline agents that play over DDS (onav-agent --baseline), as agent/agent.h says.
+// Baseline agents (common/agent.h): they see only observations, so the same two play over DDS
+// (onav-agent --baseline) and in process (onav-eval --agent).
 //   random:  uniform over the non-STOP actions of the session's action space, STOP with a
 //            small probability per step; seeded from the seed and the episode id, so a run
 //            replays exactly.
@@ -12,7 +13,7 @@
 #include <memory>
 #include <string>
 
-#include "agent/agent.h"
+#include "common/agent.h"
 
 namespace onav::agent {
 

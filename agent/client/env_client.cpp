@@ -5,27 +5,6 @@
 
 namespace onav::client {
 
-namespace {
-
-template <class T, class Seq>
-void copy_sequence(const Seq& seq, std::vector<T>* out) {
-  const auto data = msg::elements(seq);
-  out->assign(data.begin(), data.end());
-}
-
-Mode mode_of(int32_t mode) {
-  switch (mode) {
-    case objectnav_MODE_GT:
-      return Mode::kGt;
-    case objectnav_MODE_TRAIN:
-      return Mode::kTrain;
-    default:
-      return Mode::kChallenge;
-  }
-}
-
-}  // namespace
-
 struct EnvClient::Impl {
   ClientOptions options;
   std::unique_ptr<rpc::RpcClient> rpc;
@@ -54,35 +33,14 @@ struct EnvClient::Impl {
     return r;
   }
 
+  // views of the reply's buffers: no copy (they are reused by the next call)
   void take_observation(const objectnav_Reply& r) {
     if (!r.has_observation) throw Error("server " + session.server + ": a reply with no observation");
-    const objectnav_Observation& o = r.observation;
-    observation.width = static_cast<int>(o.width);
-    observation.height = static_cast<int>(o.height);
-    copy_sequence(o.rgb, &observation.rgb);
-    copy_sequence(o.depth, &observation.depth);
-    copy_sequence(o.semantic, &observation.semantic);
-    for (size_t k = 0; k < 3; ++k) observation.gps[k] = o.gps[k];
-    observation.gps_size = static_cast<int>(o.gps_size);
-    observation.compass = o.compass;
-    observation.objectgoal = o.objectgoal;
-    observation.step = static_cast<int>(o.step);
+    msg::from_wire(r.observation, &observation);
   }
 
   void take_metrics(const objectnav_Metrics& m) {
-    metrics.distance_to_goal = m.distance_to_goal;
-    metrics.success = m.success;
-    metrics.spl = m.spl;
-    metrics.softspl = m.softspl;
-    metrics.d0 = m.d0;
-    metrics.steps = static_cast<int>(m.steps);
-    metrics.path_length = m.path_length;
-    metrics.collisions = static_cast<int>(m.collisions);
-    metrics.coverage_voxels = static_cast<int>(m.coverage_voxels);
-    metrics.coverage_cells = static_cast<int>(m.coverage_cells);
-    metrics.called_stop = m.called_stop;
-    metrics.max_sge = m.max_sge;
-    metrics.anomalies = static_cast<int>(m.anomalies);
+    msg::from_wire(m, &metrics);
     has_metrics = true;
   }
 };
@@ -119,18 +77,7 @@ const SessionInfo& EnvClient::connect(uint32_t domain, const std::string& agent,
   SessionInfo& s = m.session;
   s.session = std::string(msg::get(r.session));
   s.server = std::string(msg::get(r.server));
-  s.protocol_version = r.hello.protocol_version;
-  s.mode = mode_of(r.hello.mode);
-  s.num_actions = static_cast<int>(r.hello.num_actions);
-  s.width = static_cast<int>(r.hello.width);
-  s.height = static_cast<int>(r.hello.height);
-  s.hfov = r.hello.hfov;
-  s.min_depth = r.hello.min_depth;
-  s.max_depth = r.hello.max_depth;
-  s.gps_size = static_cast<int>(r.hello.gps_size);
-  s.semantics = r.hello.semantics;
-  s.max_steps = static_cast<int>(r.hello.max_steps);
-  s.success_distance = r.hello.success_distance;
+  msg::from_wire(r.hello, &s);
   s.num_episodes = r.num_episodes;
   m.open = true;
   return s;
@@ -143,17 +90,14 @@ bool EnvClient::reset() {
   const objectnav_Reply& r = m.call(objectnav_CALL_RESET, 0, -1, objectnav_STATUS_NO_MORE_EPISODES);
   if (r.status == objectnav_STATUS_NO_MORE_EPISODES) return false;
   m.has_metrics = false;
-  m.episode.episode_id = std::string(msg::get(r.episode.episode_id));
-  m.episode.scene_id = std::string(msg::get(r.episode.scene_id));
-  m.episode.object_category = std::string(msg::get(r.episode.object_category));
-  m.episode.index = static_cast<int>(r.episode.index);
+  msg::from_wire(r.episode, &m.episode);
   m.take_observation(r);
   return true;
 }
 
-bool EnvClient::step(int action) {
+bool EnvClient::step(Action action) {
   Impl& m = *impl_;
-  const objectnav_Reply& r = m.call(objectnav_CALL_ACT_ON_ENVIRONMENT, action);
+  const objectnav_Reply& r = m.call(objectnav_CALL_ACT_ON_ENVIRONMENT, static_cast<int32_t>(action));
   m.take_observation(r);
   if (r.has_metrics) m.take_metrics(r.metrics);
   return r.episode_over;

@@ -48,9 +48,9 @@ class EnvClient {
   size_t num_episodes();
   // Starts the next episode: true with its first observation, false when none is left.
   bool reset();
-  // Takes an action (0..num_actions - 1); true when it ended the episode (STOP or the step
-  // limit), with the episode's metrics then in metrics().
-  bool step(int action);
+  // Takes an action (within the session's action space; the server refuses others); true when
+  // it ended the episode (STOP or the step limit), with the episode's metrics then in metrics().
+  bool step(Action action);
   // Whether the current episode has ended (asks the server).
   bool episode_over();
   // Closes the session; an episode in flight is recorded as failed ("agent left").
@@ -59,7 +59,8 @@ class EnvClient {
   bool connected() const;
   const SessionInfo& session() const;
   const EpisodeInfo& episode() const;
-  // The latest observation (reset's or step's); its buffers are reused by the next call.
+  // The latest observation (reset's or step's): views of the reply's buffers, which the next
+  // call reuses (so a step loop copies and allocates nothing).
   const Observation& observation() const;
   // The metrics of the last ended episode (from the reply that ended it; asks the server when
   // this client has none). Throws onav::Error when no episode has ended in this session.

@@ -1,7 +1,7 @@
 onav_executable(onav-dataset SOURCES onav_dataset.cpp
   DEPS onav_sim onav_task_episodes onav_task_dataset CLI11::CLI11 nlohmann_json::nlohmann_json)
 onav_executable(onav-eval SOURCES onav_eval.cpp
-  DEPS onav_task_eval onav_sim CLI11::CLI11 nlohmann_json::nlohmann_json)
+  DEPS onav_service_run onav_task_eval onav_baselines onav_sim CLI11::CLI11 nlohmann_json::nlohmann_json)
 # onav-replay renders a trace as a video: OpenCV's videoio (FFmpeg), private to the tool
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
 onav_executable(onav-replay SOURCES onav_replay.cpp

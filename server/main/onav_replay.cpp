@@ -164,7 +164,7 @@ class FrameDrawer {
     const task::TraceStep* step = k > 0 ? &trace_.steps[k - 1] : nullptr;
     std::vector<std::pair<std::string, cv::Scalar>> lines = {
         {"step " + std::to_string(k) + " / " + std::to_string(trace_.steps.size()) + "  " +
-             (step != nullptr ? std::string(task::action_name(step->action)) : std::string("start")),
+             (step != nullptr ? std::string(onav::action_name(step->action)) : std::string("start")),
          kText},
         {"distance to goal " + (step != nullptr ? metres(step->distance_to_goal) : std::string("-")), kText}};
     if (step != nullptr && step->collided) lines.emplace_back("collided", kCollided);

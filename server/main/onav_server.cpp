@@ -8,67 +8,12 @@
 // 128 + the signal on SIGINT / SIGTERM (the episodes in flight are given back).
 #include <CLI/CLI.hpp>
 #include <cstdio>
-#include <fstream>
-#include <nlohmann/json.hpp>
 
 #include "common/check.h"
+#include "server/service/results.h"
 #include "server/service/server.h"
 
-namespace {
-
 namespace fs = std::filesystem;
-using nlohmann::json;
-
-double number(const json& j) {
-  if (j.is_number()) return j.get<double>();
-  return j.is_string() && j.get<std::string>() == "inf" ? HUGE_VAL : std::nan("");
-}
-
-// "0.312 +- 0.041"
-std::string stat_text(const json& s) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.3f +- %.3f", number(s.at("mean")), number(s.at("ci95")));
-  return buf;
-}
-
-// The table of RUN_DIR/results.json (or of the file itself).
-int print_results(fs::path path) {
-  if (fs::is_directory(path)) path /= "results.json";
-  std::ifstream in(path);
-  if (!in) throw onav::Error(path.string() + ": cannot read (is the run finished?)");
-  json r;
-  try {
-    r = json::parse(in);
-    const json& id = r.at("identity");
-    std::printf("run %s: %s, %d of %d episodes%s, agent %s, server %s\n", path.parent_path().string().c_str(),
-                id.at("mode").get<std::string>().c_str(), r.at("episodes").get<int>(),
-                r.at("split_episodes").get<int>(), r.at("complete").get<bool>() ? "" : " (incomplete)",
-                id.at("agent").get<std::string>().c_str(), id.at("server_version").get<std::string>().c_str());
-    std::printf("dataset %s (sha256 %.16s...)\n", id.at("dataset_path").get<std::string>().c_str(),
-                id.at("dataset_hash").get<std::string>().c_str());
-    std::printf("\n%-18s %4s  %-15s  %-15s  %-15s\n", "category", "n", "success", "spl", "softspl");
-    for (const auto& [category, g] : r.at("by_category").items()) {
-      std::printf("%-18s %4d  %-15s  %-15s  %-15s\n", category.c_str(), g.at("n").get<int>(),
-                  stat_text(g.at("success")).c_str(), stat_text(g.at("spl")).c_str(),
-                  stat_text(g.at("softspl")).c_str());
-    }
-    std::printf("%-18s %4d  %-15s  %-15s  %-15s\n", "all", r.at("episodes").get<int>(),
-                stat_text(r.at("success")).c_str(), stat_text(r.at("spl")).c_str(), stat_text(r.at("softspl")).c_str());
-    std::printf("\ndistance_to_goal %s m (%d unreachable), %d failed episodes (agent lost, left, hung)\n",
-                stat_text(r.at("distance_to_goal")).c_str(), r.at("distance_to_goal").at("infinite").get<int>(),
-                r.at("failed_episodes").get<int>());
-    std::string modes;
-    for (const auto& [mode, n] : r.at("failure_modes").items()) {
-      modes += (modes.empty() ? "" : ", ") + mode + " " + std::to_string(n.get<int>());
-    }
-    std::printf("failure modes: %s\n", modes.c_str());
-  } catch (const json::exception& e) {
-    throw onav::Error(path.string() + ": not an onav results file (" + e.what() + ")");
-  }
-  return 0;
-}
-
-}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"onav-server: serve a split to agents over DDS and record the run"};
@@ -106,11 +51,14 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
 
   try {
-    if (!print.empty()) return print_results(print);
+    if (!print.empty()) {
+      std::fputs(onav::service::results_table(print).c_str(), stdout);
+      return 0;
+    }
     for (const CLI::Option* o : {split, scenes, out}) {
       if (o->count() == 0) throw onav::Error(o->get_name() + " is required (see --help)");
     }
-    options.service.mode = *onav::task::mode_from_name(mode);
+    options.service.mode = *onav::mode_from_name(mode);
     return onav::service::run_server(options);
   } catch (const onav::Error& e) {
     std::fprintf(stderr, "onav-server: %s\n", e.what());

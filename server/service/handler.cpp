@@ -6,12 +6,6 @@
 #include <system_error>
 
 #include "common/check.h"
-#include "server/task/evaluation.h"
-#include "server/task/failure.h"
-
-#ifndef ONAV_VERSION
-#define ONAV_VERSION "unknown"
-#endif
 
 namespace onav::service {
 
@@ -49,15 +43,6 @@ std::string random_hex(int digits) {
   return s;
 }
 
-std::string action_space(int num_actions) {
-  std::string s = "0.." + std::to_string(num_actions - 1) + " (";
-  for (int a = 0; a < num_actions; ++a) {
-    if (a > 0) s += ", ";
-    s += std::to_string(a) + " " + std::string(task::action_name(static_cast<task::Action>(a)));
-  }
-  return s + ")";
-}
-
 // A call refused: handle() turns it into an error reply. Thrown only inside the calls, before
 // they change anything.
 struct Refusal {
@@ -75,9 +60,8 @@ struct RequestHandler::Session {
   std::unique_ptr<task::Environment> env;
   bool in_flight = false;    // an episode is being played
   size_t index = 0;          // the split index of the current (or last) episode
-  std::string key;           // its episode_key
   bool has_metrics = false;  // an episode ended: `metrics` are its
-  task::EpisodeMetrics metrics;
+  onav::Metrics metrics;
   uint32_t episodes = 0;  // started in this session
   Clock::time_point episode_start;
   Clock::time_point last_reply;  // the step deadline runs from here
@@ -87,7 +71,7 @@ RequestHandler::RequestHandler(const ServiceOptions& options, sim::Renderer* ren
     : options_(options), renderer_(renderer), log_(&log) {
   ONAV_CHECK(renderer_ != nullptr);
   // the configuration of the mode
-  if (options_.mode == task::Mode::kTrain) {
+  if (options_.mode == onav::Mode::kTrain) {
     throw Error("mode train is for the trainer, in process: serve challenge or gt");
   }
   config_ = task::config_for(options_.mode);
@@ -98,32 +82,17 @@ RequestHandler::RequestHandler(const ServiceOptions& options, sim::Renderer* ren
   }
   if (options_.max_sessions < 1) throw Error("max sessions must be at least 1");
 
-  // the split, checked whole: a bad episode stops the server before any agent connects
-  if (!fs::exists(options_.split)) throw Error(options_.split.string() + ": no such split file");
-  dataset_ = task::read_dataset(options_.split);
-  if (dataset_.episodes.empty()) throw Error(options_.split.string() + ": the split has no episodes");
-  const std::vector<std::string> problems = task::validate(dataset_);
-  if (!problems.empty()) {
-    std::string what = options_.split.string() + ": " + std::to_string(problems.size()) + " unusable episode(s): ";
-    for (size_t i = 0; i < problems.size() && i < 5; ++i) what += (i ? "; " : "") + problems[i];
-    if (problems.size() > 5) what += "; ...";
-    throw Error(what);
-  }
-  if (!fs::is_directory(options_.scenes)) throw Error(options_.scenes.string() + ": no such scenes directory");
-  std::set<std::string> checked_scenes;
-  for (const task::Episode& e : dataset_.episodes) {
-    if (checked_scenes.insert(e.scene_id).second) (void)task::scene_path(options_.scenes, e);
-    keys_.push_back(episode_key(e.scene_id, e.episode_id));
-    if (!split_keys_.insert(keys_.back()).second) {
-      throw Error(options_.split.string() + ": episode " + e.episode_id + " of " + e.scene_id + " appears twice");
-    }
-  }
-  dataset_hash_ = task::dataset_hash(dataset_);
+  session_info_ = task::session_info(config_);
+  session_info_.protocol_version = msg::kProtocolVersion;
 
-  journal_ = std::make_unique<Journal>(options_.run_dir, *log_);
-  server_identity_ = Journal::server_identity();
+  RunOptions run;
+  run.split = options_.split;
+  run.scenes = options_.scenes;
+  run.run_dir = options_.run_dir;
+  run.config = config_;
+  run.trace = options_.trace;
+  run_ = std::make_unique<Run>(run, *log_);
   session_prefix_ = random_hex(8);
-  advance_first_open();
 }
 
 RequestHandler::~RequestHandler() {
@@ -311,19 +280,7 @@ std::shared_ptr<RequestHandler::Session> RequestHandler::hello(const rpc::Incomi
 
   reply->status = objectnav_STATUS_OK;
   msg::set(reply->session, s->id);
-  objectnav_HelloInfo& h = reply->hello;
-  h.protocol_version = msg::kProtocolVersion;
-  h.mode = config_.mode == task::Mode::kGt ? objectnav_MODE_GT : objectnav_MODE_CHALLENGE;
-  h.num_actions = static_cast<uint32_t>(config_.rules.num_actions);
-  h.width = static_cast<uint32_t>(config_.sensors.width);
-  h.height = static_cast<uint32_t>(config_.sensors.height);
-  h.hfov = config_.sensors.hfov;
-  h.min_depth = config_.sensors.min_depth;
-  h.max_depth = config_.sensors.max_depth;
-  h.gps_size = config_.sensors.gps_3d ? 3 : 2;
-  h.semantics = sends_semantics();
-  h.max_steps = static_cast<uint32_t>(config_.rules.max_steps);
-  h.success_distance = config_.rules.success_distance;
+  msg::to_wire(session_info_, &reply->hello);
   reply->num_episodes = static_cast<uint32_t>(available);
   log_->info("session " + s->id + " opened: agent '" + s->agent + "' (client " + printable(in.client) + "), " +
              std::to_string(sessions_.size()) + " open, " + std::to_string(available) + " episodes available");
@@ -337,51 +294,38 @@ void RequestHandler::num_episodes(Session*, objectnav_Reply* reply) {
 
 void RequestHandler::reset(Session* s, objectnav_Reply* reply) {
   if (s->in_flight) {
-    refuse(objectnav_STATUS_BAD_REQUEST, "reset while episode " + dataset_.episodes[s->index].episode_id +
+    refuse(objectnav_STATUS_BAD_REQUEST, "reset while episode " + run_->episode(s->index).episode_id +
                                              " is in flight (step " + std::to_string(s->env->metrics().steps) + " of " +
                                              std::to_string(config_.rules.max_steps) +
                                              "): act until it is done (goodbye ends it as failed)");
   }
-  // the next episode of the split, in order, that nobody has recorded or claimed
-  advance_first_open();
-  for (size_t i = first_open_; i < keys_.size(); ++i) {
-    const std::string& key = keys_[i];
-    if (in_flight_.count(key) > 0 || journal_->recorded(key) || !journal_->claim(key)) continue;
-    in_flight_.insert(key);
-    const task::Episode& episode = dataset_.episodes[i];
-    try {
-      const task::EpisodeSpec spec = task::resolve(dataset_, episode);
-      s->env->reset(scenes_.get(task::scene_path(options_.scenes, episode)), spec);
-    } catch (const Error& e) {
-      // an episode that cannot be played is recorded as such, so that the run can complete
-      record_unplayable(i, *s, e.what());
-      continue;
-    }
+  // the next episode of the split that nobody has recorded or claimed (the run's order)
+  const std::optional<size_t> next = run_->start_next(s->env.get(), Player{s->agent, s->id});
+  if (next) {
+    const task::Episode& episode = run_->episode(*next);
     s->in_flight = true;
-    s->index = i;
-    s->key = key;
+    s->index = *next;
     s->has_metrics = false;
     s->episode_start = Clock::now();
     ++s->episodes;
     ++counters_.episodes_started;
 
     reply->status = objectnav_STATUS_OK;
-    objectnav_EpisodeInfo& info = reply->episode;
-    msg::set(info.episode_id, episode.episode_id);
-    msg::set(info.scene_id, episode.scene_id);
-    msg::set(info.object_category, episode.object_category);
-    info.index = s->episodes - 1;
-    fill_observation(*s, reply);
+    msg::to_wire(EpisodeInfo{episode.episode_id, episode.scene_id, episode.object_category,
+                             static_cast<int>(s->episodes - 1)},
+                 &reply->episode);
+    msg::to_wire(s->env->observe(), session_info_.semantics, &reply->observation);
+    reply->has_observation = true;
     reply->episode_over = false;
     log_->debug("session " + s->id + ": episode " + episode.episode_id + " of " + episode.scene_id + " (" +
                 episode.object_category + ")");
     return;
   }
-  const size_t recorded = split_records().size();
+  const size_t recorded = run_->records().size();
   refuse(objectnav_STATUS_NO_MORE_EPISODES,
-         recorded == keys_.size()
-             ? "no episodes left: all " + std::to_string(keys_.size()) + " of the split are recorded"
-             : "no episodes left to serve: " + std::to_string(recorded) + " of " + std::to_string(keys_.size()) +
+         recorded == run_->size()
+             ? "no episodes left: all " + std::to_string(run_->size()) + " of the split are recorded"
+             : "no episodes left to serve: " + std::to_string(recorded) + " of " + std::to_string(run_->size()) +
                    " recorded, the others are being run (by this or another server sharing the run directory)");
 }
 
@@ -390,26 +334,27 @@ void RequestHandler::act(Session* s, const objectnav_Request& request, objectnav
     refuse(objectnav_STATUS_BAD_REQUEST,
            s->episodes == 0
                ? "act_on_environment before reset: call reset to start an episode"
-               : "episode " + dataset_.episodes[s->index].episode_id + " has ended: call reset for the next episode");
+               : "episode " + run_->episode(s->index).episode_id + " has ended: call reset for the next episode");
   }
   if (request.action < 0 || request.action >= config_.rules.num_actions) {
     refuse(objectnav_STATUS_BAD_REQUEST, "action " + std::to_string(request.action) + " is outside the action space " +
-                                             action_space(config_.rules.num_actions));
+                                             onav::action_space(config_.rules.num_actions));
   }
-  const task::StepResult step = s->env->step(static_cast<task::Action>(request.action));
+  const task::StepResult step = s->env->step(static_cast<Action>(request.action));
   if (step.done) {
     // recorded before the reply, so that an acknowledged end is on disk
     try {
       record(s, "", "");
     } catch (const Error& e) {
-      throw Error("episode " + dataset_.episodes[s->index].episode_id + " ended but could not be recorded (" +
+      throw Error("episode " + run_->episode(s->index).episode_id + " ended but could not be recorded (" +
                   e.what() + "): it will be run again");
     }
     reply->has_metrics = true;
-    fill_metrics(s->metrics, reply);
+    msg::to_wire(s->metrics, &reply->metrics);
   }
   reply->status = objectnav_STATUS_OK;
-  fill_observation(*s, reply);
+  msg::to_wire(s->env->observe(), session_info_.semantics, &reply->observation);
+  reply->has_observation = true;
   reply->episode_over = step.done;
 }
 
@@ -421,14 +366,14 @@ void RequestHandler::episode_over(Session* s, objectnav_Reply* reply) {
 void RequestHandler::get_metrics(Session* s, objectnav_Reply* reply) {
   if (s->in_flight) {
     refuse(objectnav_STATUS_BAD_REQUEST,
-           "episode " + dataset_.episodes[s->index].episode_id +
+           "episode " + run_->episode(s->index).episode_id +
                " is in flight: its metrics come with the reply that ends it (they hold the distance to "
                "the goal, which an agent may not see before)");
   }
   if (!s->has_metrics) refuse(objectnav_STATUS_BAD_REQUEST, "no episode has ended in this session yet");
   reply->status = objectnav_STATUS_OK;
   reply->has_metrics = true;
-  fill_metrics(s->metrics, reply);
+  msg::to_wire(s->metrics, &reply->metrics);
 }
 
 void RequestHandler::goodbye(Session* s, objectnav_Reply* reply) {
@@ -442,75 +387,15 @@ void RequestHandler::goodbye(Session* s, objectnav_Reply* reply) {
 
 void RequestHandler::record(Session* s, const std::string& failure_mode, const std::string& reason) {
   ONAV_CHECK(s->in_flight);
-  const task::Episode& episode = dataset_.episodes[s->index];
-  const task::Environment& env = *s->env;
-  EpisodeRecord r;
-  r.episode_id = episode.episode_id;
-  r.scene_id = episode.scene_id;
-  r.category = episode.object_category;
-  r.agent = s->agent;
-  r.session = s->id;
-  r.server = server_identity_;
-  r.metrics = env.metrics();
-  r.failed = !failure_mode.empty();
-  r.failure_mode =
-      r.failed ? failure_mode : std::string(task::failure_mode_name(task::classify_failure(r.metrics, env.trace())));
-  r.reason = reason;
-  r.action_entropy = task::mean_action_entropy(env.trace());
-  r.wall_seconds = seconds_between(s->episode_start, Clock::now());
-
   // the episode is over for the session whatever the journal says
   s->in_flight = false;
-  in_flight_.erase(s->key);
-  if (options_.trace) {
-    try {
-      write_trace(journal_->run_dir() / "traces" / (s->key + ".jsonl"), env.episode(), env.trace());
-    } catch (const Error& e) {
-      log_->error("episode " + r.episode_id + ": the trace was not written: " + e.what());
-    }
-  }
-  try {
-    journal_->append(r);
-  } catch (const Error&) {
-    try {
-      journal_->release(s->key);
-    } catch (const Error& e) {
-      log_->error(e.what());
-    }
-    throw;
-  }
+  const EpisodeRecord r = run_->record(s->index, *s->env, Player{s->agent, s->id}, failure_mode, reason,
+                                       seconds_between(s->episode_start, Clock::now()));
   s->has_metrics = true;
   s->metrics = r.metrics;
   ++counters_.episodes_recorded;
   if (r.failed) ++counters_.episodes_failed;
   log_->debug("episode " + r.episode_id + " recorded: " + r.failure_mode + (r.failed ? " (" + reason + ")" : ""));
-}
-
-void RequestHandler::record_unplayable(size_t index, const Session& s, const std::string& error) {
-  const task::Episode& episode = dataset_.episodes[index];
-  const std::string& key = keys_[index];
-  EpisodeRecord r;
-  r.episode_id = episode.episode_id;
-  r.scene_id = episode.scene_id;
-  r.category = episode.object_category;
-  r.agent = s.agent;
-  r.session = s.id;
-  r.server = server_identity_;
-  r.metrics.distance_to_goal = INFINITY;
-  r.failure_mode = "error";
-  r.failed = true;
-  r.reason = "the episode cannot be played: " + error;
-  in_flight_.erase(key);
-  log_->error("episode " + episode.episode_id + " of " + episode.scene_id +
-              " cannot be played, recorded failed: " + error);
-  try {
-    journal_->append(r);
-  } catch (const Error&) {
-    journal_->release(key);
-    throw;
-  }
-  ++counters_.episodes_recorded;
-  ++counters_.episodes_failed;
 }
 
 void RequestHandler::close(const std::string& session_id, const std::string& failure_mode, const std::string& reason,
@@ -520,7 +405,7 @@ void RequestHandler::close(const std::string& session_id, const std::string& fai
   std::shared_ptr<Session> s = it->second;
   std::string episode;
   if (s->in_flight) {
-    episode = ", episode " + dataset_.episodes[s->index].episode_id + " recorded failed at step " +
+    episode = ", episode " + run_->episode(s->index).episode_id + " recorded failed at step " +
               std::to_string(s->env->metrics().steps);
     try {
       record(s.get(), failure_mode, reason);
@@ -560,113 +445,17 @@ void RequestHandler::release_in_flight() {
   for (auto& [id, s] : sessions_) {
     if (!s->in_flight) continue;
     s->in_flight = false;
-    in_flight_.erase(s->key);
-    journal_->release(s->key);
-    log_->info("session " + id + ": episode " + dataset_.episodes[s->index].episode_id +
+    run_->release(s->index);
+    log_->info("session " + id + ": episode " + run_->episode(s->index).episode_id +
                " given back unrecorded (it will be run again)");
   }
 }
 
 // ---------------------------------------------------------------------------------- the run
 
-void RequestHandler::advance_first_open() {
-  while (first_open_ < keys_.size() && journal_->recorded(keys_[first_open_])) ++first_open_;
-}
-
-bool RequestHandler::claimed_by_anyone(const std::string& key) const {
-  // docs/FORMATS.md, "claims/<key>.claim"
-  std::error_code ec;
-  return fs::exists(journal_->run_dir() / "claims" / (key + ".claim"), ec);
-}
-
-bool RequestHandler::complete() {
-  advance_first_open();
-  return first_open_ == keys_.size();
-}
-
-size_t RequestHandler::available_episodes() {
-  advance_first_open();
-  size_t n = 0;
-  for (size_t i = first_open_; i < keys_.size(); ++i) {
-    const std::string& key = keys_[i];
-    if (in_flight_.count(key) == 0 && !journal_->recorded(key) && !claimed_by_anyone(key)) ++n;
-  }
-  return n;
-}
-
-std::vector<EpisodeRecord> RequestHandler::split_records() {
-  std::vector<EpisodeRecord> out;
-  for (EpisodeRecord& r : journal_->records()) {
-    if (split_keys_.count(episode_key(r.scene_id, r.episode_id)) > 0) out.push_back(std::move(r));
-  }
-  return out;
-}
-
-void RequestHandler::write_results() {
-  const std::vector<EpisodeRecord> records = split_records();
-  std::set<std::string> agents;
-  for (const EpisodeRecord& r : records) agents.insert(r.agent);
-  RunIdentity id;
-  id.dataset_path = options_.split.string();
-  id.dataset_hash = dataset_hash_;
-  id.server_version = ONAV_VERSION;
-  id.mode = std::string(task::mode_name(config_.mode));
-  id.config = config_;
-  for (const std::string& a : agents) id.agent += (id.agent.empty() ? "" : ",") + a;
-  id.split_episodes = keys_.size();
-  service::write_results(journal_->run_dir() / "results.json", id, records);
-}
-
 std::string RequestHandler::progress(double elapsed_seconds) {
-  const std::vector<EpisodeRecord> records = split_records();
-  double success = 0, spl = 0;
-  for (const EpisodeRecord& r : records) {
-    success += r.failed ? 0.0 : r.metrics.success;
-    spl += r.failed ? 0.0 : r.metrics.spl;
-  }
-  const double n = std::max<double>(1.0, static_cast<double>(records.size()));
-  return progress_line(records.size(), keys_.size(), success / n, spl / n, elapsed_seconds) + ", " +
-         std::to_string(sessions_.size()) + " sessions, " + std::to_string(in_flight_.size()) + " in flight";
-}
-
-// ---------------------------------------------------------------------------------- replies
-
-bool RequestHandler::sends_semantics() const {
-  // challenge mode never sends ground truth, whatever the configuration says
-  return config_.sensors.semantics && config_.mode != task::Mode::kChallenge;
-}
-
-void RequestHandler::fill_observation(const Session& s, objectnav_Reply* reply) const {
-  const task::Observation& o = s.env->observation();
-  objectnav_Observation& w = reply->observation;
-  w.width = static_cast<uint32_t>(o.width);
-  w.height = static_cast<uint32_t>(o.height);
-  msg::view(&w.rgb, o.rgb);
-  msg::view(&w.depth, o.depth);
-  if (sends_semantics()) msg::view(&w.semantic, o.semantic);
-  for (int k = 0; k < 3; ++k) w.gps[k] = k < o.gps_size ? o.gps[static_cast<size_t>(k)] : 0.0f;
-  w.gps_size = static_cast<uint32_t>(o.gps_size);
-  w.compass = o.compass;
-  w.objectgoal = o.objectgoal;
-  w.step = static_cast<uint32_t>(s.env->metrics().steps);
-  reply->has_observation = true;
-}
-
-void RequestHandler::fill_metrics(const task::EpisodeMetrics& m, objectnav_Reply* reply) {
-  objectnav_Metrics& w = reply->metrics;
-  w.distance_to_goal = m.distance_to_goal;
-  w.success = m.success;
-  w.spl = m.spl;
-  w.softspl = m.softspl;
-  w.d0 = m.d0;
-  w.steps = static_cast<uint32_t>(m.steps);
-  w.path_length = m.path_length;
-  w.collisions = static_cast<uint32_t>(m.collisions);
-  w.coverage_voxels = static_cast<uint32_t>(m.coverage_voxels);
-  w.coverage_cells = static_cast<uint32_t>(m.coverage_cells);
-  w.called_stop = m.called_stop;
-  w.max_sge = m.max_sge;
-  w.anomalies = static_cast<uint32_t>(m.anomalies);
+  return run_->progress(elapsed_seconds) + ", " + std::to_string(sessions_.size()) + " sessions, " +
+         std::to_string(run_->in_flight()) + " in flight";
 }
 
 }  // namespace onav::service

@@ -1,6 +1,6 @@
-// The evaluation service's request handler: sessions over task::Environment, the episodes of
-// a split claimed through the run directory's Journal, and the protocol's rules
-// (docs/SERVICE.md, "Calls and their order"). It turns one request into one reply and never
+// The evaluation service's request handler: the protocol's rules (docs/SERVICE.md, "Calls and
+// their order") and the sessions, each over its own task::Environment. Which episode comes
+// next and how it is recorded is the run's (service::Run, run.h), shared with onav-eval. It turns one request into one reply and never
 // throws on bad input: every problem is an error reply that names it, a log line and a
 // counter, and changes nothing. The transport (rpc::RpcServer) and the loop around it are
 // server/service/server.h; this class needs no DDS participant, so tests feed it requests
@@ -26,11 +26,8 @@
 
 #include "common/log.h"
 #include "idl/rpc.h"
-#include "server/service/journal.h"
-#include "server/service/results.h"
+#include "server/service/run.h"
 #include "server/sim/renderer.h"
-#include "server/sim/scene_loader.h"
-#include "server/task/dataset.h"
 #include "server/task/env.h"
 #include "server/task/rules.h"
 
@@ -40,7 +37,7 @@ struct ServiceOptions {
   std::filesystem::path split;               // the episode file (.json.gz)
   std::filesystem::path scenes;              // the directory scene ids are relative to
   std::filesystem::path run_dir;             // journal, claims, traces, results.json
-  task::Mode mode = task::Mode::kChallenge;  // challenge or gt (train is refused)
+  onav::Mode mode = onav::Mode::kChallenge;  // challenge or gt (train is refused)
   int num_actions = 6;                       // 4 or 6
   bool trace = false;                        // write RUN_DIR/traces/<key>.jsonl per episode
   double step_deadline_s = 30;               // an episode in flight fails after this long without a
@@ -100,21 +97,21 @@ class RequestHandler {
   void release_in_flight();
 
   // Whether every episode of the split is recorded (by any server sharing RUN_DIR).
-  bool complete();
+  bool complete() { return run_->complete(); }
   // Episodes of the split not yet recorded nor claimed by anyone: num_episodes' answer.
-  size_t available_episodes();
+  size_t available_episodes() { return run_->available(); }
   // Writes RUN_DIR/results.json from the journal's records of this split. Throws onav::Error.
-  void write_results();
-  // progress_line() over the journal's records of this split.
+  void write_results() { run_->write_results(); }
+  // The run's progress line, with the sessions open and the episodes in flight.
   std::string progress(double elapsed_seconds);
 
   size_t sessions() const { return sessions_.size(); }
-  size_t in_flight() const { return in_flight_.size(); }
-  size_t split_episodes() const { return keys_.size(); }
+  size_t in_flight() const { return run_->in_flight(); }
+  size_t split_episodes() const { return run_->size(); }
   const HandlerCounters& counters() const { return counters_; }
   const task::TaskConfig& config() const { return config_; }
-  const std::string& dataset_hash() const { return dataset_hash_; }
-  Journal& journal() { return *journal_; }
+  const std::string& dataset_hash() const { return run_->dataset_hash(); }
+  Run& run() { return *run_; }
 
  private:
   struct Session;
@@ -141,38 +138,21 @@ class RequestHandler {
   void fail(const rpc::Incoming& in, int32_t status, const std::string& error, objectnav_Reply* reply);
   // the session a request names, bound to the request's client; nullptr when none
   std::shared_ptr<Session> find_session(const rpc::Incoming& in, std::string* why);
-  // records the episode in flight of `s` (its metrics and trace so far) and ends it; a normal
-  // end when failure_mode is empty. Throws onav::Error when the journal cannot be written (the
-  // claim is then given back).
+  // records the episode in flight of `s` (its metrics and trace so far) through the run and
+  // ends it; a normal end when failure_mode is empty. Throws onav::Error when the journal
+  // cannot be written (the claim is then given back).
   void record(Session* s, const std::string& failure_mode, const std::string& reason);
   // closes a session, after recording its episode in flight as failed (failure_mode, reason);
   // `why_closed` is what later UNKNOWN_SESSION replies say
   void close(const std::string& session_id, const std::string& failure_mode, const std::string& reason,
              const std::string& why_closed);
-  // records an episode that cannot be played (its scene or goal fails at reset), claimed by s
-  void record_unplayable(size_t index, const Session& s, const std::string& error);
-  bool sends_semantics() const;
-  void fill_observation(const Session& s, objectnav_Reply* reply) const;
-  static void fill_metrics(const task::EpisodeMetrics& m, objectnav_Reply* reply);
-  // the split's records in the journal, in journal order
-  std::vector<EpisodeRecord> split_records();
-  // moves first_open_ past recorded episodes
-  void advance_first_open();
-  bool claimed_by_anyone(const std::string& key) const;
 
   ServiceOptions options_;
   sim::Renderer* renderer_;
   const Log* log_;
   task::TaskConfig config_;
-  task::Dataset dataset_;
-  std::string dataset_hash_;
-  std::vector<std::string> keys_;  // episode_key per split episode, split order
-  std::set<std::string> split_keys_;
-  std::unique_ptr<Journal> journal_;
-  std::string server_identity_;  // Journal::server_identity()
-  sim::SceneCache scenes_;
-  size_t first_open_ = 0;                                     // every episode before it is recorded
-  std::set<std::string> in_flight_;                           // keys of episodes our sessions run
+  SessionInfo session_info_;  // what hello announces (task::session_info)
+  std::unique_ptr<Run> run_;
   std::map<std::string, std::shared_ptr<Session>> sessions_;  // by session id
   std::map<std::string, CachedReply> replies_;                // by client key: the last reply
   std::deque<std::pair<std::string, std::string>> closed_;    // recently closed: id, why

@@ -171,7 +171,7 @@ bool create_claim(const fs::path& path, const std::string& owner) {
 }
 
 // the metrics object of a record line
-json metrics_to_json(const task::EpisodeMetrics& m) {
+json metrics_to_json(const onav::Metrics& m) {
   using json_io::number;
   return {{"distance_to_goal", number(m.distance_to_goal)},
           {"success", number(m.success)},
@@ -188,11 +188,11 @@ json metrics_to_json(const task::EpisodeMetrics& m) {
           {"anomalies", m.anomalies}};
 }
 
-task::EpisodeMetrics metrics_from_json(const json& j) {
+onav::Metrics metrics_from_json(const json& j) {
   using namespace json_io;
   const std::string w = "metrics.";
   if (!j.is_object()) throw Error("metrics must be an object, got " + type_of(j));
-  task::EpisodeMetrics m;
+  onav::Metrics m;
   m.distance_to_goal = get_float(j, "distance_to_goal", w);
   m.success = get_float(j, "success", w);
   m.spl = get_float(j, "spl", w);
@@ -345,6 +345,13 @@ Journal::~Journal() {
 }
 
 fs::path Journal::claim_path(const std::string& key) const { return run_dir_ / "claims" / (key + ".claim"); }
+
+fs::path Journal::trace_path(const std::string& key) const { return run_dir_ / "traces" / (key + ".jsonl"); }
+
+bool Journal::claimed(const std::string& key) const {
+  std::error_code ec;
+  return fs::exists(claim_path(key), ec);
+}
 
 void Journal::refresh() {
   // under a shared lock no append is in progress, so bytes after the last newline are a line

@@ -32,7 +32,7 @@ struct EpisodeRecord {
   std::string agent;              // the agent's name from its hello
   std::string session;
   std::string server;             // which server ran it (host:pid)
-  task::EpisodeMetrics metrics;
+  onav::Metrics metrics;
   std::string failure_mode;       // task::failure_mode_name, or "agent_lost", "deadline", ...
   bool failed = false;            // the episode was cut short by the agent (died, hung, left)
   std::string reason;             // why, when failed
@@ -72,6 +72,10 @@ class Journal {
   // (left by an earlier process with the same pid) and an ownerless one older than 60 s;
   // another host's claim never is. Throws onav::Error when the claim file cannot be made.
   bool claim(const std::string& key);
+  // Whether anyone (any server sharing the directory) holds a claim on the episode.
+  bool claimed(const std::string& key) const;
+  // Where the trace of an episode goes (the layout is the journal's: docs/FORMATS.md).
+  std::filesystem::path trace_path(const std::string& key) const;
   // Releases a claim without recording (the episode will be run again, e.g. after SIGTERM).
   // Does nothing for a claim this Journal does not hold.
   void release(const std::string& key);

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cstdarg>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -14,7 +15,6 @@
 #include "common/check.h"
 #include "common/file.h"
 #include "server/service/json_io.h"
-#include "server/task/evaluation.h"
 
 namespace onav::service {
 
@@ -28,15 +28,19 @@ constexpr int kTraceVersion = 1;
 
 
 
-json stat_json(const task::Stat& s) {
-  return {{"mean", json_io::number(s.mean)}, {"ci95", json_io::number(s.ci95)}, {"n", s.n}};
+json stat_json(const Stat& s) {
+  return {{"mean", json_io::number(s.mean)}, {"ci95", std::isnan(s.ci95) ? json() : json(s.ci95)}, {"n", s.n}};
+}
+
+json group_json(const GroupSummary& g) {
+  return {{"n", g.n}, {"success", stat_json(g.success)}, {"spl", stat_json(g.spl)}, {"softspl", stat_json(g.softspl)}};
 }
 
 json config_json(const task::TaskConfig& c) {
   using json_io::number;
   const task::Rules& r = c.rules;
   const task::SensorSpec& s = c.sensors;
-  return {{"mode", std::string(task::mode_name(c.mode))},
+  return {{"mode", std::string(onav::mode_name(c.mode))},
           {"rules",
            {{"max_steps", r.max_steps},
             {"success_distance", number(r.success_distance)},
@@ -55,15 +59,10 @@ json config_json(const task::TaskConfig& c) {
             {"semantics", s.semantics}}}};
 }
 
-// The scores of a group of episodes (a category, a scene).
-struct Group {
+// per-episode values of a group, until they become a GroupSummary
+struct Values {
   std::vector<double> success, spl, softspl;
-  json to_json() const {
-    return {{"n", success.size()},
-            {"success", stat_json(task::stat_of(success))},
-            {"spl", stat_json(task::stat_of(spl))},
-            {"softspl", stat_json(task::stat_of(softspl))}};
-  }
+  GroupSummary summary() const { return {success.size(), stat_of(success), stat_of(spl), stat_of(softspl)}; }
 };
 
 std::string format_duration(double seconds) {
@@ -84,7 +83,7 @@ json quaternion_json(const Eigen::Quaternionf& q) {
 json step_json(const task::TraceStep& t) {
   using json_io::number;
   return {{"step", t.step},
-          {"action", std::string(task::action_name(t.action))},
+          {"action", std::string(onav::action_name(t.action))},
           {"position", json_io::vec3(t.position)},
           {"yaw", number(t.yaw)},
           {"pitch", number(t.pitch)},
@@ -96,11 +95,11 @@ json step_json(const task::TraceStep& t) {
           {"cells", t.cells}};
 }
 
-task::Action action_from_name(const std::string& name, const std::string& where) {
+onav::Action action_from_name(const std::string& name, const std::string& where) {
   std::string names;
   for (int a = 0; a < 6; ++a) {
-    const std::string_view n = task::action_name(static_cast<task::Action>(a));
-    if (n == name) return static_cast<task::Action>(a);
+    const std::string_view n = onav::action_name(static_cast<onav::Action>(a));
+    if (n == name) return static_cast<onav::Action>(a);
     names += (a > 0 ? ", " : "") + std::string(n);
   }
   throw Error(where + "action \"" + name + "\" is not one of " + names);
@@ -160,39 +159,69 @@ task::TraceStep step_from_json(const json& j) {
 
 }  // namespace
 
-void write_results(const fs::path& path, const RunIdentity& identity, const std::vector<EpisodeRecord>& records) {
-  // per-episode values; an episode cut short (failed) scores 0 on success, spl and softspl
-  std::vector<double> success, spl, softspl, distance;
-  size_t infinite = 0, failed = 0;
-  int64_t anomalies = 0;
-  double wall_total = 0, wall_max = 0;
-  std::map<std::string, Group> by_category, by_scene;
-  std::map<std::string, size_t> failure_modes, agents, servers;
+Stat stat_of(const std::vector<double>& values) {
+  Stat s;
+  s.n = values.size();
+  if (values.empty()) return s;
+  double sum = 0;
+  for (double v : values) sum += v;
+  s.mean = sum / static_cast<double>(s.n);
+  if (s.n > 1) {
+    double ss = 0;
+    for (double v : values) ss += (v - s.mean) * (v - s.mean);
+    s.ci95 = 1.96 * std::sqrt(ss / static_cast<double>(s.n - 1)) / std::sqrt(static_cast<double>(s.n));
+  }
+  return s;
+}
+
+std::string stat_text(const Stat& s) {
+  char buf[64];
+  if (std::isnan(s.ci95)) std::snprintf(buf, sizeof buf, "%.3f +- n/a", s.mean);
+  else std::snprintf(buf, sizeof buf, "%.3f +- %.3f", s.mean, s.ci95);
+  return buf;
+}
+
+Summary summarise(const std::vector<EpisodeRecord>& records) {
+  Summary sum;
+  Values all;
+  std::vector<double> distance;
+  std::map<std::string, Values> by_category, by_scene;
   for (const EpisodeRecord& r : records) {
+    // an episode cut short (failed) scores 0 on success, spl and softspl
     const double s = r.failed ? 0.0 : r.metrics.success;
     const double p = r.failed ? 0.0 : r.metrics.spl;
     const double q = r.failed ? 0.0 : r.metrics.softspl;
-    success.push_back(s);
-    spl.push_back(p);
-    softspl.push_back(q);
-    if (std::isfinite(r.metrics.distance_to_goal)) distance.push_back(r.metrics.distance_to_goal);
-    else ++infinite;
-    for (Group* g : {&by_category[r.category], &by_scene[r.scene_id]}) {
+    for (Values* g : {&all, &by_category[r.category], &by_scene[r.scene_id]}) {
       g->success.push_back(s);
       g->spl.push_back(p);
       g->softspl.push_back(q);
     }
-    failed += r.failed ? 1 : 0;
+    if (std::isfinite(r.metrics.distance_to_goal)) distance.push_back(r.metrics.distance_to_goal);
+    else ++sum.infinite_distances;
+    sum.failed += r.failed ? 1 : 0;
+    sum.unplayable += r.failure_mode == kUnplayable ? 1 : 0;
     std::string mode = r.failure_mode;
     if (mode.empty()) mode = r.failed ? "failed" : "unknown";
-    ++failure_modes[mode];
-    ++agents[r.agent];
-    ++servers[r.server];
-    anomalies += r.metrics.anomalies;
-    wall_total += r.wall_seconds;
-    wall_max = std::max(wall_max, r.wall_seconds);
+    ++sum.failure_modes[mode];
+    ++sum.agents[r.agent];
+    ++sum.servers[r.server];
+    sum.anomalies += r.metrics.anomalies;
+    sum.wall_total += r.wall_seconds;
+    sum.wall_max = std::max(sum.wall_max, r.wall_seconds);
   }
+  sum.episodes = records.size();
+  const GroupSummary g = all.summary();
+  sum.success = g.success;
+  sum.spl = g.spl;
+  sum.softspl = g.softspl;
+  sum.distance_to_goal = stat_of(distance);
+  for (const auto& [k, v] : by_category) sum.by_category[k] = v.summary();
+  for (const auto& [k, v] : by_scene) sum.by_scene[k] = v.summary();
+  return sum;
+}
 
+void write_results(const fs::path& path, const RunIdentity& identity, const std::vector<EpisodeRecord>& records) {
+  const Summary sum = summarise(records);
   json j;
   j["format"] = "onav-results";
   j["format_version"] = kResultsVersion;
@@ -202,27 +231,95 @@ void write_results(const fs::path& path, const RunIdentity& identity, const std:
                    {"mode", identity.mode},
                    {"agent", identity.agent},
                    {"config", config_json(identity.config)}};
-  j["episodes"] = records.size();
+  j["episodes"] = sum.episodes;
   j["split_episodes"] = identity.split_episodes;
-  j["complete"] = records.size() == identity.split_episodes;
-  j["failed_episodes"] = failed;
-  j["success"] = stat_json(task::stat_of(success));
-  j["spl"] = stat_json(task::stat_of(spl));
-  j["softspl"] = stat_json(task::stat_of(softspl));
-  j["distance_to_goal"] = stat_json(task::stat_of(distance));
-  j["distance_to_goal"]["infinite"] = infinite;
+  j["complete"] = sum.episodes == identity.split_episodes;
+  j["failed_episodes"] = sum.failed;
+  j["unplayable_episodes"] = sum.unplayable;
+  j["success"] = stat_json(sum.success);
+  j["spl"] = stat_json(sum.spl);
+  j["softspl"] = stat_json(sum.softspl);
+  j["distance_to_goal"] = stat_json(sum.distance_to_goal);
+  j["distance_to_goal"]["infinite"] = sum.infinite_distances;
   j["by_category"] = json::object();
-  for (const auto& [k, g] : by_category) j["by_category"][k] = g.to_json();
+  for (const auto& [k, g] : sum.by_category) j["by_category"][k] = group_json(g);
   j["by_scene"] = json::object();
-  for (const auto& [k, g] : by_scene) j["by_scene"][k] = g.to_json();
-  j["failure_modes"] = failure_modes;
-  j["agents"] = agents;
-  j["servers"] = servers;
-  j["anomalies"] = anomalies;
-  j["wall_seconds"] = {{"total", json_io::number(wall_total)},
-                       {"mean", json_io::number(records.empty() ? 0.0 : wall_total / static_cast<double>(records.size()))},
-                       {"max", json_io::number(wall_max)}};
+  for (const auto& [k, g] : sum.by_scene) j["by_scene"][k] = group_json(g);
+  j["failure_modes"] = sum.failure_modes;
+  j["agents"] = sum.agents;
+  j["servers"] = sum.servers;
+  j["anomalies"] = sum.anomalies;
+  j["wall_seconds"] = {
+      {"total", json_io::number(sum.wall_total)},
+      {"mean", json_io::number(records.empty() ? 0.0 : sum.wall_total / static_cast<double>(records.size()))},
+      {"max", json_io::number(sum.wall_max)}};
   write_file_atomically(path, j.dump(1, ' ', false, json::error_handler_t::replace) + "\n", true);
+}
+
+namespace {
+
+double number_of(const json& j) {
+  if (j.is_number()) return j.get<double>();
+  return j.is_string() && j.get<std::string>() == "inf" ? HUGE_VAL : std::nan("");
+}
+
+Stat stat_from(const json& s) {
+  Stat out;
+  out.mean = number_of(s.at("mean"));
+  out.ci95 = s.at("ci95").is_null() ? std::nan("") : number_of(s.at("ci95"));
+  out.n = s.at("n").get<size_t>();
+  return out;
+}
+
+std::string printf_line(const char* format, ...) __attribute__((format(printf, 1, 2)));
+std::string printf_line(const char* format, ...) {
+  char buf[512];
+  va_list args;
+  va_start(args, format);
+  std::vsnprintf(buf, sizeof buf, format, args);
+  va_end(args);
+  return buf;
+}
+
+}  // namespace
+
+std::string results_table(fs::path path) {
+  if (fs::is_directory(path)) path /= "results.json";
+  std::ifstream in(path);
+  if (!in) throw Error(path.string() + ": cannot read (is the run finished?)");
+  std::string out;
+  try {
+    const json r = json::parse(in);
+    const json& id = r.at("identity");
+    out += printf_line("run %s: %s, %d of %d episodes%s, agent %s, server %s\n", path.parent_path().string().c_str(),
+                       id.at("mode").get<std::string>().c_str(), r.at("episodes").get<int>(),
+                       r.at("split_episodes").get<int>(), r.at("complete").get<bool>() ? "" : " (incomplete)",
+                       id.at("agent").get<std::string>().c_str(), id.at("server_version").get<std::string>().c_str());
+    out += printf_line("dataset %s (sha256 %.16s...)\n", id.at("dataset_path").get<std::string>().c_str(),
+                       id.at("dataset_hash").get<std::string>().c_str());
+    out += printf_line("\n%-18s %4s  %-15s  %-15s  %-15s\n", "category", "n", "success", "spl", "softspl");
+    for (const auto& [category, g] : r.at("by_category").items()) {
+      out += printf_line("%-18s %4d  %-15s  %-15s  %-15s\n", category.c_str(), g.at("n").get<int>(),
+                         stat_text(stat_from(g.at("success"))).c_str(), stat_text(stat_from(g.at("spl"))).c_str(),
+                         stat_text(stat_from(g.at("softspl"))).c_str());
+    }
+    out += printf_line("%-18s %4d  %-15s  %-15s  %-15s\n", "all", r.at("episodes").get<int>(),
+                       stat_text(stat_from(r.at("success"))).c_str(), stat_text(stat_from(r.at("spl"))).c_str(),
+                       stat_text(stat_from(r.at("softspl"))).c_str());
+    out += printf_line("\ndistance_to_goal %s m (%d unreachable), %d failed episodes (agent lost, left, hung; %d "
+                       "unplayable)\n",
+                       stat_text(stat_from(r.at("distance_to_goal"))).c_str(),
+                       r.at("distance_to_goal").at("infinite").get<int>(), r.at("failed_episodes").get<int>(),
+                       r.value("unplayable_episodes", 0));
+    std::string modes;
+    for (const auto& [mode, n] : r.at("failure_modes").items()) {
+      modes += (modes.empty() ? "" : ", ") + mode + " " + std::to_string(n.get<int>());
+    }
+    out += "failure modes: " + modes + "\n";
+  } catch (const json::exception& e) {
+    throw Error(path.string() + ": not an onav results file (" + e.what() + ")");
+  }
+  return out;
 }
 
 std::string progress_line(size_t done, size_t total, double mean_success, double mean_spl, double elapsed_seconds) {

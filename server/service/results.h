@@ -5,6 +5,8 @@
 #pragma once
 
 #include <filesystem>
+#include <limits>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -24,9 +26,52 @@ struct RunIdentity {
   size_t split_episodes = 0;     // episodes in the split
 };
 
+// Mean and 95 % confidence half-width (normal approximation, 1.96 * s / sqrt(n)). With fewer
+// than two values the interval is undefined: ci95 is NaN (JSON null, "n/a" in tables).
+struct Stat {
+  double mean = 0;
+  double ci95 = std::numeric_limits<double>::quiet_NaN();
+  size_t n = 0;
+};
+Stat stat_of(const std::vector<double>& values);
+// "0.312 +- 0.041", or "1.000 +- n/a" when the interval is undefined.
+std::string stat_text(const Stat& stat);
+
+// The scores of a group of episodes (all, a category, a scene). An episode cut short (failed:
+// the agent was lost, left, hung, or the episode could not be played) scores 0 on success,
+// spl and softspl whatever its metrics say; every record is in the denominator.
+struct GroupSummary {
+  size_t n = 0;
+  Stat success, spl, softspl;
+};
+
+// The one summary of a run's records: results.json, onav-eval's table and last line, and the
+// trainer's evaluations are all made from it.
+struct Summary {
+  size_t episodes = 0;              // records
+  size_t failed = 0;                // cut short, unplayable ones included
+  size_t unplayable = 0;            // of them, episodes that could not be played
+  Stat success, spl, softspl;
+  Stat distance_to_goal;            // over the finite distances
+  size_t infinite_distances = 0;
+  std::map<std::string, GroupSummary> by_category, by_scene;
+  std::map<std::string, size_t> failure_modes, agents, servers;
+  int64_t anomalies = 0;
+  double wall_total = 0, wall_max = 0;  // seconds
+};
+Summary summarise(const std::vector<EpisodeRecord>& records);
+
+// The failure mode of a record of an episode that could not be played.
+inline constexpr const char* kUnplayable = "unplayable";
+
 // Writes results.json atomically (temp + rename). Throws onav::Error when it cannot.
 void write_results(const std::filesystem::path& path, const RunIdentity& identity,
                    const std::vector<EpisodeRecord>& records);
+
+// The results table of a results.json (a run directory or the file): the run's identity, one
+// row per category and "all" with 95 % intervals, distances, failed episodes, failure modes.
+// Throws onav::Error naming the file when it cannot be read or is not a results file.
+std::string results_table(std::filesystem::path path);
 
 // A progress line: "412/1000 episodes, success 0.312 spl 0.201, 3.1 episodes/s, ETA 3m10s".
 std::string progress_line(size_t done, size_t total, double mean_success, double mean_spl,

@@ -10,9 +10,6 @@
 #include "idl/dds.h"
 #include "idl/rpc.h"
 
-#ifndef ONAV_VERSION
-#define ONAV_VERSION "unknown"
-#endif
 
 namespace onav::service {
 
@@ -63,7 +60,6 @@ std::string counters_line(const HandlerCounters& c, const rpc::ServerStats& t) {
 
 }  // namespace
 
-const char* version() { return ONAV_VERSION; }
 
 int run_server(const ServerOptions& options, const Log& log) {
   const Clock::time_point start = Clock::now();
@@ -83,9 +79,9 @@ int run_server(const ServerOptions& options, const Log& log) {
   rpc::RpcServer server(options.domain, transport);
   log.info("onav-server " + std::string(version()) + " (" + server.id() +
            "): " + std::to_string(handler.split_episodes()) + " episodes of " + service.split.string() + ", mode " +
-           std::string(task::mode_name(handler.config().mode)) + ", " +
+           std::string(onav::mode_name(handler.config().mode)) + ", " +
            std::to_string(handler.config().rules.num_actions) + " actions, run directory " +
-           handler.journal().run_dir().string() + ", DDS domain " + std::to_string(options.domain) +
+           handler.run().run_dir().string() + ", DDS domain " + std::to_string(options.domain) +
            (config.empty() ? " (Cyclone's defaults)" : " (" + config + ")"));
 
   bool complete = false;
@@ -128,7 +124,7 @@ int run_server(const ServerOptions& options, const Log& log) {
         completed_at = now;
         handler.write_results();
         log.info(handler.progress(seconds_between(start, now)));
-        log.info("every episode is recorded: wrote " + (handler.journal().run_dir() / "results.json").string());
+        log.info("every episode is recorded: wrote " + (handler.run().run_dir() / "results.json").string());
       }
     }
     if (complete && !options.serve_forever &&

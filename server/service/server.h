@@ -32,7 +32,4 @@ struct ServerOptions {
 // start (a missing or corrupt split, a missing scene, a run directory it cannot write, DDS).
 int run_server(const ServerOptions& options, const Log& log = Log::standard());
 
-// onav's version: the project's version and `git describe` at configure time.
-const char* version();
-
 }  // namespace onav::service

@@ -18,6 +18,7 @@ constexpr float kVoxelSize = 2.5f;   // exploration voxels (spec/METHOD.md, rewa
 constexpr float kCellSize = 0.5f;    // "mini coverage" cells
 constexpr float kMovedEpsilon = 1e-4f;
 constexpr float kStartSnapTolerance = 0.2f;
+constexpr int64_t kEmpty = INT64_MIN;  // no cell key is negative (cell_key keeps 63 bits)
 
 // a key for a 3-D integer cell: 21 bits per axis, offset to be non-negative
 int64_t cell_key(int64_t x, int64_t y, int64_t z) {
@@ -26,6 +27,48 @@ int64_t cell_key(int64_t x, int64_t y, int64_t z) {
 }
 
 }  // namespace
+
+CellCounts::CellCounts(size_t max_cells) {
+  // a power of two at least twice the cells, so probes stay short
+  size_t capacity = 16;
+  while (capacity < 2 * max_cells) capacity *= 2;
+  keys_.assign(capacity, kEmpty);
+  counts_.assign(capacity, 0);
+}
+
+void CellCounts::clear() {
+  std::fill(keys_.begin(), keys_.end(), kEmpty);
+  size_ = 0;
+}
+
+int CellCounts::add(int64_t key, int n) {
+  ONAV_CHECK(key != kEmpty);
+  if (2 * (size_ + 1) > keys_.size()) {
+    // more cells than sized for (a longer episode than the rules allow today): grow
+    std::vector<int64_t> keys = std::move(keys_);
+    std::vector<int> counts = std::move(counts_);
+    keys_.assign(2 * keys.size(), kEmpty);
+    counts_.assign(2 * keys.size(), 0);
+    size_ = 0;
+    for (size_t i = 0; i < keys.size(); ++i) {
+      if (keys[i] != kEmpty) add(keys[i], counts[i]);
+    }
+  }
+  const size_t mask = keys_.size() - 1;
+  // splitmix64's finaliser spreads the packed cell coordinates over the table
+  uint64_t h = static_cast<uint64_t>(key);
+  h = (h ^ (h >> 30)) * 0xbf58476d1ce4e5b9ull;
+  h = (h ^ (h >> 27)) * 0x94d049bb133111ebull;
+  h ^= h >> 31;
+  for (size_t i = h & mask;; i = (i + 1) & mask) {
+    if (keys_[i] == key) return counts_[i] += n;
+    if (keys_[i] == kEmpty) {
+      keys_[i] = key;
+      ++size_;
+      return counts_[i] = n;
+    }
+  }
+}
 
 std::array<float, 3> gps(const sim::AgentPose& start, const Eigen::Vector3f& position, bool three_d) {
   const Eigen::Vector3f p = start.rotation.conjugate() * (position - start.position);
@@ -57,9 +100,17 @@ float softspl(float distance_to_goal, float d0, float path_length) {
 }
 
 Environment::Environment(const TaskConfig& config, sim::Renderer* renderer)
-    : config_(config), renderer_(renderer) {
+    : config_(config),
+      renderer_(renderer),
+      voxel_visits_(static_cast<size_t>(config.rules.max_steps) + 1),
+      cells_(static_cast<size_t>(config.rules.max_steps) + 1) {
   check(config_);
   ONAV_CHECK(renderer_ != nullptr);
+  trace_.reserve(static_cast<size_t>(config_.rules.max_steps));
+  const size_t n = static_cast<size_t>(config_.sensors.width) * static_cast<size_t>(config_.sensors.height);
+  rgb_.resize(3 * n);
+  depth_.resize(n);
+  if (config_.sensors.semantics) semantic_.resize(n);
 }
 
 Environment::~Environment() {
@@ -68,9 +119,9 @@ Environment::~Environment() {
   body_world_.reset();
 }
 
-const Observation& Environment::reset(std::shared_ptr<const sim::Scene> scene,
-                                      const EpisodeSpec& episode) {
+void Environment::reset(std::shared_ptr<const sim::Scene> scene, const EpisodeSpec& episode) {
   ONAV_CHECK(scene != nullptr);
+  done_ = true;  // no episode until this one is known to be playable
   const std::string what = "episode " + episode.episode_id;
   if (episode.goal_category < 0 || episode.goal_category >= onav::kNumGoalCategories) {
     throw Error(what + ": goal category " + std::to_string(episode.goal_category) +
@@ -92,9 +143,8 @@ const Observation& Environment::reset(std::shared_ptr<const sim::Scene> scene,
   }
 
   episode_ = episode;
-  metrics_ = EpisodeMetrics{};
+  metrics_ = Metrics{};
   trace_.clear();
-  trace_.reserve(static_cast<size_t>(config_.rules.max_steps));
   voxel_visits_.clear();
   cells_.clear();
   pitch_ = 0;
@@ -127,17 +177,17 @@ const Observation& Environment::reset(std::shared_ptr<const sim::Scene> scene,
 
   // the start counts as visited for coverage, with no steps spent yet
   const std::array<float, 3> p = gps(episode_.start, pose_.position, true);
-  voxel_visits_[cell_key(static_cast<int64_t>(std::floor(p[0] / kVoxelSize)),
-                         static_cast<int64_t>(std::floor(p[1] / kVoxelSize)),
-                         static_cast<int64_t>(std::floor(p[2] / kVoxelSize)))] = 0;
-  cells_.insert(cell_key(static_cast<int64_t>(std::floor(p[0] / kCellSize)),
-                         static_cast<int64_t>(std::floor(p[1] / kVoxelSize)),
-                         static_cast<int64_t>(std::floor(p[2] / kCellSize))));
+  voxel_visits_.add(cell_key(static_cast<int64_t>(std::floor(p[0] / kVoxelSize)),
+                             static_cast<int64_t>(std::floor(p[1] / kVoxelSize)),
+                             static_cast<int64_t>(std::floor(p[2] / kVoxelSize))),
+                    0);
+  cells_.add(cell_key(static_cast<int64_t>(std::floor(p[0] / kCellSize)),
+                      static_cast<int64_t>(std::floor(p[1] / kVoxelSize)),
+                      static_cast<int64_t>(std::floor(p[2] / kCellSize))));
   metrics_.coverage_voxels = static_cast<int>(voxel_visits_.size());
   metrics_.coverage_cells = static_cast<int>(cells_.size());
-
-  observe();
-  return obs_;
+  current_voxel_visits_ = 0;
+  sge_ = 0;
 }
 
 StepResult Environment::step(Action action) {
@@ -190,7 +240,6 @@ StepResult Environment::step(Action action) {
   metrics_.spl = spl(metrics_.success, metrics_.d0, metrics_.path_length);
   metrics_.softspl = softspl(metrics_.distance_to_goal, metrics_.d0, metrics_.path_length);
 
-  observe();
   TraceStep& t = trace_.emplace_back();
   t.step = metrics_.steps;
   t.action = action;
@@ -199,7 +248,7 @@ StepResult Environment::step(Action action) {
   t.pitch = pitch_;
   t.collided = result.collided;
   t.distance_to_goal = metrics_.distance_to_goal;
-  t.sge = sge_;
+  t.sge = 0;  // observe() fills it in
   t.voxel_visits = current_voxel_visits_;
   t.voxels = metrics_.coverage_voxels;
   t.cells = metrics_.coverage_cells;
@@ -223,14 +272,15 @@ void Environment::visit() {
   const int64_t vy = static_cast<int64_t>(std::floor(p[1] / kVoxelSize));
   const int64_t voxel = cell_key(static_cast<int64_t>(std::floor(p[0] / kVoxelSize)), vy,
                                  static_cast<int64_t>(std::floor(p[2] / kVoxelSize)));
-  current_voxel_visits_ = ++voxel_visits_[voxel];
-  cells_.insert(cell_key(static_cast<int64_t>(std::floor(p[0] / kCellSize)), vy,
+  current_voxel_visits_ = voxel_visits_.add(voxel);
+  cells_.add(cell_key(static_cast<int64_t>(std::floor(p[0] / kCellSize)), vy,
                          static_cast<int64_t>(std::floor(p[2] / kCellSize))));
   metrics_.coverage_voxels = static_cast<int>(voxel_visits_.size());
   metrics_.coverage_cells = static_cast<int>(cells_.size());
 }
 
-void Environment::observe() {
+const Observation& Environment::observe() {
+  ONAV_CHECK(scene_ != nullptr);
   const SensorSpec& s = config_.sensors;
   sim::CameraSpec camera;
   camera.width = s.width;
@@ -243,13 +293,13 @@ void Environment::observe() {
   obs_.width = s.width;
   obs_.height = s.height;
   // the renderer refills the buffer it gets back, so swapping allocates nothing
-  std::swap(obs_.rgb, frame_.rgb);
-  obs_.depth.resize(n);
+  std::swap(rgb_, frame_.rgb);
+  ONAV_CHECK(rgb_.size() == 3 * n);
   const float lo = s.min_depth, hi = s.max_depth, scale = 1.0f / (s.max_depth - s.min_depth);
   // Eigen's array expressions vectorise where the plain loop's selects did not; 0 where no
   // geometry was hit
   const Eigen::Map<const Eigen::ArrayXf> z(frame_.depth.data(), static_cast<Eigen::Index>(n));
-  Eigen::Map<Eigen::ArrayXf> depth(obs_.depth.data(), static_cast<Eigen::Index>(n));
+  Eigen::Map<Eigen::ArrayXf> depth(depth_.data(), static_cast<Eigen::Index>(n));
   depth = (z > 0).select((z.max(lo).min(hi) - lo) * scale, 0.0f);
   // categories through the scene's dense table (ids past it take the slow path)
   const std::span<const int> table = scene_->mpcat40_table();
@@ -259,8 +309,7 @@ void Environment::observe() {
   const sim::InstanceId* ids = frame_.ids.data();
   size_t goal_pixels = 0;
   if (s.semantics) {
-    obs_.semantic.resize(n);
-    int32_t* semantic = obs_.semantic.data();
+    int32_t* semantic = semantic_.data();
     for (size_t i = 0; i < n; ++i) {
       const int c = category(ids[i]);
       semantic[i] = c;
@@ -270,7 +319,6 @@ void Environment::observe() {
   } else {
     // no semantics to send: the trace's SGE from every second row and column (a quarter of
     // the lookups; the fraction of a 480x640 frame to within a few pixels' worth)
-    obs_.semantic.clear();
     size_t sampled = 0;
     const size_t w = static_cast<size_t>(s.width), h = static_cast<size_t>(s.height);
     for (size_t y = 0; y < h; y += 2) {
@@ -281,10 +329,16 @@ void Environment::observe() {
     sge_ = static_cast<float>(goal_pixels) / static_cast<float>(sampled);
   }
   metrics_.max_sge = std::max(metrics_.max_sge, sge_);
+  if (!trace_.empty()) trace_.back().sge = sge_;
+  obs_.rgb = rgb_;
+  obs_.depth = depth_;
+  obs_.semantic = s.semantics ? std::span<const int32_t>(semantic_) : std::span<const int32_t>();
   obs_.gps = gps(episode_.start, pose_.position, s.gps_3d);
   obs_.gps_size = s.gps_3d ? 3 : 2;
   obs_.compass = compass(episode_.start, pose_.rotation);
   obs_.objectgoal = episode_.goal_category;
+  obs_.step = metrics_.steps;
+  return obs_;
 }
 
 }  // namespace onav::task

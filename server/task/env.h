@@ -1,16 +1,17 @@
 // One ObjectNav environment (DESIGN.md, "The data flow of one step"): the shared, immutable
-// scene and a small per-episode state. reset() places the agent at an episode's start; step()
-// applies an action (body, turn, tilt), renders the sensors, and updates the metrics exactly as
-// spec/CHALLENGE.md defines them. One Environment belongs to one thread (it owns a navmesh
-// query, an ODE body and uses one renderer).
+// scene and a small per-episode state, in stages as MuJoCo steps (STYLE.md): reset() places the
+// agent at an episode's start; step() applies an action (body, turn, tilt) and updates the
+// metrics and the trace exactly as spec/CHALLENGE.md defines them; observe() renders the
+// sensors. A caller may step many environments and then render them together, or plan without
+// rendering at all. After the first episode in a scene, reset / step / observe allocate
+// nothing. One Environment belongs to one thread (it owns a navmesh query, an ODE body and uses
+// one renderer).
 #pragma once
 
 #include <array>
 #include <cstdint>
 #include <memory>
 #include <string>
-#include <unordered_map>
-#include <unordered_set>
 #include <vector>
 
 #include <Eigen/Core>
@@ -34,20 +35,6 @@ struct EpisodeSpec {
   std::vector<Eigen::Vector3f> view_points; // of all of them, world frame
 };
 
-// What the agent perceives after a reset or a step. Rows top to bottom.
-struct Observation {
-  int width = 0, height = 0;
-  std::vector<uint8_t> rgb;          // (height x width x 3)
-  std::vector<float> depth;          // (height x width) (clip(z, min, max) - min) / (max - min),
-                                     // 0 where no geometry was hit
-  std::vector<int32_t> semantic;     // (height x width) mpcat40 id per pixel (0 = void or no
-                                     // geometry); empty unless the mode allows semantics
-  std::array<float, 3> gps = {0, 0, 0};  // 2-D: [forward, right, 0] ([-p.z, p.x]); 3-D: [x, y, z]
-  int gps_size = 2;                  // 2 or 3
-  float compass = 0;                 // radians in [-pi, pi], positive to the left of the start
-  int64_t objectgoal = 0;            // the task category id
-};
-
 // One step of an episode's trace (after the action).
 struct TraceStep {
   int step = 0;                      // 1-based
@@ -59,35 +46,39 @@ struct TraceStep {
   float distance_to_goal = 0;        // metres (+inf when unreachable)
   float sge = 0;                     // fraction of the frame's pixels of the goal category
                                      // (ground truth, in every mode; in modes without
-                                     // semantics from every second row and column)
+                                     // semantics from every second row and column); set by
+                                     // the observe() after the step, 0 when none followed
   int voxel_visits = 0;              // steps spent in the current 2.5 m voxel, this one included
   int voxels = 0;                    // distinct 2.5 m voxels visited so far
   int cells = 0;                     // distinct 0.5 m cells visited so far (x-z cells, one
                                      // layer per 2.5 m of height, episode frame)
 };
 
-// The metrics of an episode (spec/CHALLENGE.md, "Episode end and metrics").
-struct EpisodeMetrics {
-  float distance_to_goal = 0;  // metres, at the end; +inf when no view point is reachable
-  float success = 0;           // 1 iff STOP was called with distance_to_goal < success_distance
-  float spl = 0;               // success * d0 / max(d0, path_length)
-  float softspl = 0;           // max(0, 1 - d / d0) * d0 / max(d0, path_length)
-  float d0 = 0;                // distance_to_goal at reset (live, not the file's)
-  int steps = 0;               // actions taken, STOP included
-  float path_length = 0;       // metres, sum of the displacements of the agent's positions
-  int collisions = 0;
-  int coverage_voxels = 0;     // distinct 2.5 m voxels visited (episode frame, floor)
-  int coverage_cells = 0;      // distinct 0.5 m cells visited (x-z, episode frame, floor)
-  bool called_stop = false;
-  float max_sge = 0;
-  int anomalies = 0;           // moves whose end could not be snapped to the navmesh, ...
-};
+// The metrics of an episode are onav::Metrics (common/vocabulary.h); the observation is
+// onav::Observation, whose images view this environment's frame buffers.
 
 // The result of one step.
 struct StepResult {
   bool done = false;           // STOP was called or the step limit reached
   bool collided = false;
   float reward_success = 0;    // 1 when this step ended the episode successfully
+};
+
+// Visit counts of integer 3-D cells, for at most a few thousand cells: an open-addressing
+// table sized once, so counting allocates nothing in the step loop (an episode of 500 steps
+// visits at most 501 cells).
+class CellCounts {
+ public:
+  explicit CellCounts(size_t max_cells = 1024);
+  void clear();
+  // Adds `n` to the cell's count (0 registers it unvisited) and returns the new count.
+  int add(int64_t key, int n = 1);
+  size_t size() const { return size_; }
+
+ private:
+  std::vector<int64_t> keys_;
+  std::vector<int> counts_;
+  size_t size_ = 0;
 };
 
 class Environment {
@@ -101,17 +92,26 @@ class Environment {
   const TaskConfig& config() const { return config_; }
 
   // Starts an episode: snaps the start onto the navmesh (an anomaly when it is off by more
-  // than 0.2 m), computes d0, renders the first observation. Throws onav::Error naming the
-  // episode when its category is out of range or it has no view points.
-  const Observation& reset(std::shared_ptr<const sim::Scene> scene, const EpisodeSpec& episode);
+  // than 0.2 m), computes d0. Renders nothing: call observe() for the first observation.
+  // Throws onav::Error naming the episode when it cannot be played: its category is out of
+  // range, it has no view points, its start is not near the navmesh, or no view point is
+  // reachable (the environment then has no episode: done() is true).
+  void reset(std::shared_ptr<const sim::Scene> scene, const EpisodeSpec& episode);
 
-  // Applies an action. Throws onav::Error for an action outside the action space or a step
-  // after the episode ended (the state does not change).
+  // Applies an action: moves the body, updates the metrics and appends to the trace. Renders
+  // nothing. Throws onav::Error for an action outside the action space or a step after the
+  // episode ended (the state does not change).
   StepResult step(Action action);
 
+  // Renders the sensors at the current pose and returns the observation (its images view this
+  // environment's buffers, valid until the next observe()); updates the last trace step's SGE
+  // and max_sge. Call after reset() and after each step() whose observation is wanted.
+  const Observation& observe();
+
+  // The last observe()'s observation.
   const Observation& observation() const { return obs_; }
   // The metrics so far (final once done()).
-  const EpisodeMetrics& metrics() const { return metrics_; }
+  const Metrics& metrics() const { return metrics_; }
   const std::vector<TraceStep>& trace() const { return trace_; }
   bool done() const { return done_; }
   const sim::AgentPose& pose() const { return pose_; }
@@ -125,7 +125,6 @@ class Environment {
   sim::MoveResult predict_forward(const sim::AgentPose& pose) const;
 
  private:
-  void observe();
   void update_distance(bool moved);
   void visit();
 
@@ -141,12 +140,15 @@ class Environment {
   float pitch_ = 0;
   bool done_ = true;
   int goal_mpcat40_ = 0;
-  EpisodeMetrics metrics_;
+  Metrics metrics_;
   std::vector<TraceStep> trace_;
-  Observation obs_;
+  Observation obs_;                 // views of the buffers below
+  std::vector<uint8_t> rgb_;
+  std::vector<float> depth_;
+  std::vector<int32_t> semantic_;
   sim::Frame frame_;
-  std::unordered_map<int64_t, int> voxel_visits_;  // 2.5 m voxel -> steps spent in it
-  std::unordered_set<int64_t> cells_;              // 0.5 m cells visited
+  CellCounts voxel_visits_;         // 2.5 m voxel -> steps spent in it
+  CellCounts cells_;                // 0.5 m cells visited (counts unused)
   int current_voxel_visits_ = 0;
   float sge_ = 0;
 };

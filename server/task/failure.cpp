@@ -110,7 +110,7 @@ std::string_view failure_mode_name(FailureMode mode) {
                "failure mode " + std::to_string(static_cast<int>(mode)));
 }
 
-FailureMode classify_failure(const EpisodeMetrics& metrics, std::span<const TraceStep> trace,
+FailureMode classify_failure(const Metrics& metrics, std::span<const TraceStep> trace,
                              const FailureThresholds& thresholds) {
   const FailureThresholds& t = thresholds;
   ONAV_CHECK_MSG(trace.size() == static_cast<size_t>(metrics.steps),

@@ -66,7 +66,7 @@ struct FailureThresholds {
 //  - open: metrics.coverage_voxels > open_min_voxels (10) and C < open_max_collisions (10).
 //  - quit: T < quit_max_steps (250).
 //  - explore: otherwise.
-FailureMode classify_failure(const EpisodeMetrics& metrics, std::span<const TraceStep> trace,
+FailureMode classify_failure(const Metrics& metrics, std::span<const TraceStep> trace,
                              const FailureThresholds& thresholds = {});
 
 // The entropy (nats) of the actions in each window of `window` consecutive steps:

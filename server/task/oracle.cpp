@@ -4,6 +4,7 @@
 #include <cmath>
 #include <functional>
 #include <limits>
+#include <numbers>
 #include <queue>
 #include <unordered_map>
 
@@ -14,7 +15,6 @@ namespace onav::task {
 
 namespace {
 
-constexpr float kPi = 3.14159265358979f;
 
 // Plans over the agent's own motion: A* over body poses reachable with MOVE_FORWARD, TURN_LEFT
 // and TURN_RIGHT (forward moves predicted exactly by the environment's body), the cost the
@@ -22,15 +22,18 @@ constexpr float kPi = 3.14159265358979f;
 // nearest view point less the success distance. Poses closer than 2 cm and of the same heading
 // are one search state. The plan ends where the distance to the goal is under the success
 // distance, then STOP. It replans if the world ever disagrees with the plan.
-class Oracle : public InProcessAgent {
+class Oracle : public Agent {
  public:
+  explicit Oracle(const Environment* env) : env_(env) {}
   std::string name() const override { return "oracle"; }
-  void reset(const Environment&) override {
+  void reset(const SessionInfo&, const EpisodeInfo&, const Observation&) override {
     plan_.clear();
+    expected_.clear();
     next_ = 0;
   }
 
-  Action act(const Environment& env) override {
+  Action act(const Observation&) override {
+    const Environment& env = *env_;
     const Rules& rules = env.config().rules;
     if (env.metrics().distance_to_goal < rules.success_distance) return Action::kStop;
     // follow the plan while the body is where the plan expects it
@@ -58,7 +61,7 @@ class Oracle : public InProcessAgent {
 
   void plan(const Environment& env) {
     const Rules& rules = env.config().rules;
-    const int turns = static_cast<int>(std::lround(2 * kPi / rules.turn_angle));
+    const int turns = static_cast<int>(std::lround(2 * std::numbers::pi_v<float> / rules.turn_angle));
     // a turn costs 1 cm: among paths of equal length, the one with fewer turns
     constexpr float turn_cost = 0.01f;
     // plain A* (weight 1): weighted A* found paths 10-20 % longer, which SPL would show
@@ -148,55 +151,17 @@ class Oracle : public InProcessAgent {
     expected_.push_back(expected_.empty() ? env.pose().position : expected_.back());
   }
 
+  const Environment* env_;
   std::vector<Action> plan_;
   std::vector<Eigen::Vector3f> expected_;  // the body's position after each planned action
   size_t next_ = 0;
 };
 
-class RandomAgent : public InProcessAgent {
- public:
-  RandomAgent(uint64_t seed, float stop_probability) : seed_(seed), stop_(stop_probability) {}
-  std::string name() const override { return "random"; }
-  void reset(const Environment& env) override {
-    rng_.seed(seed_ ^ std::hash<std::string>{}(env.episode().episode_id));
-  }
-  Action act(const Environment& env) override {
-    std::uniform_real_distribution<float> u(0, 1);
-    if (u(rng_) < stop_) return Action::kStop;
-    std::uniform_int_distribution<int> a(1, env.config().rules.num_actions - 1);
-    return static_cast<Action>(a(rng_));
-  }
-
- private:
-  uint64_t seed_;
-  float stop_;
-  std::mt19937_64 rng_;
-};
-
-class ForwardAgent : public InProcessAgent {
- public:
-  std::string name() const override { return "forward"; }
-  void reset(const Environment&) override {}
-  Action act(const Environment& env) override {
-    const std::vector<TraceStep>& t = env.trace();
-    if (!t.empty() && t.back().collided) return Action::kTurnLeft;
-    return Action::kMoveForward;
-  }
-};
-
 }  // namespace
 
-std::unique_ptr<InProcessAgent> make_oracle() { return std::make_unique<Oracle>(); }
-std::unique_ptr<InProcessAgent> make_random(uint64_t seed, float stop_probability) {
-  return std::make_unique<RandomAgent>(seed, stop_probability);
-}
-std::unique_ptr<InProcessAgent> make_forward() { return std::make_unique<ForwardAgent>(); }
-
-std::unique_ptr<InProcessAgent> make_agent(const std::string& name, uint64_t seed) {
-  if (name == "oracle") return make_oracle();
-  if (name == "random") return make_random(seed);
-  if (name == "forward") return make_forward();
-  throw Error("agent \"" + name + "\": unknown (choose oracle, random or forward)");
+std::unique_ptr<Agent> make_oracle(const Environment* env) {
+  ONAV_CHECK(env != nullptr);
+  return std::make_unique<Oracle>(env);
 }
 
 }  // namespace onav::task

@@ -1,39 +1,22 @@
-// In-process agents for evaluating the harness itself: the shortest-path oracle (privileged:
-// it reads the environment's navmesh and view points, so it is never exposed to agents in
-// challenge mode; it exists to prove the harness right), and the random and forward
-// baselines. Agents that play over DDS live in agent/.
+// The shortest-path oracle, an Agent with privileged access: it reads the environment's
+// navmesh, pose and view points, so it plays in process only (never over DDS, never in a
+// submission). It exists to prove the harness right: on any playable episode it succeeds.
+// The baselines (random, forward) see only observations and live in agent/baselines, used
+// by onav-eval and onav-agent alike.
 #pragma once
 
-#include <cstdint>
 #include <memory>
-#include <random>
-#include <string>
 
+#include "common/agent.h"
 #include "server/task/env.h"
 
 namespace onav::task {
 
-class InProcessAgent {
- public:
-  virtual ~InProcessAgent() = default;
-  virtual std::string name() const = 0;
-  // Called after Environment::reset.
-  virtual void reset(const Environment& env) = 0;
-  virtual Action act(const Environment& env) = 0;
-};
-
 // Follows the shortest path to the nearest view point with the agent's own discrete actions:
 // an A* search over the poses MOVE_FORWARD / TURN_LEFT / TURN_RIGHT reach (forward moves
 // predicted exactly by the environment's body), guided by the geodesic distance, then STOP
-// once the distance to the goal is under the success distance.
-std::unique_ptr<InProcessAgent> make_oracle();
-// Uniform over MOVE_FORWARD / TURN_LEFT / TURN_RIGHT (and the tilts with 6 actions), STOP with
-// the given probability per step; seeded from `seed` and the episode id.
-std::unique_ptr<InProcessAgent> make_random(uint64_t seed, float stop_probability = 0.01f);
-// Always MOVE_FORWARD (turns left after a collision), never STOP.
-std::unique_ptr<InProcessAgent> make_forward();
-
-// "oracle", "random", "forward"; throws onav::Error for anything else, listing the names.
-std::unique_ptr<InProcessAgent> make_agent(const std::string& name, uint64_t seed);
+// once the distance to the goal is under the success distance. `env` is the environment the
+// oracle's episodes are played in; it must outlive the oracle.
+std::unique_ptr<Agent> make_oracle(const Environment* env);
 
 }  // namespace onav::task

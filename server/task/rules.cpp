@@ -4,32 +4,21 @@
 
 namespace onav::task {
 
-std::string_view action_name(Action action) {
-  switch (action) {
-    case Action::kStop: return "STOP";
-    case Action::kMoveForward: return "MOVE_FORWARD";
-    case Action::kTurnLeft: return "TURN_LEFT";
-    case Action::kTurnRight: return "TURN_RIGHT";
-    case Action::kLookUp: return "LOOK_UP";
-    case Action::kLookDown: return "LOOK_DOWN";
-  }
-  return "?";
-}
-
-std::string_view mode_name(Mode mode) {
-  switch (mode) {
-    case Mode::kChallenge: return "challenge";
-    case Mode::kGt: return "gt";
-    case Mode::kTrain: return "train";
-  }
-  return "?";
-}
-
-std::optional<Mode> mode_from_name(std::string_view name) {
-  for (Mode m : {Mode::kChallenge, Mode::kGt, Mode::kTrain}) {
-    if (mode_name(m) == name) return m;
-  }
-  return std::nullopt;
+SessionInfo session_info(const TaskConfig& config) {
+  SessionInfo s;
+  s.mode = config.mode;
+  s.num_actions = config.rules.num_actions;
+  s.width = config.sensors.width;
+  s.height = config.sensors.height;
+  s.hfov = config.sensors.hfov;
+  s.min_depth = config.sensors.min_depth;
+  s.max_depth = config.sensors.max_depth;
+  s.gps_size = config.sensors.gps_3d ? 3 : 2;
+  // challenge mode never sends ground truth, whatever the configuration says
+  s.semantics = config.sensors.semantics && config.mode != Mode::kChallenge;
+  s.max_steps = config.rules.max_steps;
+  s.success_distance = config.rules.success_distance;
+  return s;
 }
 
 TaskConfig config_for(Mode mode) {

@@ -1,29 +1,14 @@
-// The rules of an ObjectNav episode (spec/CHALLENGE.md) and the three modes of DESIGN.md:
-//   challenge: scoring submissions (no semantics, 2-D gps, sliding off)
-//   gt:        the paper's "with ground-truth segmentation" evaluations (+ semantics)
-//   train:     the trainer, in process (semantics, 3-D gps, sliding configurable, 240x320)
+// The rules of an ObjectNav episode (spec/CHALLENGE.md) and the configuration of each mode
+// (onav::Mode, common/vocabulary.h).
 #pragma once
 
 #include <optional>
 #include <string>
 #include <string_view>
 
+#include "common/vocabulary.h"
+
 namespace onav::task {
-
-enum class Action : int {
-  kStop = 0,
-  kMoveForward = 1,
-  kTurnLeft = 2,
-  kTurnRight = 3,
-  kLookUp = 4,
-  kLookDown = 5,
-};
-std::string_view action_name(Action action);  // "STOP", "MOVE_FORWARD", ...
-
-enum class Mode { kChallenge, kGt, kTrain };
-std::string_view mode_name(Mode mode);        // "challenge", "gt", "train"
-// nullopt for anything but the three names.
-std::optional<Mode> mode_from_name(std::string_view name);
 
 struct Rules {
   int max_steps = 500;                 // every action, STOP included, is a step
@@ -52,6 +37,11 @@ struct TaskConfig {
 // The configuration of a mode: challenge 640x480 no semantics 2-D gps sliding off; gt the
 // same plus semantics; train 320x240, semantics, 3-D gps, sliding off (a training option).
 TaskConfig config_for(Mode mode);
+
+// What an agent is told of a session in this configuration (hello's reply; in process, the
+// same): sensors and rules; `session`, `server` and `num_episodes` are left for the caller.
+// Semantics are never announced in challenge mode.
+SessionInfo session_info(const TaskConfig& config);
 
 // Throws onav::Error naming the field when a configuration is out of range (num_actions not 4
 // or 6, non-positive sizes, semantics in challenge mode, sliding in challenge mode, ...).

@@ -47,7 +47,7 @@ int run_task(const Options& options) {
     return s;
   };
 
-  for (const task::Mode mode : {task::Mode::kChallenge, task::Mode::kTrain}) {
+  for (const onav::Mode mode : {onav::Mode::kChallenge, onav::Mode::kTrain}) {
     const task::TaskConfig config = task::config_for(mode);
     task::Environment env(config, &renderer);
     std::mt19937_64 rng(options.seed);
@@ -59,7 +59,8 @@ int run_task(const Options& options) {
     cameras.reserve(1 << 16);
     const double steps = rate([&] {
       if (env.done()) env.reset(scene, spec_of(episodes[++k % episodes.size()]));
-      env.step(static_cast<task::Action>(action(rng)));
+      env.step(static_cast<onav::Action>(action(rng)));
+      env.observe();
       if (cameras.size() < cameras.capacity()) cameras.push_back(sim::camera_pose(env.pose(), env.pitch()));
     }, budget, 50);
     sim::CameraSpec camera;
@@ -72,24 +73,25 @@ int run_task(const Options& options) {
       renderer.render(*scene, cameras[c++ % cameras.size()], camera,
                       sim::kRgb | sim::kDepth | sim::kInstanceIds, &frame);
     }, budget, 50);
-    const std::string name = mode == task::Mode::kChallenge ? "challenge_480x640" : "train_240x320";
+    const std::string name = mode == onav::Mode::kChallenge ? "challenge_480x640" : "train_240x320";
     emit(suite, "env_steps_per_s_" + name, steps, "steps/s", "random forward/turns");
     emit(suite, "render_only_fps_" + name, renders, "fps", "rgb + depth + ids");
     emit(suite, "overhead_vs_render_" + name, renders / steps, "ratio",
          "step time / render-only time (goal < 1.10)");
   }
 
-  // the oracle: planning plus stepping, whole episodes
+  // the oracle: planning plus stepping, whole episodes, rendering nothing (it needs no
+  // observation: the environment in stages)
   {
-    task::Environment env(task::config_for(task::Mode::kChallenge), &renderer);
-    std::unique_ptr<task::InProcessAgent> oracle = task::make_oracle();
+    task::Environment env(task::config_for(onav::Mode::kChallenge), &renderer);
+    std::unique_ptr<onav::Agent> oracle = task::make_oracle(&env);
     const size_t n = std::min<size_t>(episodes.size(), options.quick ? 3 : 10);
     double success = 0;
     t0 = Clock::now();
     for (size_t i = 0; i < n; ++i) {
       env.reset(scene, spec_of(episodes[i]));
-      oracle->reset(env);
-      while (!env.done()) env.step(oracle->act(env));
+      oracle->reset(task::session_info(env.config()), {}, {});
+      while (!env.done()) env.step(oracle->act({}));
       success += env.metrics().success;
     }
     emit(suite, "oracle_episodes_per_s", static_cast<double>(n) / seconds_since(t0), "episodes/s",

@@ -391,10 +391,10 @@ TEST_F(ServiceTest, AHungAgentFailsItsEpisodeAtTheDeadline) {
   client::EnvClient env;
   env.connect(domain_, "sleepy", 30);
   ASSERT_TRUE(env.reset());
-  env.step(1);
+  env.step(Action::kMoveForward);
   std::this_thread::sleep_for(std::chrono::milliseconds(1800));
   try {
-    env.step(1);
+    env.step(Action::kMoveForward);
     ADD_FAILURE() << "a step after the deadline was answered";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("UNKNOWN_SESSION"), std::string::npos) << e.what();
@@ -428,9 +428,9 @@ TEST_F(ServiceTest, TheClientSeesTheModeAndTheLimits) {
   }
   // the episode ends with its metrics
   bool done = false;
-  for (int i = 0; i < 3 && !done; ++i) done = a.step(2);
+  for (int i = 0; i < 3 && !done; ++i) done = a.step(Action::kTurnLeft);
   EXPECT_FALSE(done);
-  EXPECT_TRUE(a.step(0));
+  EXPECT_TRUE(a.step(Action::kStop));
   EXPECT_EQ(a.metrics().steps, 4);
   EXPECT_TRUE(a.metrics().called_stop);
   a.goodbye();

@@ -31,7 +31,7 @@ TEST(RandomBaseline, IsSeededByTheSeedAndTheEpisode) {
     std::unique_ptr<Agent> a = make_random(seed, 0.05f);
     a->reset(session(6), episode(id), obs);
     std::vector<int> out;
-    for (int i = 0; i < 200; ++i) out.push_back(a->act(obs));
+    for (int i = 0; i < 200; ++i) out.push_back(static_cast<int>(a->act(obs)));
     return out;
   };
   EXPECT_EQ(actions(1, "a"), actions(1, "a"));
@@ -46,7 +46,7 @@ TEST(RandomBaseline, StaysInTheActionSpaceAndStopsAtItsRate) {
     a->reset(session(n), episode("e"), obs);
     std::map<int, int> counts;
     const int kSteps = 20000;
-    for (int i = 0; i < kSteps; ++i) ++counts[a->act(obs)];
+    for (int i = 0; i < kSteps; ++i) ++counts[static_cast<int>(a->act(obs))];
     EXPECT_EQ(static_cast<int>(counts.size()), n);
     EXPECT_EQ(counts.begin()->first, 0);
     EXPECT_EQ(counts.rbegin()->first, n - 1);
@@ -62,14 +62,24 @@ TEST(ForwardBaseline, TurnsLeftWhenAForwardMoveWasBlocked) {
   std::unique_ptr<Agent> a = make_forward();
   client::Observation obs;
   a->reset(session(4), episode("e"), obs);
-  EXPECT_EQ(a->act(obs), 1);  // forward
+  EXPECT_EQ(a->act(obs), Action::kMoveForward);
   obs.gps = {0.25f, 0, 0};    // it moved a whole step
-  EXPECT_EQ(a->act(obs), 1);
+  EXPECT_EQ(a->act(obs), Action::kMoveForward);
   obs.gps = {0.30f, 0, 0};    // it moved 5 cm: blocked
-  EXPECT_EQ(a->act(obs), 2);  // turn left
-  EXPECT_EQ(a->act(obs), 1);  // a turn does not move: no collision read from it
+  EXPECT_EQ(a->act(obs), Action::kTurnLeft);
+  EXPECT_EQ(a->act(obs), Action::kMoveForward);  // a turn does not move: no collision read from it
   obs.gps = {0.30f, 0.25f, 0};
-  EXPECT_EQ(a->act(obs), 1);
+  EXPECT_EQ(a->act(obs), Action::kMoveForward);
+  // 3-D gps (train mode): the horizontal displacement is x and z
+  a->reset(session(4), episode("e"), obs);
+  obs.gps_size = 3;
+  obs.gps = {0, 0, 0};
+  a->reset(session(4), episode("f"), obs);
+  EXPECT_EQ(a->act(obs), Action::kMoveForward);
+  obs.gps = {0, 0.0f, -0.25f};
+  EXPECT_EQ(a->act(obs), Action::kMoveForward) << "moved a step along -z";
+  obs.gps = {0, 0.5f, -0.26f};
+  EXPECT_EQ(a->act(obs), Action::kTurnLeft) << "a change of height is not a move";
   EXPECT_EQ(a->name(), "forward");
 }
 
@@ -93,7 +103,7 @@ TEST(EnvClient, RefusesCallsBeforeConnect) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("not connected"), std::string::npos) << e.what();
   }
-  EXPECT_THROW(env.step(1), Error);
+  EXPECT_THROW(env.step(Action::kMoveForward), Error);
   env.goodbye();  // nothing to close: a no-op
 }
 

@@ -5,3 +5,9 @@ onav_test(handler_test SOURCE handler_test.cpp DEPS onav_service onav_task_episo
 if(TARGET handler_test)
   target_compile_definitions(handler_test PRIVATE ONAV_TEST_CACHE_DIR="${CMAKE_CURRENT_BINARY_DIR}/handler_test-data")
 endif()
+# one run of a split in process (service::Run, service::play) with the oracle and the baselines
+onav_test(run_test SOURCE run_test.cpp DEPS onav_service onav_baselines onav_task_eval onav_task_episodes
+  nlohmann_json::nlohmann_json TIMEOUT 300)
+if(TARGET run_test)
+  target_compile_definitions(run_test PRIVATE ONAV_TEST_CACHE_DIR="${CMAKE_CURRENT_BINARY_DIR}/run_test-data")
+endif()

@@ -59,7 +59,7 @@ class HandlerTest : public ::testing::Test {
   }
   void TearDown() override { fs::remove_all(run_); }
 
-  ServiceOptions options(task::Mode mode = task::Mode::kChallenge) const {
+  ServiceOptions options(onav::Mode mode = onav::Mode::kChallenge) const {
     ServiceOptions o;
     o.split = split_->split();
     o.scenes = split_->scenes();
@@ -133,7 +133,7 @@ TEST_F(HandlerTest, HelloDescribesTheChallengeSession) {
 }
 
 TEST_F(HandlerTest, ChallengeModeSendsNoSemanticsAndGtModeDoes) {
-  for (const task::Mode mode : {task::Mode::kChallenge, task::Mode::kGt}) {
+  for (const onav::Mode mode : {onav::Mode::kChallenge, onav::Mode::kGt}) {
     fs::remove_all(run_);
     RequestHandler h(options(mode), renderer_, Log::silent());
     FakeClient c = hello(&h, "client-a");
@@ -143,7 +143,7 @@ TEST_F(HandlerTest, ChallengeModeSendsNoSemanticsAndGtModeDoes) {
     const objectnav_Observation& o = r.observation;
     EXPECT_EQ(o.rgb._length, 640u * 480u * 3u);
     EXPECT_EQ(o.depth._length, 640u * 480u);
-    EXPECT_EQ(o.semantic._length, mode == task::Mode::kGt ? 640u * 480u : 0u);
+    EXPECT_EQ(o.semantic._length, mode == onav::Mode::kGt ? 640u * 480u : 0u);
     EXPECT_EQ(o.gps_size, 2u);
     EXPECT_EQ(o.gps[2], 0.0f);
     EXPECT_EQ(o.step, 0u);
@@ -194,7 +194,7 @@ TEST_F(HandlerTest, ServesEveryEpisodeOnceInSplitOrderAndWritesResults) {
   EXPECT_EQ(h.sessions(), 0u);
 
   // the journal: every episode once, in order, by this agent
-  const std::vector<EpisodeRecord> records = h.journal().records();
+  const std::vector<EpisodeRecord> records = h.run().records();
   ASSERT_EQ(records.size(), dataset.episodes.size());
   for (size_t i = 0; i < records.size(); ++i) {
     EXPECT_EQ(records[i].episode_id, dataset.episodes[i].episode_id);
@@ -278,7 +278,7 @@ TEST_F(HandlerTest, EveryBadRequestGetsItsStatusAndChangesNothing) {
   ASSERT_EQ(r.status, objectnav_STATUS_OK) << error_of(r);
   EXPECT_EQ(r.observation.step, 2u);
   EXPECT_FLOAT_EQ(r.observation.compass, compass);
-  EXPECT_TRUE(h.journal().records().empty());
+  EXPECT_TRUE(h.run().records().empty());
   EXPECT_EQ(h.in_flight(), 1u);
   EXPECT_EQ(h.counters().bad_request, 10u);
   EXPECT_EQ(h.counters().unknown_session, 3u);
@@ -327,7 +327,7 @@ TEST_F(HandlerTest, ARetryGetsTheSameReplyAndActsOnce) {
   h.handle(again, &r);
   EXPECT_TRUE(r.has_metrics);
   EXPECT_EQ(r.metrics.steps, 3u);
-  EXPECT_EQ(h.journal().records().size(), 1u);
+  EXPECT_EQ(h.run().records().size(), 1u);
   // a retry of a seq the handler no longer holds is an error, not an action
   again = incoming(c, objectnav_CALL_ACT_ON_ENVIRONMENT, c.seq - 1, 1);
   again.retry = true;
@@ -378,7 +378,7 @@ TEST_F(HandlerTest, AnAgentThatLeavesDiesOrHangsCostsItsEpisodeOnly) {
   EXPECT_EQ(h.sessions(), 1u);
 
   std::map<std::string, EpisodeRecord> by_episode;
-  for (const EpisodeRecord& r : h.journal().records()) by_episode[r.episode_id] = r;
+  for (const EpisodeRecord& r : h.run().records()) by_episode[r.episode_id] = r;
   ASSERT_EQ(by_episode.size(), 3u);
   const EpisodeRecord& l = by_episode[episode_of["left"]];
   EXPECT_TRUE(l.failed);
@@ -440,7 +440,7 @@ TEST_F(HandlerTest, TwoHandlersOnOneRunDirectoryNeverShareAnEpisode) {
   EXPECT_EQ(seen.size(), a.split_episodes());
   EXPECT_TRUE(a.complete());
   EXPECT_TRUE(b.complete());
-  EXPECT_EQ(a.journal().duplicate_records(), 0);
+  EXPECT_EQ(a.run().journal().duplicate_records(), 0);
 }
 
 TEST_F(HandlerTest, StartErrorsNameTheProblem) {
@@ -462,7 +462,7 @@ TEST_F(HandlerTest, StartErrorsNameTheProblem) {
   o = options();
   o.scenes = run_ / "no-scenes";
   EXPECT_NE(message(o).find("no-scenes"), std::string::npos) << message(o);
-  o = options(task::Mode::kTrain);
+  o = options(onav::Mode::kTrain);
   EXPECT_NE(message(o).find("train"), std::string::npos) << message(o);
   o = options();
   o.num_actions = 5;
@@ -550,12 +550,12 @@ TEST_F(HandlerTest, FuzzedRequestsNeverBreakIt) {
   EXPECT_GT(h.counters().ok, 100u);
   EXPECT_GT(h.counters().episodes_recorded, 0u);
   // exactly once: every record a distinct episode, as many as the handler wrote
-  const std::vector<EpisodeRecord> records = h.journal().records();
+  const std::vector<EpisodeRecord> records = h.run().records();
   std::set<std::string> keys;
   for (const EpisodeRecord& r : records) keys.insert(episode_key(r.scene_id, r.episode_id));
   EXPECT_EQ(keys.size(), records.size());
   EXPECT_EQ(records.size(), h.counters().episodes_recorded);
-  EXPECT_EQ(h.journal().duplicate_records(), 0);
+  EXPECT_EQ(h.run().journal().duplicate_records(), 0);
   std::printf("fuzz: %d requests, %llu ok, %llu bad, %llu unknown session, %llu episodes recorded\n", kRequests,
               static_cast<unsigned long long>(h.counters().ok),
               static_cast<unsigned long long>(h.counters().bad_request),

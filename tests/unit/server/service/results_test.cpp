@@ -88,7 +88,7 @@ RunIdentity identity() {
   id.dataset_hash = "ab12";
   id.server_version = "0.1.0-g1234567";
   id.mode = "challenge";
-  id.config = task::config_for(task::Mode::kChallenge);
+  id.config = task::config_for(onav::Mode::kChallenge);
   id.agent = "oracle";
   id.split_episodes = 6;
   return id;
@@ -96,7 +96,8 @@ RunIdentity identity() {
 
 void expect_stat(const json& s, double mean, double ci95, size_t n, const std::string& what) {
   EXPECT_NEAR(s.at("mean").get<double>(), mean, kTol) << what;
-  EXPECT_NEAR(s.at("ci95").get<double>(), ci95, kTol) << what;
+  if (std::isnan(ci95)) EXPECT_TRUE(s.at("ci95").is_null()) << what << ": an undefined interval is null";
+  else EXPECT_NEAR(s.at("ci95").get<double>(), ci95, kTol) << what;
   EXPECT_EQ(s.at("n").get<size_t>(), n) << what;
 }
 
@@ -151,7 +152,7 @@ TEST_F(ResultsTest, BreakdownsPerCategoryAndPerScene) {
   expect_stat(chair["spl"], 0.433333333, 0.457333333, 3, "chair spl");
   expect_stat(chair["softspl"], 0.5, 0.518567257, 3, "chair softspl");
   EXPECT_EQ(j["by_category"]["bed"]["n"], 1);
-  expect_stat(j["by_category"]["bed"]["softspl"], 0.4, 0, 1, "bed softspl (one episode: no interval)");
+  expect_stat(j["by_category"]["bed"]["softspl"], 0.4, NAN, 1, "bed softspl (one episode: no interval)");
   EXPECT_EQ(j["by_category"].size(), 3u);
 
   const json& a = j["by_scene"]["A"];
@@ -178,12 +179,28 @@ TEST_F(ResultsTest, TheFileIsDeterministicSortedAndWrittenAtomically) {
   // an empty run: zero means, no interval
   write_results(path, identity(), {});
   const json empty = json::parse(read_file(path));
-  expect_stat(empty["success"], 0, 0, 0, "empty");
+  expect_stat(empty["success"], 0, NAN, 0, "empty");
   EXPECT_TRUE(empty["by_category"].is_object());
 
   // a place it cannot write
   write_file(dir_ / "a-file", "x");
   EXPECT_THROW(write_results(dir_ / "a-file" / "results.json", identity(), records()), Error);
+}
+
+TEST(StatText, AnUndefinedIntervalIsNotAZeroOne) {
+  EXPECT_EQ(stat_text(stat_of({0.5, 1.0, 0.0})), "0.500 +- 0.566");
+  EXPECT_EQ(stat_text(stat_of({1.0})), "1.000 +- n/a");
+  EXPECT_EQ(stat_text(stat_of({})), "0.000 +- n/a");
+}
+
+TEST_F(ResultsTest, TheTableShowsEveryCategoryAndNamesAnUndefinedInterval) {
+  write_results(dir_ / "results.json", identity(), records());
+  const std::string table = results_table(dir_);
+  EXPECT_NE(table.find("bed                   1  0.000 +- n/a"), std::string::npos) << table;
+  EXPECT_NE(table.find("all                   5  0.400 +- 0.480"), std::string::npos) << table;
+  EXPECT_NE(table.find("1 failed episodes"), std::string::npos) << table;
+  write_file(dir_ / "bad.json", "{}");
+  EXPECT_THROW(results_table(dir_ / "bad.json"), Error);
 }
 
 TEST(ProgressLine, HasTheRunningMeansTheRateAndTheEta) {
@@ -220,12 +237,12 @@ std::vector<task::TraceStep> steps() {
     t[k].voxels = 1;
     t[k].cells = k + 2;
   }
-  t[0].action = task::Action::kMoveForward;
+  t[0].action = onav::Action::kMoveForward;
   t[0].collided = true;
   t[0].distance_to_goal = kInf;
-  t[1].action = task::Action::kLookDown;
+  t[1].action = onav::Action::kLookDown;
   t[1].distance_to_goal = 3.125f;
-  t[2].action = task::Action::kStop;
+  t[2].action = onav::Action::kStop;
   t[2].distance_to_goal = 0.09f;
   return t;
 }

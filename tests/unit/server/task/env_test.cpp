@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include <numbers>
+
 #include <gtest/gtest.h>
 
 #include "common/check.h"
@@ -13,7 +15,7 @@
 namespace onav::task {
 namespace {
 
-constexpr float kPi = 3.14159265358979f;
+constexpr float kPi = std::numbers::pi_v<float>;
 
 // A 10 x 10 m room (floor top at y = 0, walls 2.5 m) with a chair (id 3) at (0, 0, -3).
 std::shared_ptr<const sim::Scene> room() {
@@ -90,7 +92,7 @@ TEST_F(EnvTest, SplWithADetour) {
   for (int i = 0; i < 3; ++i) env.step(Action::kTurnRight);
   env.step(Action::kMoveForward);
   env.step(Action::kStop);
-  const EpisodeMetrics& m = env.metrics();
+  const Metrics& m = env.metrics();
   EXPECT_EQ(m.success, 1.0f) << m.distance_to_goal;
   EXPECT_NEAR(m.path_length, 1.5f, 1e-4f);
   EXPECT_NEAR(m.spl, 1.0f / 1.5f, 1e-4f);
@@ -111,7 +113,7 @@ TEST_F(EnvTest, SoftSplAtATimeoutAndTheStepLimit) {
     ++steps;
   }
   EXPECT_EQ(steps, 500);
-  const EpisodeMetrics& m = env.metrics();
+  const Metrics& m = env.metrics();
   EXPECT_EQ(m.steps, 500);
   EXPECT_FALSE(m.called_stop);
   EXPECT_EQ(m.success, 0.0f);
@@ -161,7 +163,7 @@ TEST_F(EnvTest, TurnsAndTiltsMoveNothing) {
   env.reset(*scene_, episode({Eigen::Vector3f(0, 0, -1)}));
   const Eigen::Vector3f p = env.pose().position;
   env.step(Action::kTurnLeft);
-  EXPECT_NEAR(env.observation().compass, kPi / 6, 1e-5f);
+  EXPECT_NEAR(env.observe().compass, kPi / 6, 1e-5f);
   env.step(Action::kLookUp);
   env.step(Action::kLookUp);
   EXPECT_NEAR(env.pitch(), kPi / 3, 1e-5f);
@@ -173,7 +175,9 @@ TEST_F(EnvTest, TurnsAndTiltsMoveNothing) {
 
 TEST_F(EnvTest, ObservationsFollowTheMode) {
   Environment challenge(config_for(Mode::kChallenge), renderer_);
-  const Observation& o = challenge.reset(*scene_, episode({Eigen::Vector3f(0, 0, -1)}));
+  challenge.reset(*scene_, episode({Eigen::Vector3f(0, 0, -1)}));
+  EXPECT_EQ(challenge.metrics().max_sge, 0.0f) << "reset renders nothing";
+  const Observation& o = challenge.observe();
   EXPECT_EQ(o.width, 640);
   EXPECT_EQ(o.height, 480);
   EXPECT_EQ(o.rgb.size(), 640u * 480u * 3u);
@@ -186,7 +190,8 @@ TEST_F(EnvTest, ObservationsFollowTheMode) {
   EXPECT_GT(challenge.metrics().max_sge, 0.0f);
 
   Environment train(config_for(Mode::kTrain), renderer_);
-  const Observation& t = train.reset(*scene_, episode({Eigen::Vector3f(0, 0, -1)}));
+  train.reset(*scene_, episode({Eigen::Vector3f(0, 0, -1)}));
+  const Observation& t = train.observe();
   EXPECT_EQ(t.width, 320);
   EXPECT_EQ(t.height, 240);
   ASSERT_EQ(t.semantic.size(), 320u * 240u);

@@ -13,7 +13,7 @@ namespace {
 // goal far and unseen; the metrics follow the trace through finish().
 struct Episode {
   std::vector<TraceStep> trace;
-  EpisodeMetrics metrics;
+  Metrics metrics;
 
   explicit Episode(int steps) {
     trace.resize(static_cast<size_t>(steps));

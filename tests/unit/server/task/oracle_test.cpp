@@ -14,6 +14,7 @@
 #include "server/task/dataset.h"
 #include "server/task/episode_generator.h"
 #include "server/task/evaluation.h"
+#include "server/task/rules.h"
 
 namespace onav::task {
 namespace {
@@ -45,6 +46,15 @@ class OracleTest : public ::testing::Test {
 fs::path* OracleTest::dir_ = nullptr;
 sim::Renderer* OracleTest::renderer_ = nullptr;
 
+// plays one episode with the oracle, rendering nothing (it plans on the navmesh alone)
+Metrics play_blind(Environment* env, Agent* oracle, const Dataset& dataset, const Episode& e,
+                   sim::SceneCache* cache, const fs::path& scenes) {
+  env->reset(cache->get(scene_path(scenes, e)), resolve(dataset, e));
+  oracle->reset(session_info(env->config()), EpisodeInfo{e.episode_id, e.scene_id, e.object_category, 0}, {});
+  while (!env->done()) env->step(oracle->act({}));
+  return env->metrics();
+}
+
 TEST_F(OracleTest, SucceedsOnEveryEpisodeOfAGeneratedValSplit) {
   const Dataset val = read_dataset(*dir_ / "objectnav" / "val" / "val.json.gz");
   ASSERT_GE(val.episodes.size(), 20u);
@@ -52,38 +62,55 @@ TEST_F(OracleTest, SucceedsOnEveryEpisodeOfAGeneratedValSplit) {
     TaskConfig config = config_for(Mode::kChallenge);
     config.rules.num_actions = actions;
     sim::SceneCache cache;
-    std::unique_ptr<InProcessAgent> oracle = make_oracle();
-    const std::vector<EpisodeResult> results =
-        evaluate(val, *dir_ / "scenes", config, oracle.get(), renderer_, &cache);
-    for (const EpisodeResult& r : results) {
-      EXPECT_TRUE(r.error.empty()) << r.episode_id << ": " << r.error;
-      EXPECT_EQ(r.metrics.success, 1.0f)
-          << r.episode_id << " (" << r.category << "): distance " << r.metrics.distance_to_goal
-          << " after " << r.metrics.steps << " steps, d0 " << r.metrics.d0 << ", "
-          << r.metrics.collisions << " collisions";
+    Environment env(config, renderer_);
+    std::unique_ptr<Agent> oracle = make_oracle(&env);
+    EXPECT_EQ(oracle->name(), "oracle");
+    double success = 0, spl = 0, softspl = 0;
+    for (const Episode& e : val.episodes) {
+      const Metrics m = play_blind(&env, oracle.get(), val, e, &cache, *dir_ / "scenes");
+      EXPECT_EQ(m.success, 1.0f) << e.episode_id << " (" << e.object_category << "): distance "
+                                 << m.distance_to_goal << " after " << m.steps << " steps, d0 " << m.d0 << ", "
+                                 << m.collisions << " collisions";
+      success += m.success;
+      spl += m.spl;
+      softspl += m.softspl;
     }
-    const Summary s = summarise(results);
-    EXPECT_EQ(s.episodes, val.episodes.size());
-    EXPECT_EQ(s.success.mean, 1.0);
-    EXPECT_GE(s.spl.mean, 0.95) << actions << " actions";
+    const double n = static_cast<double>(val.episodes.size());
+    EXPECT_EQ(success / n, 1.0);
+    EXPECT_GE(spl / n, 0.95) << actions << " actions";
     std::printf("oracle, %d actions: %zu episodes, success %.3f, spl %.4f, softspl %.4f\n", actions,
-                s.episodes, s.success.mean, s.spl.mean, s.softspl.mean);
+                val.episodes.size(), success / n, spl / n, softspl / n);
   }
 }
 
-TEST_F(OracleTest, BaselinesScoreBelowTheOracle) {
+TEST_F(OracleTest, PlaysTheSameWithOrWithoutObserving) {
+  // the stages are independent: rendering changes no pose, metric or decision
   const Dataset val = read_dataset(*dir_ / "objectnav" / "val" / "val.json.gz");
   sim::SceneCache cache;
-  EvalOptions options;
-  options.max_episodes = 6;
-  for (const char* name : {"random", "forward"}) {
-    std::unique_ptr<InProcessAgent> agent = make_agent(name, 1);
-    const Summary s = summarise(evaluate(val, *dir_ / "scenes", config_for(Mode::kChallenge),
-                                         agent.get(), renderer_, &cache, options));
-    EXPECT_EQ(s.episodes, 6u);
-    EXPECT_LT(s.spl.mean, 0.95) << name;
+  Environment env(config_for(Mode::kChallenge), renderer_);
+  std::unique_ptr<Agent> oracle = make_oracle(&env);
+  for (size_t i = 0; i < 3; ++i) {
+    const Episode& e = val.episodes[i];
+    const Metrics blind = play_blind(&env, oracle.get(), val, e, &cache, *dir_ / "scenes");
+    const std::vector<TraceStep> blind_trace = env.trace();
+    env.reset(cache.get(scene_path(*dir_ / "scenes", e)), resolve(val, e));
+    oracle->reset(session_info(env.config()), EpisodeInfo{e.episode_id, e.scene_id, e.object_category, 0},
+                  env.observe());
+    while (!env.done()) {
+      env.step(oracle->act(env.observation()));
+      env.observe();
+    }
+    EXPECT_EQ(env.metrics().steps, blind.steps);
+    EXPECT_EQ(env.metrics().spl, blind.spl);
+    EXPECT_EQ(env.metrics().path_length, blind.path_length);
+    ASSERT_EQ(env.trace().size(), blind_trace.size());
+    for (size_t k = 0; k < blind_trace.size(); ++k) {
+      EXPECT_EQ(env.trace()[k].position, blind_trace[k].position);
+      EXPECT_EQ(env.trace()[k].action, blind_trace[k].action);
+      EXPECT_EQ(blind_trace[k].sge, 0.0f) << "nothing observed, no SGE";
+    }
+    EXPECT_GT(env.metrics().max_sge, 0.0f) << e.episode_id << ": observed, the goal is seen";
   }
-  EXPECT_THROW(make_agent("clever", 0), Error);
 }
 
 }  // namespace
