@@ -245,6 +245,12 @@ const std::vector<Field>& fields() {
     ONAV_FIELD(double, "ppo.max_grad_norm", ppo.max_grad_norm, "number");
 
     ONAV_FIELD(int64_t, "tether.switch_frames", tether.switch_frames, "integer");
+
+    ONAV_FIELD(int64_t, "eval.every_frames", eval.every_frames, "integer");
+    ONAV_FIELD(int, "eval.max_episodes", eval.max_episodes, "integer");
+    ONAV_FIELD(int, "eval.max_steps", eval.max_steps, "integer");
+    f.push_back(choice_field("eval.head", [](TrainConfig& c) -> std::string& { return c.eval.head; },
+                             {"auto", "act", "tether"}));
 #undef ONAV_FIELD
     return f;
   }();
@@ -300,6 +306,11 @@ void validate(const TrainConfig& c, const std::function<void(const std::string&,
   if (p.lambda < 0 || p.lambda > 1) fail("ppo.lambda", "must be in [0, 1]");
   if (p.max_grad_norm <= 0) fail("ppo.max_grad_norm", "must be positive");
   if (c.tether.switch_frames < 0) fail("tether.switch_frames", "must not be negative");
+  if (c.eval.every_frames < 0) fail("eval.every_frames", "must not be negative (0: no evaluation)");
+  if (c.eval.max_episodes == 0) fail("eval.max_episodes", "must be positive, or negative for every val episode");
+  if (c.eval.max_steps < 1) fail("eval.max_steps", "must be positive");
+  if (c.eval.head == "tether" && !c.policy.tethered)
+    fail("eval.head", "'tether' needs a tethered policy (policy.tethered: true)");
 }
 
 TrainConfig from_entries(const Entries& entries, const std::string& source) {

@@ -77,6 +77,17 @@ struct TetherConfig {
   int64_t switch_frames = 100000000;  // the behaviour head becomes 1 from this frame count
 };
 
+// The paper's evaluation protocol during training (spec/METHOD.md): the current weights play
+// the split's val episodes (SPLIT/objectnav/val/val.json.gz) in gt mode with sampled actions,
+// into RUN_DIR/eval/<frames>/ (an ordinary run directory); RUN_DIR/checkpoints/best.ckpt is
+// the checkpoint of the best SPL so far (trainer/evaluation.h).
+struct EvalConfig {
+  int64_t every_frames = 4000000;  // frames between evaluations (and one when the run ends); 0: never
+  int max_episodes = -1;           // the split's first N val episodes (all when < 0)
+  int max_steps = 500;             // the challenge's step limit (lower only to test)
+  std::string head = "auto";       // the head that plays (PolicyAgent: auto, act, tether)
+};
+
 struct TrainConfig {
   std::string source;            // the file it was read from (not a key)
 
@@ -95,6 +106,7 @@ struct TrainConfig {
   AuxConfig aux;
   PpoConfig ppo;
   TetherConfig tether;
+  EvalConfig eval;
 };
 
 // Reads a configuration and everything it extends. Throws onav::Error naming the file and

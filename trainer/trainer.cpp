@@ -20,6 +20,7 @@
 #include "common/file.h"
 #include "common/random.h"
 #include "trainer/auxiliary.h"
+#include "trainer/evaluation.h"
 #include "trainer/ppo.h"
 #include "trainer/vector_env.h"
 
@@ -186,14 +187,26 @@ class Trainer {
     const int64_t frames0 = counters_.frames;
     std::ofstream metrics(fs::path(options_.out) / "metrics.jsonl", std::ios::app);
     int64_t last_saved = -1;
+    // an evaluation a stopped run left unfinished is finished first (its checkpoint is the latest)
+    if (options_.resume && fs::exists(eval_dir(options_.out, counters_.frames)) &&
+        !evaluated(options_.out, counters_.frames))
+      evaluate_now(latest_checkpoint(options_.out), nullptr);
     while (counters_.frames < config_.frames) {
+      const int64_t frames_before = counters_.frames;
       json line = update();
+      // the paper's protocol: the weights of every eval.every_frames frames play val
+      const int64_t every = config_.eval.every_frames;
+      if (every > 0 && counters_.frames / every > frames_before / every) {
+        summary.last_checkpoint = save();
+        last_saved = counters_.update;
+        evaluate_now(summary.last_checkpoint, &line);
+      }
       const double elapsed = seconds_since(t0);
       const double fps = static_cast<double>(counters_.frames - frames0) / std::max(elapsed, 1e-9);
       line["frames_per_s"] = fps;
       metrics << line.dump() << "\n" << std::flush;
       if (options_.progress) progress(fps);
-      if (counters_.update % config_.checkpoint_every == 0) {
+      if (counters_.update % config_.checkpoint_every == 0 && last_saved != counters_.update) {
         summary.last_checkpoint = save();
         last_saved = counters_.update;
       }
@@ -243,9 +256,10 @@ class Trainer {
       mine.frames = stored.frames;
       mine.split = stored.split;
       mine.threads = stored.threads;
+      mine.eval = stored.eval;
       if (to_yaml(mine) != to_yaml(stored))
         throw Error(path + ": the checkpoint was trained with another configuration than " + config_.source +
-                    " (only run.frames, run.split and run.threads may change on --resume)");
+                    " (only run.frames, run.split, run.threads and eval.* may change on --resume)");
       torch::serialize::InputArchive nested, state;
       a->read("auxiliary", nested);
       aux_->load(nested);
@@ -293,6 +307,24 @@ class Trainer {
                               a->write("config_yaml", c10::IValue(to_yaml(config_)));
                             });
     return path;
+  }
+
+  // plays `checkpoint` (the weights at counters_.frames) on val, keeps best.ckpt, adds the
+  // scores to the update's metrics line when given
+  void evaluate_now(const std::string& checkpoint, json* line) {
+    const EvalResult r = evaluate(checkpoint, config_.split, options_.out, counters_.frames, config_, log_);
+    const bool best = keep_best(r, checkpoint, options_.out);
+    char text[256];
+    std::snprintf(text, sizeof text, "eval at %lld frames: %zu val episodes, success %.3f, spl %.3f%s (%.0f s)",
+                  static_cast<long long>(r.frames), r.episodes, r.success, r.spl, best ? ", the best so far" : "",
+                  r.seconds);
+    log_.info(text);
+    if (!line) return;
+    (*line)["eval_episodes"] = r.episodes;
+    (*line)["eval_success"] = r.success;
+    (*line)["eval_spl"] = r.spl;
+    (*line)["eval_softspl"] = r.softspl;
+    (*line)["time_eval_s"] = r.seconds;
   }
 
   void progress(double fps) {
@@ -492,6 +524,7 @@ RunSummary train(const TrainConfig& config_in, const RunOptions& options, const 
   if (options.threads > 0) config.threads = options.threads;
   if (config.split.empty()) throw Error(config.source + ": no split (run.split is empty and no --split given)");
   if (options.out.empty()) throw Error("no run directory (--out)");
+  if (config.eval.every_frames > 0) val_episodes(config.split);  // refused before any work
   policy::configure_cpu_threads(config.threads);
   Trainer trainer(config, options, log);
   return trainer.run();

@@ -59,3 +59,8 @@ ppo:
   max_grad_norm: 0.5
 tether:
   switch_frames: 100000000   # the behaviour head becomes the tethered one (the release: 1e8)
+eval:                        # the paper's protocol: val in gt mode, sampled actions, best.ckpt by SPL
+  every_frames: 4000000      # frames between evaluations on SPLIT/objectnav/val (and one at the end); 0: never
+  max_episodes: -1           # the first N val episodes (all when < 0)
+  max_steps: 500             # the challenge's step limit
+  head: auto                 # auto (the tethered head when there is one), act or tether

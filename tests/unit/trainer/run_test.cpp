@@ -1,6 +1,7 @@
 // trainer/trainer.cpp on a real (tiny) generated split: a run of K updates and a run of K / 2
 // resumed for K / 2 end with the same weights; the checkpoint is what onav-agent loads; export
-// keeps the policy; a configuration that differs is refused on resume.
+// keeps the policy; a configuration that differs is refused on resume; evaluations on val
+// write ordinary run directories and keep best.ckpt, without changing what the run trains.
 #include "trainer/trainer.h"
 
 #include <gtest/gtest.h>
@@ -12,8 +13,10 @@
 #include "agent/policy/checkpoint.h"
 #include "agent/policy/policy_agent.h"
 #include "common/check.h"
+#include "server/service/results.h"
 #include "server/sim/renderer.h"
 #include "server/task/episode_generator.h"
+#include "trainer/evaluation.h"
 #include "trainer/vector_env.h"
 
 namespace onav::trainer {
@@ -28,11 +31,11 @@ class RunTest : public ::testing::Test {
   static void SetUpTestSuite() {
     dir_ = new fs::path(fs::temp_directory_path() / ("onav-train-test-" + std::to_string(::getpid())));
     fs::create_directories(*dir_);
-    // one generated house, a handful of train episodes
+    // one generated house for training, one for val, a handful of episodes each
     sim::Renderer renderer({}, Log::silent());
     task::SplitOptions options;
     options.train_scenes = 1;
-    options.val_scenes = 0;
+    options.val_scenes = 1;
     options.test_scenes = 0;
     options.episodes_per_scene = 6;
     options.seed = 3;
@@ -79,6 +82,10 @@ class RunTest : public ::testing::Test {
   static fs::path* dir_;
 };
 fs::path* RunTest::dir_ = nullptr;
+
+std::string checkpoint_path_for_test(const fs::path& run, int64_t update) {
+  return (run / "checkpoints" / ("ckpt." + std::to_string(update) + ".ckpt")).string();
+}
 
 TEST_F(RunTest, RestoredEnvironmentsContinueExactly) {
   const TrainConfig c = tiny();
@@ -163,6 +170,71 @@ TEST_F(RunTest, TheCheckpointIsWhatOnavAgentPlays) {
   EXPECT_EQ(info.weights_sha256, s.weights_sha256);
   EXPECT_FALSE(info.has_optimizer);
   EXPECT_LT(fs::file_size(exported), fs::file_size(s.last_checkpoint));
+}
+
+TEST_F(RunTest, EvaluationsOnValKeepTheBestCheckpoint) {
+  TrainConfig c = tiny();
+  c.eval.every_frames = 8;  // after each update
+  c.eval.max_episodes = 2;
+  c.eval.max_steps = 8;
+  const RunSummary s = train(c, options("eval", 16), Log::silent());
+  ASSERT_EQ(s.updates, 2);
+  const fs::path run = *dir_ / "eval";
+
+  // each evaluation is an ordinary run directory: results.json as onav-server prints it
+  for (const int64_t frames : {8, 16}) {
+    const fs::path dir = eval_dir(run, frames);
+    ASSERT_TRUE(fs::is_regular_file(dir / "results.json")) << dir;
+    EXPECT_TRUE(evaluated(run, frames));
+    const std::string table = service::results_table(dir);
+    EXPECT_NE(table.find("success"), std::string::npos) << table;
+    std::ifstream in(dir / "results.json");
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    EXPECT_NE(text.find("\"gt\""), std::string::npos) << "not gt mode: " << text.substr(0, 400);
+  }
+  EXPECT_FALSE(fs::exists(eval_dir(run, 24)));
+
+  // best.ckpt is one of the evaluated checkpoints, and onav-agent's loader takes it
+  const fs::path best = run / "checkpoints" / "best.ckpt";
+  ASSERT_TRUE(fs::is_regular_file(best));
+  ASSERT_TRUE(fs::is_regular_file(run / "eval" / "best.json"));
+  const policy::CheckpointInfo info = policy::read_checkpoint_info(best.string());
+  EXPECT_TRUE(info.frames == 8 || info.frames == 16) << info.frames;
+  EXPECT_EQ(info.weights_sha256,
+            policy::read_checkpoint_info(checkpoint_path_for_test(run, info.frames / 8)).weights_sha256);
+  EXPECT_EQ(latest_checkpoint(run.string()), checkpoint_path_for_test(run, 2));
+
+  // the scores reach the metrics of the updates that evaluated
+  std::ifstream metrics(run / "metrics.jsonl");
+  int with_eval = 0;
+  for (std::string line; std::getline(metrics, line);) with_eval += line.find("\"eval_spl\"") != std::string::npos;
+  EXPECT_EQ(with_eval, 2);
+
+  // evaluating changes nothing the run trains (the global generator is put back)
+  TrainConfig plain = c;
+  plain.eval.every_frames = 0;
+  EXPECT_EQ(train(plain, options("no-eval", 16), Log::silent()).weights_sha256, s.weights_sha256);
+}
+
+TEST_F(RunTest, EvaluationWithoutValEpisodesIsRefusedBeforeAnyWork) {
+  // the same split without its val episodes
+  const fs::path split = *dir_ / "split-no-val";
+  fs::copy(*dir_ / "split", split, fs::copy_options::recursive);
+  fs::remove_all(split / "objectnav" / "val");
+  TrainConfig c = tiny();
+  c.split = split.string();
+  try {
+    train(c, options("refused", 8), Log::silent());
+    ADD_FAILURE() << "a run without val episodes started";
+  } catch (const Error& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("val.json.gz"), std::string::npos) << m;
+    EXPECT_NE(m.find("eval.every_frames: 0"), std::string::npos) << m;
+  }
+  EXPECT_FALSE(fs::exists(*dir_ / "refused" / "checkpoints"));
+  // with evaluation off it trains
+  c.eval.every_frames = 0;
+  EXPECT_EQ(train(c, options("refused", 8), Log::silent()).updates, 1);
 }
 
 }  // namespace

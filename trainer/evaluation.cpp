@@ -1,0 +1,136 @@
+#include "trainer/evaluation.h"
+
+#include <torch/torch.h>
+
+#include <chrono>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "agent/policy/policy_agent.h"
+#include "common/check.h"
+#include "common/file.h"
+#include "server/service/run.h"
+#include "server/sim/renderer.h"
+#include "server/task/env.h"
+#include "server/task/rules.h"
+
+namespace onav::trainer {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string read_bytes(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(path.string() + ": cannot read");
+  std::ostringstream s;
+  s << in.rdbuf();
+  if (!in.good() && !in.eof()) throw Error(path.string() + ": cannot read");
+  return s.str();
+}
+
+// libtorch's global generator, put back as it was when the scope ends
+class GlobalGeneratorGuard {
+ public:
+  GlobalGeneratorGuard() : state_(at::detail::getDefaultCPUGenerator().get_state()) {}
+  ~GlobalGeneratorGuard() {
+    at::Generator g = at::detail::getDefaultCPUGenerator();
+    g.set_state(state_);
+  }
+  GlobalGeneratorGuard(const GlobalGeneratorGuard&) = delete;
+  GlobalGeneratorGuard& operator=(const GlobalGeneratorGuard&) = delete;
+
+ private:
+  torch::Tensor state_;
+};
+
+}  // namespace
+
+fs::path val_episodes(const fs::path& split) {
+  const fs::path val = split / "objectnav" / "val" / "val.json.gz";
+  if (!fs::is_regular_file(val))
+    throw Error(split.string() + ": no val episodes to evaluate on (" + val.string() +
+                " is missing): make the split with val scenes (onav-dataset split --val-scenes N), "
+                "or turn evaluation off (eval.every_frames: 0)");
+  return val;
+}
+
+fs::path eval_dir(const fs::path& run_dir, int64_t frames) { return run_dir / "eval" / std::to_string(frames); }
+
+bool evaluated(const fs::path& run_dir, int64_t frames) {
+  return fs::is_regular_file(eval_dir(run_dir, frames) / "results.json");
+}
+
+EvalResult evaluate(const std::string& checkpoint, const fs::path& split, const fs::path& run_dir, int64_t frames,
+                    const TrainConfig& config, const Log& log) {
+  const auto t0 = std::chrono::steady_clock::now();
+  GlobalGeneratorGuard keep_generator;
+
+  // the run: gt mode (the challenge's sensors plus semantics) with the policy's action space
+  service::RunOptions options;
+  options.split = val_episodes(split);
+  options.scenes = split / "scenes";
+  options.run_dir = eval_dir(run_dir, frames);
+  options.config = task::config_for(Mode::kGt);
+  options.config.rules.num_actions = config.policy.num_actions;
+  options.config.rules.max_steps = config.eval.max_steps;
+  options.max_episodes = config.eval.max_episodes;
+  fs::create_directories(options.run_dir);
+  service::Run run(options, log);
+
+  // the agent over the checkpoint's weights: ground-truth semantics, sampled actions
+  policy::PolicyAgentOptions agent_options;
+  agent_options.checkpoint = checkpoint;
+  agent_options.semantics = policy::Semantics::kGroundTruth;
+  agent_options.head = policy::head_from_name(config.eval.head);
+  agent_options.greedy = false;
+  agent_options.seed = config.seed;
+  policy::PolicyAgent agent(agent_options);
+
+  // its own renderer: the training environments' one stays as it is
+  sim::Renderer renderer({}, Log::silent());
+  task::Environment env(options.config, &renderer);
+  service::play(&run, &agent, &env);
+  if (!run.complete())
+    throw Error(options.run_dir.string() + ": the evaluation is not complete: " +
+                std::to_string(run.size() - run.available()) + " episodes are claimed by another process");
+  run.write_results();
+
+  const service::Summary s = service::summarise(run.records());
+  EvalResult r;
+  r.run_dir = options.run_dir;
+  r.frames = frames;
+  r.episodes = s.episodes;
+  r.failed = s.failed;
+  r.success = s.success.mean;
+  r.spl = s.spl.mean;
+  r.softspl = s.softspl.mean;
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return r;
+}
+
+bool keep_best(const EvalResult& result, const std::string& checkpoint, const fs::path& run_dir) {
+  const fs::path record = run_dir / "eval" / "best.json";
+  if (fs::exists(record)) {
+    nlohmann::json best;
+    try {
+      best = nlohmann::json::parse(read_bytes(record));
+      if (result.spl <= best.at("spl").get<double>()) return false;
+    } catch (const nlohmann::json::exception& e) {
+      throw Error(record.string() + ": not a best-checkpoint record (" + e.what() + ")");
+    }
+  }
+  write_file_atomically(run_dir / "checkpoints" / "best.ckpt", read_bytes(checkpoint), true);
+  const nlohmann::json best = {{"frames", result.frames},
+                               {"spl", result.spl},
+                               {"success", result.success},
+                               {"softspl", result.softspl},
+                               {"episodes", result.episodes},
+                               {"checkpoint", checkpoint},
+                               {"eval_dir", result.run_dir.string()}};
+  write_file_atomically(record, best.dump(2) + "\n", true);
+  return true;
+}
+
+}  // namespace onav::trainer
