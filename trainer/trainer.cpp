@@ -21,6 +21,7 @@
 #include "common/random.h"
 #include "trainer/auxiliary.h"
 #include "trainer/evaluation.h"
+#include "trainer/events.h"
 #include "trainer/ppo.h"
 #include "trainer/vector_env.h"
 
@@ -159,6 +160,21 @@ std::string duration_text(double s) {
   return buf;
 }
 
+// an update's metrics line as TensorBoard scalars at step = frames, one record each, grouped by
+// their prefix (loss/, reward/, time/, eval/; the rest train/); nulls are skipped
+void write_scalars(const json& line, EventWriter* events) {
+  const int64_t step = line.at("frames").get<int64_t>();
+  const double now = unix_seconds();
+  for (const auto& [key, value] : line.items()) {
+    if (!value.is_number() || key == "frames") continue;
+    std::string group = "train";
+    for (const char* prefix : {"loss", "reward", "time", "eval"})
+      if (key.rfind(std::string(prefix) + "_", 0) == 0) group = prefix;
+    events->scalar(group + "/" + key, step, value.get<double>(), now);
+  }
+  events->flush();
+}
+
 class Trainer {
  public:
   Trainer(const TrainConfig& config, const RunOptions& options, const Log& log)
@@ -186,6 +202,7 @@ class Trainer {
     const Clock::time_point t0 = Clock::now();
     const int64_t frames0 = counters_.frames;
     std::ofstream metrics(fs::path(options_.out) / "metrics.jsonl", std::ios::app);
+    EventWriter events(options_.out);  // a new file per process, as TensorFlow's writers do
     int64_t last_saved = -1;
     // an evaluation a stopped run left unfinished is finished first (its checkpoint is the latest)
     if (options_.resume && fs::exists(eval_dir(options_.out, counters_.frames)) &&
@@ -205,6 +222,7 @@ class Trainer {
       const double fps = static_cast<double>(counters_.frames - frames0) / std::max(elapsed, 1e-9);
       line["frames_per_s"] = fps;
       metrics << line.dump() << "\n" << std::flush;
+      write_scalars(line, &events);
       if (options_.progress) progress(fps);
       if (counters_.update % config_.checkpoint_every == 0 && last_saved != counters_.update) {
         summary.last_checkpoint = save();

@@ -2,9 +2,9 @@
 // returns of each head (GAE; the tethered update's importance-weighted returns), PPO epochs
 // over minibatches of whole environment trajectories with the auxiliary losses, Adam, and
 // the run directory: RUN_DIR/config.yaml, RUN_DIR/metrics.jsonl (one JSON object per update),
-// RUN_DIR/checkpoints/ckpt.<update>.ckpt and the evaluations on val (RUN_DIR/eval/<frames>/,
-// ordinary run directories, and RUN_DIR/checkpoints/best.ckpt: trainer/evaluation.h). No
-// libtorch type here.
+// RUN_DIR/checkpoints/ckpt.<update>.ckpt, the evaluations on val (RUN_DIR/eval/<frames>/, ordinary
+// run directories, and RUN_DIR/checkpoints/best.ckpt: trainer/evaluation.h) and TensorBoard's
+// event files (RUN_DIR/events.out.tfevents.*: trainer/events.h). No libtorch type here.
 //
 // A trainer checkpoint is a policy checkpoint (agent/policy/checkpoint.h: onav-agent plays it
 // as it is) with three more top-level entries: `auxiliary` (the auxiliary tasks' modules),

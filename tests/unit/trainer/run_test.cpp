@@ -1,7 +1,8 @@
 // trainer/trainer.cpp on a real (tiny) generated split: a run of K updates and a run of K / 2
 // resumed for K / 2 end with the same weights; the checkpoint is what onav-agent loads; export
 // keeps the policy; a configuration that differs is refused on resume; evaluations on val
-// write ordinary run directories and keep best.ckpt, without changing what the run trains.
+// write ordinary run directories and keep best.ckpt, without changing what the run trains;
+// the metrics reach TensorBoard's event file.
 #include "trainer/trainer.h"
 
 #include <gtest/gtest.h>
@@ -17,6 +18,7 @@
 #include "server/sim/renderer.h"
 #include "server/task/episode_generator.h"
 #include "trainer/evaluation.h"
+#include "trainer/events.h"
 #include "trainer/vector_env.h"
 
 namespace onav::trainer {
@@ -209,6 +211,24 @@ TEST_F(RunTest, EvaluationsOnValKeepTheBestCheckpoint) {
   int with_eval = 0;
   for (std::string line; std::getline(metrics, line);) with_eval += line.find("\"eval_spl\"") != std::string::npos;
   EXPECT_EQ(with_eval, 2);
+
+  // and TensorBoard's records of them: one event file, every metric of each update at its frames
+  std::vector<EventRecord> records;
+  for (const fs::directory_entry& e : fs::directory_iterator(run))
+    if (e.path().filename().string().rfind("events.out.tfevents.", 0) == 0) {
+      EXPECT_TRUE(records.empty()) << "a second event file " << e.path();
+      records = read_events(e.path());
+    }
+  ASSERT_FALSE(records.empty());
+  EXPECT_EQ(records[0].file_version, "brain.Event:2");
+  std::vector<int64_t> spl_steps, loss_steps;
+  for (const EventRecord& r : records)
+    for (const auto& [tag, value] : r.values) {
+      if (tag == "eval/eval_spl") spl_steps.push_back(r.step);
+      if (tag == "loss/loss_value") loss_steps.push_back(r.step);
+    }
+  EXPECT_EQ(spl_steps, (std::vector<int64_t>{8, 16}));
+  EXPECT_EQ(loss_steps, (std::vector<int64_t>{8, 16}));
 
   // evaluating changes nothing the run trains (the global generator is put back)
   TrainConfig plain = c;
