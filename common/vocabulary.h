@@ -56,6 +56,10 @@ struct Metrics {
   bool called_stop = false;
   float max_sge = 0;           // the largest SGE of the episode's observations
   int anomalies = 0;           // moves whose end could not be snapped to the navmesh, ...
+  int body_intersections = 0;  // steps after which the agent's body (the 0.88 x 0.18 m cylinder
+                               // above the 0.2 m step height) intersects the scene's geometry:
+                               // where habitat's navmesh-only motion lets it pass through
+                               // furniture (0 under the physics motion but for a start inside)
 };
 
 // The session, from hello: what the agent will see and the rules it plays by.

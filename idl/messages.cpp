@@ -132,6 +132,7 @@ void to_wire(const Metrics& m, objectnav_Metrics* w) {
   w->called_stop = m.called_stop;
   w->max_sge = m.max_sge;
   w->anomalies = static_cast<uint32_t>(m.anomalies);
+  w->body_intersections = static_cast<uint32_t>(m.body_intersections);
 }
 
 void from_wire(const objectnav_Metrics& w, Metrics* m) {
@@ -148,6 +149,7 @@ void from_wire(const objectnav_Metrics& w, Metrics* m) {
   m->called_stop = w.called_stop;
   m->max_sge = w.max_sge;
   m->anomalies = static_cast<int>(w.anomalies);
+  m->body_intersections = static_cast<int>(w.body_intersections);
 }
 
 std::string call_name(int32_t call) {

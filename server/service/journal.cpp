@@ -185,7 +185,8 @@ json metrics_to_json(const onav::Metrics& m) {
           {"coverage_cells", m.coverage_cells},
           {"called_stop", m.called_stop},
           {"max_sge", number(m.max_sge)},
-          {"anomalies", m.anomalies}};
+          {"anomalies", m.anomalies},
+          {"body_intersections", m.body_intersections}};
 }
 
 onav::Metrics metrics_from_json(const json& j) {
@@ -206,6 +207,8 @@ onav::Metrics metrics_from_json(const json& j) {
   m.called_stop = get_bool(j, "called_stop", w);
   m.max_sge = get_float(j, "max_sge", w);
   m.anomalies = get_int32(j, "anomalies", w);
+  // journals written before the field existed count none
+  m.body_intersections = j.contains("body_intersections") ? get_int32(j, "body_intersections", w) : 0;
   return m;
 }
 

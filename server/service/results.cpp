@@ -48,7 +48,9 @@ json config_json(const task::TaskConfig& c) {
             {"forward_step", number(r.forward_step)},
             {"turn_angle", number(r.turn_angle)},
             {"tilt_angle", number(r.tilt_angle)},
-            {"sliding", r.sliding}}},
+            {"sliding", r.sliding},
+            {"motion", std::string(task::motion_name(r.motion))},
+            {"geodesic", std::string(task::geodesic_name(r.geodesic))}}},
           {"sensors",
            {{"width", s.width},
             {"height", s.height},
@@ -88,6 +90,7 @@ json step_json(const task::TraceStep& t) {
           {"yaw", number(t.yaw)},
           {"pitch", number(t.pitch)},
           {"collided", t.collided},
+          {"intersects", t.intersects},
           {"distance_to_goal", number(t.distance_to_goal)},
           {"sge", number(t.sge)},
           {"voxel_visits", t.voxel_visits},
@@ -149,6 +152,7 @@ task::TraceStep step_from_json(const json& j) {
   t.yaw = get_float(j, "yaw", "");
   t.pitch = get_float(j, "pitch", "");
   t.collided = get_bool(j, "collided", "");
+  t.intersects = j.contains("intersects") && get_bool(j, "intersects", "");
   t.distance_to_goal = get_float(j, "distance_to_goal", "");
   t.sge = get_float(j, "sge", "");
   t.voxel_visits = get_int32(j, "voxel_visits", "");
@@ -206,6 +210,7 @@ Summary summarise(const std::vector<EpisodeRecord>& records) {
     ++sum.agents[r.agent];
     ++sum.servers[r.server];
     sum.anomalies += r.metrics.anomalies;
+    sum.body_intersections += r.metrics.body_intersections;
     sum.wall_total += r.wall_seconds;
     sum.wall_max = std::max(sum.wall_max, r.wall_seconds);
   }
@@ -249,6 +254,7 @@ void write_results(const fs::path& path, const RunIdentity& identity, const std:
   j["agents"] = sum.agents;
   j["servers"] = sum.servers;
   j["anomalies"] = sum.anomalies;
+  j["body_intersections"] = sum.body_intersections;
   j["wall_seconds"] = {
       {"total", json_io::number(sum.wall_total)},
       {"mean", json_io::number(records.empty() ? 0.0 : sum.wall_total / static_cast<double>(records.size()))},

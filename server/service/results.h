@@ -57,6 +57,7 @@ struct Summary {
   std::map<std::string, GroupSummary> by_category, by_scene;
   std::map<std::string, size_t> failure_modes, agents, servers;
   int64_t anomalies = 0;
+  int64_t body_intersections = 0;   // steps whose body intersected the scene's geometry
   double wall_total = 0, wall_max = 0;  // seconds
 };
 Summary summarise(const std::vector<EpisodeRecord>& records);

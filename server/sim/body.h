@@ -1,5 +1,7 @@
 // The agent's body (ODE): a cylinder of the challenge's size against the scene's static
-// triangle mesh, and the motion of MOVE_FORWARD (spec/CHALLENGE.md, "Actions").
+// triangle mesh, and onav's physical motion of MOVE_FORWARD (task::Motion::kPhysics, a training
+// option). The challenge never tests the body (spec/CHALLENGE.md, "Actions"): under habitat's
+// motion the body only measures where the agent intersects the scene (overlaps).
 //
 // BodyWorld holds one scene's collision geometry (immutable, shared). Body is one agent's
 // collision state (owns its ODE space and cylinder); one per environment, one thread.
@@ -27,8 +29,10 @@ struct BodyParams {
 
 // The outcome of one forward move.
 struct MoveResult {
-  AgentPose pose;          // where the body ended, on the scene's surface under the navmesh
-  float moved = 0;         // metres actually moved (horizontal displacement)
+  AgentPose pose;          // where the body ended: on the scene's surface under the navmesh
+                           // (Body::move_forward), or on the navmesh itself (habitat's motion,
+                           // task::Environment::predict_forward)
+  float moved = 0;         // metres actually moved (horizontal displacement; 3-D for habitat's)
   bool collided = false;   // |moved|^2 + 1e-5 < |asked|^2, the challenge's rule
 };
 

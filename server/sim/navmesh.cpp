@@ -45,6 +45,19 @@ constexpr double kInsideTolerance = 1e-6;
 // polygon flag of every walkable polygon (dtQueryFilter's default includes all flags)
 constexpr unsigned short kWalkableFlag = 1;
 
+// habitat-sim 0.1.7's limits (PathFinder.cpp): its query's node pool, the polygons of one
+// corridor and the points of one straight path, its snap box's half-extents (projectToPoly)
+constexpr int kHabitatMaxNodes = 2048;
+constexpr int kHabitatMaxPolys = 256;
+constexpr float kHabitatSnapBox[3] = {2, 4, 2};
+// tryStep's nudge off an edge between two islands (an infinitely thin wall), metres
+constexpr float kHabitatNudge = 1e-4f;
+// Detour's moveAlongSurface: its tiny node pool and its search queue
+constexpr int kMoveMaxNodes = 64;
+constexpr int kMoveMaxQueue = 48;
+// Eigen's isApprox precision for float, which habitat's trivial-path test uses
+constexpr float kApproxPrecision = 1e-5f;
+
 // collects Recast's error messages so that exceptions can quote them
 class RecastLog : public rcContext {
  public:
@@ -743,6 +756,22 @@ void NavMesh::triangles(std::vector<Eigen::Vector3f>* vertices, std::vector<int>
   }
 }
 
+std::vector<std::vector<Eigen::Vector3f>> NavMesh::polygons() const {
+  std::vector<std::vector<Eigen::Vector3f>> out;
+  const dtNavMesh& nav = *impl_->nav;
+  for (int i = 0; i < nav.getMaxTiles(); ++i) {
+    const dtMeshTile* tile = nav.getTile(i);
+    if (!tile || !tile->header) continue;
+    for (int ip = 0; ip < tile->header->polyCount; ++ip) {
+      const dtPoly& poly = tile->polys[ip];
+      if (poly.getType() != DT_POLYTYPE_GROUND) continue;
+      std::vector<Eigen::Vector3f>& corners = out.emplace_back();
+      for (int k = 0; k < poly.vertCount; ++k) corners.emplace_back(&tile->verts[poly.verts[k] * 3]);
+    }
+  }
+  return out;
+}
+
 struct NavQuery::Impl {
   const NavMesh::Impl* mesh = nullptr;
   std::unique_ptr<dtNavMeshQuery, QueryDeleter> query;
@@ -838,6 +867,135 @@ struct NavQuery::Impl {
 
   // prepared goals grouped by polygon: (group, lower bound) of the current query
   std::vector<std::pair<float, size_t>> group_order;
+
+  // habitat's query: its own node pool of kHabitatMaxNodes, its corridor and straight path
+  std::unique_ptr<dtNavMeshQuery, QueryDeleter> habitat_query;
+  std::vector<dtPolyRef> habitat_corridor = std::vector<dtPolyRef>(kHabitatMaxPolys);
+  std::vector<float> habitat_straight = std::vector<float>(3 * kHabitatMaxPolys);
+  std::vector<std::pair<float, size_t>> habitat_order;
+
+  // habitat's projectToPoly: the nearest polygon in its box around p and the nearest point
+  // on it (at the detail mesh's height); 0 when there is none
+  dtPolyRef project(const Eigen::Vector3f& p, Eigen::Vector3f* out) const {
+    dtPolyRef ref = 0;
+    float pt[3] = {std::numeric_limits<float>::quiet_NaN(), 0, 0};
+    if (dtStatusFailed(query->findNearestPoly(p.data(), kHabitatSnapBox, &filter, &ref, pt)) ||
+        std::isnan(pt[0])) {
+      return 0;
+    }
+    *out = Eigen::Vector3f(pt[0], pt[1], pt[2]);
+    return ref;
+  }
+
+  // p at the height of polygon `ref` where p lies over it; p unchanged elsewhere
+  Eigen::Vector3f lift(dtPolyRef ref, const Eigen::Vector3f& p) const {
+    float h = 0;
+    if (dtStatusSucceed(query->getPolyHeight(ref, p.data(), &h))) return {p.x(), h, p.z()};
+    return p;
+  }
+
+  // The search of the fork's moveAlongSurface without sliding (tryStepNoSliding), over
+  // Detour's public structures: breadth first from `start`, entering a neighbour only
+  // through an edge that the segment a..b crosses (in x/z) and that lies within the circle
+  // around the segment's middle; it ends at b inside a reached polygon, else at the crossing
+  // of a boundary edge nearest to b. The end goes to `out`; returns its polygon, 0 when the
+  // search found no end. The node pool and queue have Detour's sizes, so a search Detour
+  // would cut short is cut short here.
+  dtPolyRef move_no_sliding(dtPolyRef start, const float* a, const float* b, float* out) const {
+    const dtNavMesh& nav = *mesh->nav;
+    // the node pool: polygons met (closed once queued), in the order met
+    dtPolyRef met[kMoveMaxNodes];
+    bool closed[kMoveMaxNodes];
+    int nmet = 0;
+    auto node = [&](dtPolyRef ref) -> int {
+      for (int i = 0; i < nmet; ++i) {
+        if (met[i] == ref) return i;
+      }
+      if (nmet == kMoveMaxNodes) return -1;
+      met[nmet] = ref;
+      closed[nmet] = false;
+      return nmet++;
+    };
+    // first in, first out; at most kMoveMaxQueue waiting
+    dtPolyRef queue[kMoveMaxNodes];
+    int head = 0, tail = 0;
+    closed[node(start)] = true;
+    queue[tail++] = start;
+
+    float centre[3];
+    dtVlerp(centre, a, b, 0.5f);
+    const float radius_sq = dtSqr(dtVdist(a, b) / 2.0f + 0.001f);
+    float best[3];
+    dtVcopy(best, a);
+    float best_dist = std::numeric_limits<float>::max();
+    dtPolyRef best_ref = 0;
+    float verts[3 * DT_VERTS_PER_POLYGON];
+    while (head < tail) {
+      const dtPolyRef cur = queue[head++];
+      const dtMeshTile* tile = nullptr;
+      const dtPoly* poly = nullptr;
+      nav.getTileAndPolyByRefUnsafe(cur, &tile, &poly);
+      const int nv = poly->vertCount;
+      for (int i = 0; i < nv; ++i) dtVcopy(&verts[3 * i], &tile->verts[poly->verts[i] * 3]);
+      // the end inside this polygon: the move ends there
+      if (dtPointInPolygon(b, verts, nv)) {
+        dtVcopy(best, b);
+        best_ref = cur;
+        break;
+      }
+      for (int i = 0, j = nv - 1; i < nv; j = i++) {
+        const float* vj = &verts[3 * j];
+        const float* vi = &verts[3 * i];
+        // the neighbours across edge j (one inside a tile, several across tile borders)
+        constexpr int kMaxNeighbours = 8;
+        dtPolyRef neighbours[kMaxNeighbours];
+        int nn = 0;
+        for (unsigned int k = poly->firstLink; k != DT_NULL_LINK; k = tile->links[k].next) {
+          const dtLink& link = tile->links[k];
+          if (link.edge != j || link.ref == 0 || nn == kMaxNeighbours) continue;
+          const dtMeshTile* ntile = nullptr;
+          const dtPoly* npoly = nullptr;
+          nav.getTileAndPolyByRefUnsafe(link.ref, &ntile, &npoly);
+          (void)ntile;
+          // dtQueryFilter::passFilter's test (Debian's library does not export it)
+          if ((npoly->flags & filter.getIncludeFlags()) != 0 &&
+              (npoly->flags & filter.getExcludeFlags()) == 0) {
+            neighbours[nn++] = link.ref;
+          }
+        }
+        float s = 0, t = 0;
+        const bool crosses = dtIntersectSegSeg2D(vj, vi, a, b, s, t) && s >= 0 && s <= 1 &&
+                             t >= 0 && t <= 1;
+        if (nn == 0) {
+          // a boundary edge the segment crosses: a candidate end at the crossing
+          if (!crosses) continue;
+          float p[3];
+          dtVlerp(p, vj, vi, s);
+          const float d = dtVdist2DSqr(p, b);
+          if (d < best_dist) {
+            dtVcopy(best, p);
+            best_dist = d;
+            best_ref = cur;
+          }
+          continue;
+        }
+        for (int k = 0; k < nn; ++k) {
+          const int n = node(neighbours[k]);
+          if (n < 0 || closed[n]) continue;
+          float tseg = 0;
+          if (dtDistancePtSegSqr2D(centre, vj, vi, tseg) > radius_sq) continue;
+          if (!crosses) continue;
+          if (tail - head < kMoveMaxQueue) {
+            closed[n] = true;
+            queue[tail++] = neighbours[k];
+          }
+        }
+      }
+    }
+    if (!best_ref) return 0;
+    dtVcopy(out, best);
+    return best_ref;
+  }
 };
 
 // Prepared targets: grouped by polygon, each group's points in one run of `points`.
@@ -849,6 +1007,15 @@ struct NavGoals::Impl {
   };
   std::vector<Group> groups;
   std::vector<Eigen::Vector3f> points;  // on the navmesh
+  // habitat's view of the same targets, in the order given: each snapped in its box
+  struct HabitatTarget {
+    dtPolyRef ref = 0;
+    int island = -1;
+    Eigen::Vector3f snapped;    // on the polygon (findNearestPoly's point)
+    Eigen::Vector3f requested;  // the target, at the polygon's height when over it
+  };
+  std::vector<HabitatTarget> habitat;
+  bool habitat_all = true;      // every target snapped
 };
 
 NavGoals::NavGoals() = default;
@@ -856,6 +1023,8 @@ NavGoals::~NavGoals() = default;
 NavGoals::NavGoals(const NavGoals&) = default;
 NavGoals& NavGoals::operator=(const NavGoals&) = default;
 size_t NavGoals::size() const { return impl_ ? impl_->points.size() : 0; }
+bool NavGoals::all_snap_habitat() const { return impl_ && impl_->habitat_all; }
+size_t NavGoals::requested() const { return impl_ ? impl_->habitat.size() : 0; }
 
 NavQuery::NavQuery(const NavMesh& navmesh) : navmesh_(navmesh), impl_(std::make_unique<Impl>()) {
   impl_->mesh = &navmesh_.impl();
@@ -864,6 +1033,9 @@ NavQuery::NavQuery(const NavMesh& navmesh) : navmesh_(navmesh), impl_(std::make_
   ONAV_CHECK(!dtStatusFailed(impl_->query->init(navmesh_.impl().nav.get(), kMaxNodes)));
   impl_->corridor.resize(kMaxPathPolys);
   impl_->straight.resize(3 * 256);
+  impl_->habitat_query.reset(dtAllocNavMeshQuery());
+  ONAV_CHECK(impl_->habitat_query);
+  ONAV_CHECK(!dtStatusFailed(impl_->habitat_query->init(navmesh_.impl().nav.get(), kHabitatMaxNodes)));
 }
 
 NavQuery::~NavQuery() = default;
@@ -924,9 +1096,131 @@ NavGoals NavQuery::prepare_goals(std::span<const Eigen::Vector3f> targets) const
     impl->points.push_back(point);
     impl->groups.back().end = impl->points.size();
   }
+  // habitat's snapping of the same targets: one that fails makes its distance +inf
+  impl->habitat.reserve(targets.size());
+  for (const Eigen::Vector3f& t : targets) {
+    NavGoals::Impl::HabitatTarget& h = impl->habitat.emplace_back();
+    h.ref = impl_->project(t, &h.snapped);
+    h.island = m.island_of(h.ref);
+    h.requested = h.ref ? impl_->lift(h.ref, t) : t;
+    if (!h.ref) impl->habitat_all = false;
+  }
   NavGoals goals;
   goals.impl_ = std::move(impl);
   return goals;
+}
+
+std::optional<Eigen::Vector3f> NavQuery::navmesh_point(const Eigen::Vector3f& p) const {
+  // findNearestPoly's point is p's x/z at the detail height when p lies over the polygon
+  Eigen::Vector3f out;
+  if (!impl_->project(p, &out)) return std::nullopt;
+  return out;
+}
+
+Eigen::Vector3f NavQuery::try_step(const Eigen::Vector3f& from, const Eigen::Vector3f& to,
+                                   bool sliding) const {
+  const NavMesh::Impl& m = navmesh_.impl();
+  // both ends must snap, onto one island
+  Eigen::Vector3f start, ignored;
+  const dtPolyRef ra = impl_->project(from, &start);
+  const dtPolyRef rb = impl_->project(to, &ignored);
+  if (!ra || !rb || m.island_of(ra) != m.island_of(rb)) return from;
+
+  // the search over the polygons
+  float end[3];
+  dtPolyRef last = 0;
+  if (sliding) {
+    dtPolyRef visited[kHabitatMaxPolys];
+    int n = 0;
+    impl_->query->moveAlongSurface(ra, start.data(), to.data(), &impl_->filter, end, visited, &n,
+                                   kHabitatMaxPolys);
+    if (n == 0) return from;
+    last = visited[n - 1];
+  } else {
+    last = impl_->move_no_sliding(ra, start.data(), to.data(), end);
+    if (!last) return from;
+  }
+
+  // the end at its polygon's height (the nearest point of its detail mesh on an edge Detour
+  // does not count as inside)
+  float h = 0;
+  if (dtStatusSucceed(impl_->query->getPolyHeight(last, end, &h))) {
+    end[1] = h;
+  } else {
+    float closest[3];
+    if (dtStatusSucceed(impl_->query->closestPointOnPoly(last, end, closest, nullptr))) {
+      end[1] = closest[1];
+    }
+  }
+  Eigen::Vector3f result(end[0], end[1], end[2]);
+
+  // an end on an edge shared with another island (an infinitely thin wall): nudged towards
+  // the centre of its polygon, as tryStep does
+  if (m.island_of(impl_->project(result, &ignored)) != m.island_of(ra)) {
+    const dtMeshTile* tile = nullptr;
+    const dtPoly* poly = nullptr;
+    m.nav->getTileAndPolyByRefUnsafe(last, &tile, &poly);
+    Eigen::Vector3f centre = Eigen::Vector3f::Zero();
+    for (int i = 0; i < poly->vertCount; ++i) centre += Eigen::Vector3f(&tile->verts[poly->verts[i] * 3]);
+    centre /= static_cast<float>(poly->vertCount);
+    result += kHabitatNudge * (centre - result).normalized();
+  }
+  return result;
+}
+
+float NavQuery::habitat_geodesic_distance(const Eigen::Vector3f& from, const NavGoals& goals) const {
+  // no targets, or any that did not snap: +inf
+  if (!goals.impl_ || goals.impl_->habitat.empty() || !goals.impl_->habitat_all) return kInf;
+  Eigen::Vector3f start_on_poly;
+  const dtPolyRef ra = impl_->project(from, &start_on_poly);
+  if (!ra) return kInf;
+  const Eigen::Vector3f start = impl_->lift(ra, from);
+  const NavMesh::Impl& m = navmesh_.impl();
+  const std::vector<NavGoals::Impl::HabitatTarget>& targets = goals.impl_->habitat;
+
+  // targets by their straight-line distance, a lower bound of any path to them
+  std::vector<std::pair<float, size_t>>& order = impl_->habitat_order;
+  order.clear();
+  for (size_t i = 0; i < targets.size(); ++i) order.emplace_back((targets[i].requested - start).norm(), i);
+  std::sort(order.begin(), order.end());
+
+  float best = kInf;
+  dtNavMeshQuery& q = *impl_->habitat_query;
+  for (const auto& [bound, i] : order) {
+    if (bound > best) continue;
+    const NavGoals::Impl::HabitatTarget& t = targets[i];
+    // the same point at both ends (Eigen's isApprox): a path of length 0
+    const float d2 = (start_on_poly - t.snapped).squaredNorm();
+    if (d2 <= kApproxPrecision * kApproxPrecision *
+                  std::min(start_on_poly.squaredNorm(), t.snapped.squaredNorm())) {
+      best = std::min(best, 0.0f);
+      continue;
+    }
+    if (m.island_of(ra) != t.island) continue;
+    // the corridor between the snapped points: complete, within the limits, or nothing
+    int n = 0;
+    if (q.findPath(ra, t.ref, start_on_poly.data(), t.snapped.data(), &impl_->filter,
+                   impl_->habitat_corridor.data(), &n, kHabitatMaxPolys) != DT_SUCCESS ||
+        n == 0) {
+      continue;
+    }
+    // the straight path between the requested points
+    int ns = 0;
+    if (q.findStraightPath(start.data(), t.requested.data(), impl_->habitat_corridor.data(), n,
+                           impl_->habitat_straight.data(), nullptr, nullptr, &ns,
+                           kHabitatMaxPolys) != DT_SUCCESS ||
+        ns == 0) {
+      continue;
+    }
+    float length = 0;
+    for (int k = 0; k + 1 < ns; ++k) {
+      length += (Eigen::Vector3f(&impl_->habitat_straight[static_cast<size_t>(3 * (k + 1))]) -
+                 Eigen::Vector3f(&impl_->habitat_straight[static_cast<size_t>(3 * k)]))
+                    .norm();
+    }
+    best = std::min(best, length);
+  }
+  return best;
 }
 
 float NavQuery::geodesic_distance(const Eigen::Vector3f& from,

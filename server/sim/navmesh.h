@@ -60,6 +60,9 @@ class NavMesh {
   // The navmesh's triangles (for drawing maps and tests): world positions, 3 per triangle,
   // and each triangle's island. Each vertex is put onto the scene's surface (see the top).
   void triangles(std::vector<Eigen::Vector3f>* vertices, std::vector<int>* islands) const;
+  // The navmesh's polygons (for tests and maps): each one's corners in Detour's order, world
+  // frame, at the navmesh's own height (not put onto the scene's surface).
+  std::vector<std::vector<Eigen::Vector3f>> polygons() const;
 
   struct Impl;
   const Impl& impl() const { return *impl_; }
@@ -80,6 +83,10 @@ class NavGoals {
   NavGoals& operator=(const NavGoals&);
   size_t size() const;   // targets that snapped
   bool empty() const { return size() == 0; }
+  // Whether every target snapped in habitat's box (NavQuery::habitat_geodesic_distance is
+  // +inf otherwise), and how many were given.
+  bool all_snap_habitat() const;
+  size_t requested() const;
 
   struct Impl;
 
@@ -118,6 +125,37 @@ class NavQuery {
   // share one corridor search (a path to each is then a string-pull along it).
   float geodesic_distance(const Eigen::Vector3f& from, const NavGoals& goals) const;
   NavGoals prepare_goals(std::span<const Eigen::Vector3f> targets) const;
+  // ---- habitat-sim 0.1.7's navmesh queries (spec/CHALLENGE.md), on the navmesh itself ----
+  // These take and return points at the navmesh's own height (Detour's polygon height), as
+  // habitat's agent stands there; they snap with habitat's box, half-extents (2, 4, 2) m
+  // around the point.
+
+  // The navmesh point under `p`: p's x/z at its polygon's height when p lies over the
+  // polygon Detour finds nearest in habitat's box, else the nearest point of that polygon;
+  // nullopt when nothing lies in the box.
+  std::optional<Eigen::Vector3f> navmesh_point(const Eigen::Vector3f& p) const;
+
+  // Where a straight move from `from` to `to` ends, as habitat's PathFinder::tryStep
+  // (sliding) or tryStepNoSliding: `from` is put on its polygon; without sliding the search
+  // crosses only the polygon edges that the segment from..to crosses (in x/z) and ends at
+  // `to` inside a reached polygon, else where the segment crosses a boundary edge (the
+  // crossing nearest to `to`); with sliding it is Detour's moveAlongSurface (the point of
+  // the reached polygons nearest to `to`). The end's height is its polygon's. `from` is
+  // returned unchanged when either end does not snap, they lie on different islands, or the
+  // search reaches no end.
+  Eigen::Vector3f try_step(const Eigen::Vector3f& from, const Eigen::Vector3f& to,
+                           bool sliding) const;
+
+  // The geodesic distance as habitat-sim 0.1.7 computed it (PathFinder::findPath over a
+  // MultiGoalShortestPath): +inf when `from` or **any** prepared target did not snap in
+  // habitat's box; Detour's search limited to 2,048 nodes, corridors and straight paths to
+  // 256 polygons / points, a search that ends partial or runs out of room finds nothing; the
+  // straight path runs between the requested points (targets and `from` lifted to the
+  // navmesh's height where they lie over their polygon: onav's files store points on the
+  // scene's surface, habitat's on the navmesh). Targets are tried in order of Euclidean
+  // distance and skipped when that exceeds the best path so far (habitat's bound).
+  float habitat_geodesic_distance(const Eigen::Vector3f& from, const NavGoals& goals) const;
+
   // A uniformly random point of the navmesh (by area), on the scene's surface, restricted to
   // `island` when >= 0. nullopt when the navmesh (or that island) is empty.
   std::optional<Eigen::Vector3f> random_point(std::mt19937_64* rng, int island = -1) const;

@@ -160,6 +160,12 @@ void Environment::reset(std::shared_ptr<const sim::Scene> scene, const EpisodeSp
   }
   if ((*snapped - episode.start.position).norm() > kStartSnapTolerance) ++metrics_.anomalies;
   pose_.position = *snapped;
+  // habitat's agent stands on the navmesh, at its polygon's height (no offset)
+  if (config_.rules.motion == Motion::kHabitat) {
+    if (const std::optional<Eigen::Vector3f> on_nav = nav_->navmesh_point(*snapped)) {
+      pose_.position = *on_nav;
+    }
+  }
   episode_.start = pose_;
   goal_mpcat40_ = onav::goal_category_mpcat40(episode.goal_category);
   goals_ = nav_->prepare_goals(episode_.view_points);
@@ -173,6 +179,7 @@ void Environment::reset(std::shared_ptr<const sim::Scene> scene, const EpisodeSp
                 ") is reachable from the start in scene " + episode.scene_id);
   }
   metrics_.softspl = softspl(metrics_.distance_to_goal, metrics_.d0, 0);
+  intersects_ = body_intersects();
   done_ = false;
 
   // the start counts as visited for coverage, with no steps spent yet
@@ -206,13 +213,16 @@ StepResult Environment::step(Action action) {
       done_ = true;
       break;
     case Action::kMoveForward: {
-      const sim::MoveResult m = body_->move_forward(pose_, rules.forward_step, rules.sliding, *nav_);
+      const sim::MoveResult m = predict_forward(pose_);
       const float displacement = (m.pose.position - pose_.position).norm();
       metrics_.path_length += displacement;
       moved = displacement > kMovedEpsilon;
       result.collided = m.collided;
       metrics_.collisions += m.collided ? 1 : 0;
+      const bool displaced = m.pose.position != pose_.position;
       pose_ = m.pose;
+      // the body is measured where it moved to (unchanged when the agent did not move)
+      if (displaced) intersects_ = body_intersects();
       break;
     }
     case Action::kTurnLeft:
@@ -247,6 +257,8 @@ StepResult Environment::step(Action action) {
   t.yaw = sim::yaw_of(pose_.rotation);
   t.pitch = pitch_;
   t.collided = result.collided;
+  t.intersects = intersects_;
+  metrics_.body_intersections += intersects_ ? 1 : 0;
   t.distance_to_goal = metrics_.distance_to_goal;
   t.sge = 0;  // observe() fills it in
   t.voxel_visits = current_voxel_visits_;
@@ -258,11 +270,61 @@ StepResult Environment::step(Action action) {
 
 sim::MoveResult Environment::predict_forward(const sim::AgentPose& pose) const {
   ONAV_CHECK(body_ != nullptr);
-  return body_->move_forward(pose, config_.rules.forward_step, config_.rules.sliding, *nav_);
+  const Rules& rules = config_.rules;
+  // physics: the body swept against the scene, unless it starts inside geometry (then the
+  // navmesh alone moves it, so an overlapping start is never frozen)
+  if (rules.motion == Motion::kPhysics && !body_->overlaps(pose.position)) {
+    return body_->move_forward(pose, rules.forward_step, rules.sliding, *nav_);
+  }
+  // habitat's step_filter: the asked end along the body's -z, filtered by the navmesh
+  sim::MoveResult m;
+  m.pose = pose;
+  const Eigen::Vector3f asked = pose.rotation * Eigen::Vector3f(0, 0, -rules.forward_step);
+  m.pose.position = nav_->try_step(pose.position, pose.position + asked, rules.sliding);
+  if (rules.motion == Motion::kPhysics) {
+    // the physics agent stands on the scene's surface
+    if (const std::optional<Eigen::Vector3f> floor = nav_->snap(m.pose.position, 1e-3f, 1.0f)) {
+      m.pose.position.y() = floor->y();
+    }
+  }
+  // collided: habitat's rule on squared 3-D distances
+  const Eigen::Vector3f moved = m.pose.position - pose.position;
+  m.moved = moved.norm();
+  m.collided = moved.squaredNorm() + 1e-5f < asked.squaredNorm();
+  return m;
+}
+
+float Environment::distance_from(const Eigen::Vector3f& position) const {
+  return config_.rules.geodesic == Geodesic::kHabitat
+             ? nav_->habitat_geodesic_distance(position, goals_)
+             : nav_->geodesic_distance(position, goals_);
+}
+
+bool Environment::body_intersects() const {
+  // the body stands on the scene's surface: under habitat motion the agent's point is the
+  // navmesh's, up to a cell height above it
+  Eigen::Vector3f floor = pose_.position;
+  if (config_.rules.motion == Motion::kHabitat) {
+    if (const std::optional<Eigen::Vector3f> s = nav_->snap(floor, 1e-3f, 1.0f)) floor.y() = s->y();
+  }
+  return body_->overlaps(floor);
 }
 
 void Environment::update_distance(bool moved) {
-  // recomputed only when the agent moved (spec/CHALLENGE.md)
+  if (config_.rules.geodesic == Geodesic::kHabitat) {
+    // habitat-lab's DistanceToGoal: recomputed unless np.allclose(prev, cur, atol=1e-4)
+    // (numpy's rtol 1e-5 on cur), against where it was last computed
+    bool close = metrics_.steps > 0;  // reset computes it
+    for (int k = 0; k < 3 && close; ++k) {
+      const float cur = pose_.position[k];
+      close = std::abs(distance_position_[k] - cur) <= 1e-4f + 1e-5f * std::abs(cur);
+    }
+    if (close) return;
+    distance_position_ = pose_.position;
+    metrics_.distance_to_goal = nav_->habitat_geodesic_distance(pose_.position, goals_);
+    return;
+  }
+  // exact: recomputed only when the agent moved
   if (!moved) return;
   metrics_.distance_to_goal = nav_->geodesic_distance(pose_.position, goals_);
 }

@@ -43,6 +43,8 @@ struct TraceStep {
   float yaw = 0;                     // radians
   float pitch = 0;                   // radians
   bool collided = false;
+  bool intersects = false;           // the body (BodyParams' cylinder on the scene's surface
+                                     // under the agent) intersects the scene's geometry
   float distance_to_goal = 0;        // metres (+inf when unreachable)
   float sge = 0;                     // fraction of the frame's pixels of the goal category
                                      // (ground truth, in every mode; in modes without
@@ -92,7 +94,8 @@ class Environment {
   const TaskConfig& config() const { return config_; }
 
   // Starts an episode: snaps the start onto the navmesh (an anomaly when it is off by more
-  // than 0.2 m), computes d0. Renders nothing: call observe() for the first observation.
+  // than 0.2 m; under habitat motion the agent then stands at the navmesh polygon's height
+  // there, under physics on the scene's surface), computes d0. Renders nothing: call observe() for the first observation.
   // Throws onav::Error naming the episode when it cannot be played: its category is out of
   // range, it has no view points, its start is not near the navmesh, or no view point is
   // reachable (the environment then has no episode: done() is true).
@@ -123,10 +126,15 @@ class Environment {
   // Privileged, for the oracle only (never reachable by an agent): where MOVE_FORWARD would
   // take the body from `pose` under this episode's rules. Changes nothing.
   sim::MoveResult predict_forward(const sim::AgentPose& pose) const;
+  // Privileged, for the oracle only: distance_to_goal from `position` as this episode's rules
+  // compute it (Rules::geodesic), metres, +inf when unreachable. Changes nothing.
+  float distance_from(const Eigen::Vector3f& position) const;
 
  private:
   void update_distance(bool moved);
   void visit();
+  // whether the body standing where the agent is intersects the scene's geometry
+  bool body_intersects() const;
 
   TaskConfig config_;
   sim::Renderer* renderer_;
@@ -151,6 +159,9 @@ class Environment {
   CellCounts cells_;                // 0.5 m cells visited (counts unused)
   int current_voxel_visits_ = 0;
   float sge_ = 0;
+  Eigen::Vector3f distance_position_ = Eigen::Vector3f::Zero();  // where distance_to_goal was
+                                                                 // last computed
+  bool intersects_ = false;         // body_intersects() at the current position
 };
 
 // The challenge's sensors as pure functions (spec/CHALLENGE.md, "Agent and sensors").

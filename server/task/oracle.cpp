@@ -112,7 +112,7 @@ class Oracle : public Agent {
       const Node n = nodes[static_cast<size_t>(id)];
       if (f > n.g + n.h + 1e-6f) continue;  // a stale entry
       if (seen[key(n.pose.position, n.heading)] != id) continue;
-      if (n.h <= 0 && env.nav().geodesic_distance(n.pose.position, goals) < rules.success_distance) {
+      if (n.h <= 0 && env.distance_from(n.pose.position) < rules.success_distance) {
         goal = id;
         break;
       }

@@ -21,6 +21,26 @@ SessionInfo session_info(const TaskConfig& config) {
   return s;
 }
 
+std::string_view motion_name(Motion m) {
+  return m == Motion::kPhysics ? "physics" : "habitat";
+}
+
+std::string_view geodesic_name(Geodesic g) {
+  return g == Geodesic::kExact ? "exact" : "habitat";
+}
+
+Motion parse_motion(std::string_view name) {
+  if (name == "habitat") return Motion::kHabitat;
+  if (name == "physics") return Motion::kPhysics;
+  throw Error("motion: unknown value '" + std::string(name) + "' (habitat, physics)");
+}
+
+Geodesic parse_geodesic(std::string_view name) {
+  if (name == "habitat") return Geodesic::kHabitat;
+  if (name == "exact") return Geodesic::kExact;
+  throw Error("geodesic: unknown value '" + std::string(name) + "' (habitat, exact)");
+}
+
 TaskConfig config_for(Mode mode) {
   TaskConfig c;
   c.mode = mode;
@@ -35,6 +55,7 @@ TaskConfig config_for(Mode mode) {
       c.sensors.height = 240;
       c.sensors.semantics = true;
       c.sensors.gps_3d = true;
+      c.rules.geodesic = Geodesic::kExact;
       break;
   }
   return c;
@@ -62,6 +83,14 @@ void check(const TaskConfig& config) {
   }
   if (config.mode != Mode::kTrain && r.sliding) {
     throw Error("task config: sliding is a training option; " + mode + " mode has sliding off");
+  }
+  if (config.mode != Mode::kTrain && r.motion != Motion::kHabitat) {
+    throw Error("task config: motion 'physics' is a training option; " + mode +
+                " mode moves as habitat did");
+  }
+  if (config.mode == Mode::kChallenge && r.geodesic != Geodesic::kHabitat) {
+    throw Error("task config: geodesic 'exact' is not the challenge's; challenge mode computes "
+                "it as habitat did");
   }
 }
 

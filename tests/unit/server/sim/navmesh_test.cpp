@@ -430,5 +430,218 @@ TEST(NavMeshTest, LargeFloorBuildsInTilesAndPathsCrossThem) {
   }
 }
 
+// ---- habitat's motion over the navmesh (try_step) and its geodesic ----
+//
+// These points are the navmesh's own: a floor at y = 0 that is the scene's lowest geometry has
+// its navmesh at Recast's next layer, y = 0.2 (the top of the file), and habitat's agent stands
+// there. The 4 x 4 m floor's navmesh is the square [0.25, 3.75]^2.
+
+constexpr float kNavY = 0.2f;  // the navmesh over a floor at y = 0
+
+TEST(NavMeshTest, NavmeshPointIsThePolygonsHeight) {
+  const auto scene = make_scene({floor_mesh(0, 0, 4, 4)});
+  NavQuery query(scene->navmesh());
+  // from the floor's surface or from above it: x/z kept, the navmesh's height
+  for (const float y : {0.0f, 0.2f, 1.5f}) {
+    const std::optional<Eigen::Vector3f> p = query.navmesh_point({2, y, 1.5f});
+    ASSERT_TRUE(p.has_value());
+    EXPECT_NEAR(p->x(), 2.0f, 1e-6f);
+    EXPECT_NEAR(p->z(), 1.5f, 1e-6f);
+    EXPECT_NEAR(p->y(), kNavY, 1e-6f);
+  }
+  // outside habitat's box (2 m in x/z): none
+  EXPECT_FALSE(query.navmesh_point({6, 0, 2}).has_value());
+  EXPECT_TRUE(query.navmesh_point({5.7f, 0, 2}).has_value());
+}
+
+TEST(NavMeshTest, TryStepInsideAPolygonGoesAllTheWay) {
+  const auto scene = make_scene({floor_mesh(0, 0, 4, 4)});
+  NavQuery query(scene->navmesh());
+  for (const bool sliding : {false, true}) {
+    const Eigen::Vector3f end = query.try_step({2, kNavY, 2}, {2, kNavY, 1.75f}, sliding);
+    EXPECT_NEAR(end.x(), 2.0f, 1e-6f);
+    EXPECT_NEAR(end.z(), 1.75f, 1e-6f);
+    EXPECT_NEAR(end.y(), kNavY, 1e-6f);
+  }
+}
+
+TEST(NavMeshTest, TryStepAcrossAnInternalEdgeGoesAllTheWay) {
+  // The L corridor is not convex, so its navmesh has at least two polygons. A short step across
+  // the middle of the longest edge two polygons share starts in one and ends in the other.
+  const auto scene = l_corridor();
+  const std::vector<std::vector<Eigen::Vector3f>> polys = scene->navmesh().polygons();
+  ASSERT_GE(polys.size(), 2u);
+  Eigen::Vector3f a = Eigen::Vector3f::Zero(), b = Eigen::Vector3f::Zero();
+  for (size_t i = 0; i < polys.size(); ++i) {
+    for (size_t j = 0; j < polys.size(); ++j) {
+      if (i == j) continue;
+      const auto& p = polys[i];
+      const auto& q = polys[j];
+      for (size_t k = 0; k < p.size(); ++k) {
+        const Eigen::Vector3f& u = p[k];
+        const Eigen::Vector3f& v = p[(k + 1) % p.size()];
+        for (size_t l = 0; l < q.size(); ++l) {
+          // a shared edge runs the other way round in the neighbour
+          if ((q[l] - v).norm() < 1e-5f && (q[(l + 1) % q.size()] - u).norm() < 1e-5f &&
+              (v - u).norm() > (b - a).norm()) {
+            a = u;
+            b = v;
+          }
+        }
+      }
+    }
+  }
+  ASSERT_GT((b - a).norm(), 0.5f) << "no internal edge found";
+  const Eigen::Vector3f mid = 0.5f * (a + b);
+  const Eigen::Vector3f n = Eigen::Vector3f(-(b - a).z(), 0, (b - a).x()).normalized();
+  const Eigen::Vector3f from = mid - 0.1f * n, to = mid + 0.1f * n;
+  for (const bool sliding : {false, true}) {
+    const Eigen::Vector3f end = NavQuery(scene->navmesh()).try_step(from, to, sliding);
+    EXPECT_NEAR(end.x(), to.x(), 1e-5f);
+    EXPECT_NEAR(end.z(), to.z(), 1e-5f);
+    EXPECT_NEAR(end.y(), kNavY, 1e-5f);
+  }
+}
+
+TEST(NavMeshTest, TryStepIntoABoundaryEdgeStopsAtTheCrossing) {
+  // From (0.5, 0.5) towards (0.1, 0.3), past the edge x = 0.25: the segment crosses it at
+  // t = (0.5 - 0.25) / 0.4 = 0.625, z = 0.5 - 0.2 * 0.625 = 0.375. Without sliding the agent
+  // stops there; with sliding it goes to the navmesh's point nearest the end, (0.25, 0.3).
+  const auto scene = make_scene({floor_mesh(0, 0, 4, 4)});
+  NavQuery query(scene->navmesh());
+  const Eigen::Vector3f from(0.5f, kNavY, 0.5f), to(0.1f, kNavY, 0.3f);
+  const Eigen::Vector3f stop = query.try_step(from, to, false);
+  EXPECT_NEAR(stop.x(), 0.25f, 1e-4f);
+  EXPECT_NEAR(stop.z(), 0.375f, 1e-4f);
+  EXPECT_NEAR(stop.y(), kNavY, 1e-5f);
+  const Eigen::Vector3f slide = query.try_step(from, to, true);
+  EXPECT_NEAR(slide.x(), 0.25f, 1e-4f);
+  EXPECT_NEAR(slide.z(), 0.3f, 1e-4f);
+  // straight at the edge both stop at it: (2, 0.4) -> (2, 0.15) meets z = 0.25
+  for (const bool sliding : {false, true}) {
+    const Eigen::Vector3f end = query.try_step({2, kNavY, 0.4f}, {2, kNavY, 0.15f}, sliding);
+    EXPECT_NEAR(end.x(), 2.0f, 1e-5f);
+    EXPECT_NEAR(end.z(), 0.25f, 1e-4f);
+  }
+}
+
+TEST(NavMeshTest, TryStepToAnotherIslandOrOffTheNavmeshStays) {
+  // floors [0, 4] and [4.6, 8.6]: navmeshes [0.25, 3.75] and [4.85, 8.35] in x, 1.1 m apart
+  const auto scene = make_scene({floor_mesh(0, 0, 4, 4), floor_mesh(4.6f, 0, 8.6f, 4)});
+  NavQuery query(scene->navmesh());
+  const Eigen::Vector3f from(3.5f, kNavY, 2);
+  // (5, 2) snaps onto the other island: the agent stays exactly where it was
+  const Eigen::Vector3f island_end(5, kNavY, 2);
+  ASSERT_NE(query.island_of(island_end), query.island_of(from));
+  for (const bool sliding : {false, true}) EXPECT_EQ(query.try_step(from, island_end, sliding), from);
+  // an end nothing lies within 2 m of (x/z) does not snap: it stays too
+  const auto lone = make_scene({floor_mesh(0, 0, 4, 4)});
+  NavQuery lone_query(lone->navmesh());
+  for (const bool sliding : {false, true}) {
+    EXPECT_EQ(lone_query.try_step(from, {6, kNavY, 2}, sliding), from);
+  }
+  // nor does a start off every navmesh
+  const Eigen::Vector3f nowhere(20, kNavY, 2);
+  EXPECT_EQ(lone_query.try_step(nowhere, {20, kNavY, 1.75f}, false), nowhere);
+}
+
+TEST(NavMeshTest, TryStepOntoARampTakesThePolygonsHeight) {
+  // a floor at y = 0 for x in [0, 4], a ramp up to y = 1 over x in [4, 8] (14 deg), a landing
+  // at y = 1 for x in [8, 10]; z in [0, 4]. A step from the floor onto the ramp goes all the
+  // way in x/z and ends at the navmesh's height there: the polygon height Detour gives, which
+  // lies above the ramp's surface by no more than Recast's offsets (2 layers and the detail
+  // mesh's error: 0.6 m), never below it.
+  Mesh m;
+  add_horizontal_quad(0, 0, 4, 4, 0, true, kGrey, &m);
+  add_horizontal_quad(8, 0, 10, 4, 1, true, kGrey, &m);
+  const auto base = static_cast<uint32_t>(m.positions.size());
+  m.positions.insert(m.positions.end(), {{4, 0, 0}, {8, 1, 0}, {8, 1, 4}, {4, 0, 4}});
+  if (!m.normals.empty()) m.normals.insert(m.normals.end(), 4, Eigen::Vector3f(-0.25f, 1, 0).normalized());
+  if (!m.colors.empty()) m.colors.insert(m.colors.end(), 4, kGrey);
+  // counter-clockwise seen from above (+y)
+  m.indices.insert(m.indices.end(), {base, base + 2, base + 1, base, base + 3, base + 2});
+  const auto scene = make_scene({m});
+  NavQuery query(scene->navmesh());
+  const std::optional<Eigen::Vector3f> start = query.navmesh_point({5, 0.25f, 2});
+  ASSERT_TRUE(start.has_value());
+  for (const bool sliding : {false, true}) {
+    const Eigen::Vector3f to = *start + Eigen::Vector3f(0.25f, 0, 0);
+    const Eigen::Vector3f end = query.try_step(*start, to, sliding);
+    EXPECT_NEAR(end.x(), 5.25f, 1e-5f);
+    EXPECT_NEAR(end.z(), 2.0f, 1e-5f);
+    const float surface = (5.25f - 4) / 4;  // the ramp under the end
+    EXPECT_GE(end.y(), surface - 1e-4f);
+    EXPECT_LE(end.y(), surface + 0.6f);
+    // exactly the polygon's height at the end
+    EXPECT_NEAR(end.y(), query.navmesh_point(end)->y(), 1e-6f);
+  }
+  // a step from the flat floor up onto the ramp climbs
+  const Eigen::Vector3f up = query.try_step({3.9f, kNavY, 2}, {4.9f, kNavY, 2}, false);
+  EXPECT_NEAR(up.x(), 4.9f, 1e-5f);
+  EXPECT_GT(up.y(), kNavY);
+  EXPECT_NEAR(up.y(), query.navmesh_point(up)->y(), 1e-6f);
+}
+
+TEST(NavMeshTest, HabitatGeodesicLimitsAndUnsnappableTargets) {
+  const auto scene = l_corridor();
+  NavQuery query(scene->navmesh());
+  const Eigen::Vector3f from(1, kNavY, 1);
+  // one reachable target: the same as the exact search, up the straight leg (points at the
+  // floor's height are lifted onto the navmesh, so no vertical part is added)
+  const std::vector<Eigen::Vector3f> up = {{1, 0, 7}};
+  const NavGoals goals = query.prepare_goals(up);
+  EXPECT_TRUE(goals.all_snap_habitat());
+  EXPECT_NEAR(query.habitat_geodesic_distance(from, goals), 6.0f, 1e-4f);
+  EXPECT_NEAR(query.habitat_geodesic_distance({1, 0, 1}, goals), 6.0f, 1e-4f);
+  // round the corner: within a few mm of the exact search (the same corridor here)
+  const std::vector<Eigen::Vector3f> round = {{9, 0, 9}};
+  EXPECT_NEAR(query.habitat_geodesic_distance(from, query.prepare_goals(round)),
+              query.geodesic_distance(from, round), 1e-3f);
+  // a target nothing lies within 2 m of: the exact search drops it, habitat's gives +inf
+  const std::vector<Eigen::Vector3f> with_lost = {{1, 0, 7}, {30, 0, 30}};
+  const NavGoals lost = query.prepare_goals(with_lost);
+  EXPECT_FALSE(lost.all_snap_habitat());
+  EXPECT_EQ(lost.size(), 1u);
+  EXPECT_EQ(lost.requested(), 2u);
+  EXPECT_NEAR(query.geodesic_distance(from, lost), 6.0f, 1e-4f);
+  EXPECT_EQ(query.habitat_geodesic_distance(from, lost), kInf);
+  // a start that does not snap, or no targets: +inf
+  EXPECT_EQ(query.habitat_geodesic_distance({30, 0, 30}, goals), kInf);
+  EXPECT_EQ(query.habitat_geodesic_distance(from, query.prepare_goals({})), kInf);
+  // the same point: 0
+  const std::vector<Eigen::Vector3f> here = {{1, 0, 1}};
+  EXPECT_EQ(query.habitat_geodesic_distance(from, query.prepare_goals(here)), 0.0f);
+}
+
+TEST(NavMeshTest, HabitatGeodesicGivesUpPast256Polygons) {
+  // A long zig-zag corridor needs a corridor of more polygons than habitat's 256: its search
+  // ends partial and habitat reports +inf where the exact search finds the path. Strips
+  // 0.8 m wide joined alternately at their ends make polygons of their own.
+  Mesh m;
+  constexpr int kStrips = 140;
+  for (int i = 0; i < kStrips; ++i) {
+    const float z0 = 1.2f * static_cast<float>(i);
+    add_horizontal_quad(0, z0, 6, z0 + 0.8f, 0, true, kGrey, &m);
+    if (i + 1 < kStrips) {
+      const float x0 = i % 2 == 0 ? 5.2f : 0.0f;
+      add_horizontal_quad(x0, z0 + 0.8f, x0 + 0.8f, z0 + 1.2f, 0, true, kGrey, &m);
+    }
+  }
+  NavMeshParams params;
+  params.tile_size = 64;  // small tiles: more polygons along the way
+  const auto scene = make_scene({m}, params);
+  NavQuery query(scene->navmesh());
+  const Eigen::Vector3f from(3, kNavY, 0.4f);
+  const std::vector<Eigen::Vector3f> far = {{3, 0, 1.2f * (kStrips - 1) + 0.4f}};
+  const float exact = query.geodesic_distance(from, far);
+  ASSERT_TRUE(std::isfinite(exact));
+  EXPECT_GT(exact, 500.0f);
+  EXPECT_EQ(query.habitat_geodesic_distance(from, query.prepare_goals(far)), kInf);
+  // a near target along the same corridor is found by both
+  const std::vector<Eigen::Vector3f> near = {{3, 0, 2.8f}};
+  EXPECT_NEAR(query.habitat_geodesic_distance(from, query.prepare_goals(near)),
+              query.geodesic_distance(from, near), 1e-3f);
+}
+
 }  // namespace
 }  // namespace onav::sim

@@ -196,10 +196,13 @@ TEST_F(EnvTest, ObservationsFollowTheMode) {
   EXPECT_EQ(t.height, 240);
   ASSERT_EQ(t.semantic.size(), 320u * 240u);
   EXPECT_EQ(t.gps_size, 3);
-  // the centre column, a little below the horizon, is the chair
-  EXPECT_EQ(t.semantic[static_cast<size_t>(125 * 320 + 160)], onav::mpcat40::kChair);
+  // the centre column below the horizon is the chair: the camera rides 0.88 m above the
+  // navmesh (habitat's agent stands on it, a Recast layer above the floor), so row 140's ray
+  // (tan = 20.5 / 120 * 0.75 * tan(39.5 deg) = 0.106 down) meets the 0.9 m chair's face at
+  // 2.75 m about 0.3 m below the camera, under the chair's top
+  EXPECT_EQ(t.semantic[static_cast<size_t>(140 * 320 + 160)], onav::mpcat40::kChair);
   // planar depth to the chair's face at 2.75 m: (2.75 - 0.5) / 4.5
-  EXPECT_NEAR(t.depth[static_cast<size_t>(125 * 320 + 160)], (2.75f - 0.5f) / 4.5f, 0.01f);
+  EXPECT_NEAR(t.depth[static_cast<size_t>(140 * 320 + 160)], (2.75f - 0.5f) / 4.5f, 0.01f);
 }
 
 TEST_F(EnvTest, BadEpisodesAreRefusedByName) {
@@ -278,8 +281,129 @@ TEST(Rules, ModesAndChecks) {
   bad = config_for(Mode::kTrain);
   bad.rules.sliding = true;
   EXPECT_NO_THROW(check(bad));
+  // motion and geodesic: habitat's in challenge mode; physics only for training
+  EXPECT_EQ(config_for(Mode::kChallenge).rules.motion, Motion::kHabitat);
+  EXPECT_EQ(config_for(Mode::kChallenge).rules.geodesic, Geodesic::kHabitat);
+  EXPECT_EQ(config_for(Mode::kGt).rules.geodesic, Geodesic::kHabitat);
+  EXPECT_EQ(config_for(Mode::kTrain).rules.motion, Motion::kHabitat);
+  EXPECT_EQ(config_for(Mode::kTrain).rules.geodesic, Geodesic::kExact);
+  for (const Mode mode : {Mode::kChallenge, Mode::kGt}) {
+    TaskConfig physics = config_for(mode);
+    physics.rules.motion = Motion::kPhysics;
+    EXPECT_THROW(check(physics), Error) << mode_name(mode);
+  }
+  TaskConfig exact = config_for(Mode::kChallenge);
+  exact.rules.geodesic = Geodesic::kExact;
+  EXPECT_THROW(check(exact), Error);
+  exact.mode = Mode::kGt;
+  EXPECT_NO_THROW(check(exact));
+  TaskConfig physics = config_for(Mode::kTrain);
+  physics.rules.motion = Motion::kPhysics;
+  EXPECT_NO_THROW(check(physics));
+  EXPECT_EQ(parse_motion("physics"), Motion::kPhysics);
+  EXPECT_EQ(parse_geodesic("exact"), Geodesic::kExact);
+  EXPECT_EQ(motion_name(Motion::kHabitat), "habitat");
+  EXPECT_EQ(geodesic_name(Geodesic::kExact), "exact");
+  EXPECT_THROW(parse_geodesic("better"), Error);
   bad.rules.num_actions = 5;
   EXPECT_THROW(check(bad), Error);
+}
+
+// A floor at y = 0 over [-5, 1.1] x [-5, 5] and a wall whose face is at x = 1.025, with a navmesh built
+// for an agent of radius 0.05 m (the body keeps the challenge's 0.18 m): walkable columns end
+// at x = 1.0 (the face lies inside the column [1.0, 1.05]) and erosion by ceil(0.05 / 0.05) = 1
+// column puts the navmesh edge at x = 0.95, 0.075 m from the wall. The body's cylinder
+// touches the wall once its axis passes x = 1.025 - 0.18 = 0.845. That is how a real scene's
+// navmesh lets habitat's agent pass closer to geometry than its body allows (Recast's chamfer
+// erosion and simplified contours near corners and thin posts).
+std::shared_ptr<const sim::Scene> wall_scene() {
+  sim::SceneData d;
+  d.name = "wall";
+  d.closed_geometry = true;
+  d.levels.push_back({0, 2.5f, {}});
+  sim::Mesh floor, wall;
+  // the floor ends under the wall: a floor through the hollow box would make a walkable
+  // island inside it, and a step's end inside the wall would snap there (and stay put)
+  sim::add_horizontal_quad(-5, -5, 1.1f, 5, 0, true, sim::Color3(180, 180, 180), &floor);
+  sim::add_box({Eigen::Vector3f(1.025f, 0, -5), Eigen::Vector3f(1.3f, 2, 5)},
+               sim::Color3(180, 180, 180), &wall);
+  d.instances.push_back({0, onav::mpcat40::kFloor, -1, "floor", "", {}, 0, -1});
+  d.instances.push_back({1, onav::mpcat40::kWall, -1, "wall", "", {}, 0, -1});
+  d.meshes = {std::move(floor), std::move(wall)};
+  sim::NavMeshParams params;
+  params.agent_radius = 0.05f;
+  return sim::Scene::build(std::move(d), params);
+}
+
+// an episode on wall_scene() from (x, 0, 0) facing along `yaw` (-pi/2: +x)
+EpisodeSpec wall_episode(float x, float yaw) {
+  EpisodeSpec e = episode({Eigen::Vector3f(-2, 0, 0)});
+  e.scene_id = "wall";
+  e.start.position = Eigen::Vector3f(x, 0, 0);
+  e.start.rotation = sim::yaw_rotation(yaw);
+  return e;
+}
+
+TEST_F(EnvTest, HabitatMotionReachesANavmeshEdgeThePhysicsBodyCannot) {
+  const auto scene = wall_scene();
+  sim::NavQuery nav(scene->navmesh());
+  constexpr float kNavY = 0.2f;  // Recast's layer over the floor: habitat's agent stands there
+
+  // habitat: 0.4 -> 0.65 -> 0.9 -> 0.95 (the boundary edge, collided) -> 0.95 (collided); the
+  // body intersects the wall from x = 0.9 on
+  Environment habitat(config_for(Mode::kChallenge), renderer_);
+  habitat.reset(scene, wall_episode(0.4f, -kPi / 2));
+  EXPECT_NEAR(habitat.pose().position.y(), kNavY, 1e-5f);
+  const float xs[] = {0.65f, 0.9f, 0.95f, 0.95f};
+  const bool collided[] = {false, false, true, true};
+  const bool intersects[] = {false, true, true, true};
+  for (int i = 0; i < 4; ++i) {
+    const StepResult r = habitat.step(Action::kMoveForward);
+    const Eigen::Vector3f p = habitat.pose().position;
+    EXPECT_NEAR(p.x(), xs[i], 1e-4f) << "step " << i + 1;
+    EXPECT_NEAR(p.z(), 0.0f, 1e-5f);
+    // the navmesh polygon's height, no offset
+    EXPECT_NEAR(p.y(), kNavY, 1e-5f);
+    EXPECT_NEAR(p.y(), nav.navmesh_point(p)->y(), 1e-6f);
+    EXPECT_EQ(r.collided, collided[i]) << "step " << i + 1;
+    EXPECT_EQ(habitat.trace().back().intersects, intersects[i]) << "step " << i + 1;
+  }
+  EXPECT_EQ(habitat.metrics().body_intersections, 3);
+  EXPECT_EQ(habitat.metrics().collisions, 2);
+  // the camera rides 0.88 m above the navmesh
+  EXPECT_NEAR(sim::camera_pose(habitat.pose(), 0).translation().y(), kNavY + 0.88f, 1e-5f);
+
+  // physics: the body stops where the cylinder meets the wall (within the 1 mm bisection),
+  // never at the navmesh's edge; it stands on the floor and never intersects
+  TaskConfig c = config_for(Mode::kTrain);
+  c.rules.motion = Motion::kPhysics;
+  Environment physics(c, renderer_);
+  physics.reset(scene, wall_episode(0.4f, -kPi / 2));
+  EXPECT_EQ(physics.pose().position.y(), 0.0f);
+  for (int i = 0; i < 4; ++i) physics.step(Action::kMoveForward);
+  EXPECT_NEAR(physics.pose().position.x(), 0.845f, 2e-3f);
+  EXPECT_LT(physics.pose().position.x(), 0.9f);
+  EXPECT_EQ(physics.pose().position.y(), 0.0f);
+  EXPECT_EQ(physics.metrics().body_intersections, 0);
+  for (const TraceStep& t : physics.trace()) EXPECT_FALSE(t.intersects);
+}
+
+TEST_F(EnvTest, AStartTheBodyOverlapsStillMoves) {
+  // from x = 0.9, inside the wall's reach, facing -x: under physics the navmesh alone moves
+  // the body out (it was frozen for 500 steps before); habitat motion never tests the body
+  const auto scene = wall_scene();
+  for (const Motion motion : {Motion::kPhysics, Motion::kHabitat}) {
+    TaskConfig c = config_for(Mode::kTrain);
+    c.rules.motion = motion;
+    Environment env(c, renderer_);
+    env.reset(scene, wall_episode(0.9f, kPi / 2));
+    const StepResult r = env.step(Action::kMoveForward);
+    EXPECT_NEAR(env.pose().position.x(), 0.65f, 1e-4f) << motion_name(motion);
+    EXPECT_FALSE(r.collided);
+    EXPECT_FALSE(env.trace().back().intersects);
+    env.step(Action::kMoveForward);
+    EXPECT_NEAR(env.pose().position.x(), 0.4f, 1e-4f) << motion_name(motion);
+  }
 }
 
 TEST(EnvOnAHouse, RandomWalkKeepsItsBooks) {
