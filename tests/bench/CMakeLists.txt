@@ -39,3 +39,10 @@ if(TARGET onav-bench AND TARGET onav_policy)
   target_link_libraries(onav-bench PRIVATE onav_policy torch)
   target_compile_definitions(onav-bench PRIVATE ONAV_BENCH_POLICY=1)
 endif()
+
+# The train suite: the whole training loop of the default configuration (onav_trainer).
+if(TARGET onav-bench AND TARGET onav_trainer)
+  target_sources(onav-bench PRIVATE bench_train.cpp)
+  target_link_libraries(onav-bench PRIVATE onav_trainer onav_task_episodes onav_sim_render)
+  target_compile_definitions(onav-bench PRIVATE ONAV_BENCH_TRAIN=1)
+endif()

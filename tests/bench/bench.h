@@ -10,6 +10,10 @@
 #include <string>
 #include <vector>
 
+namespace onav::policy {
+struct PolicyOptions;
+}  // namespace onav::policy
+
 namespace onav::bench {
 
 struct Options {
@@ -35,6 +39,11 @@ int run_sim(const Options& options);
 int run_task(const Options& options);
 int run_dds(const Options& options);
 int run_policy(const Options& options);  // bench_policy.cpp, built with ONAV_BENCH_POLICY
+int run_train(const Options& options);   // bench_train.cpp, built with ONAV_BENCH_TRAIN
+
+// Multiply-accumulates of one policy step (one frame through the network), from the layout:
+// convolutions, linears, GRUs; norms, pooling and activations left out (bench_policy.cpp).
+double policy_macs(const policy::PolicyOptions& options);
 
 // The dds suite's gRPC comparison (bench_dds_grpc.cpp, built with ONAV_BENCH_GRPC where gRPC is
 // installed): a unary service answering each call with a width x height observation, run

@@ -22,8 +22,6 @@
 
 namespace onav::bench {
 
-namespace {
-
 // multiply-accumulates of one policy step, from the layout (convolutions, linears, GRUs;
 // norms, pooling and activations left out)
 double policy_macs(const policy::PolicyOptions& o) {
@@ -48,8 +46,6 @@ double policy_macs(const policy::PolicyOptions& o) {
   macs += (o.tethered ? 2 : 1) * hs * (o.num_actions + 1);
   return macs;
 }
-
-}  // namespace
 
 int run_policy(const Options& options) {
   // onav-agent's default: one intra-op thread (it shares the machine's cores with onav-server)
