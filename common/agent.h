@@ -26,8 +26,9 @@ class Agent {
   virtual Action act(const Observation& observation) = 0;
 };
 
-// The seed of one episode: the run's seed xor FNV-1a 64 of "<scene_id>/<episode_id>" (the same
-// on every platform), so an episode replays exactly whichever episodes ran before it.
+// The seed of one episode: the run's seed xor FNV-1a 64 of the episode's opaque handle (the same
+// on every platform and in every mode; "<scene_id>/<episode_id>" when a caller gives no handle),
+// so an episode replays exactly whichever episodes ran before it.
 uint64_t episode_seed(uint64_t seed, const EpisodeInfo& episode);
 
 }  // namespace onav

@@ -80,12 +80,16 @@ struct SessionInfo {
   size_t num_episodes = 0;             // available when the session opened
 };
 
-// The episode a reset started.
+// The episode a reset started. In challenge mode an agent is told only `handle` and `index`
+// (spec/CHALLENGE.md, "What the agent may know": an agent that knows its scene can use a map);
+// gt and train modes also name the episode, its scene and its goal.
 struct EpisodeInfo {
-  std::string episode_id;
-  std::string scene_id;
-  std::string object_category;  // the goal's name ("chair")
+  std::string episode_id;       // empty in challenge mode
+  std::string scene_id;         // empty in challenge mode
+  std::string object_category;  // the goal's name ("chair"); empty in challenge mode
   int index = 0;                // 0-based, in this session's order
+  std::string handle;           // opaque and the same for an episode whenever its split is run
+                                // (16 hex digits): what agents seed from (episode_seed)
 };
 
 // One observation: the header (sizes, gps, compass, goal, step) and views of the images, which

@@ -81,6 +81,7 @@ void to_wire(const EpisodeInfo& e, objectnav_EpisodeInfo* w) {
   set(w->episode_id, e.episode_id);
   set(w->scene_id, e.scene_id);
   set(w->object_category, e.object_category);
+  set(w->handle, e.handle);
   w->index = static_cast<uint32_t>(e.index);
 }
 
@@ -88,6 +89,7 @@ void from_wire(const objectnav_EpisodeInfo& w, EpisodeInfo* e) {
   e->episode_id.assign(get(w.episode_id));
   e->scene_id.assign(get(w.scene_id));
   e->object_category.assign(get(w.object_category));
+  e->handle.assign(get(w.handle));
   e->index = static_cast<int>(w.index);
 }
 

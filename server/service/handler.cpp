@@ -15,6 +15,12 @@ namespace {
 
 constexpr size_t kClosedRemembered = 256;  // closed sessions named in UNKNOWN_SESSION replies
 
+// an episode as a reply to the agent names it: its id, in challenge mode its opaque handle
+std::string agent_name_of(const Run& run, size_t index) {
+  const EpisodeInfo info = run.episode_info(index, 0);
+  return info.episode_id.empty() ? info.handle : info.episode_id;
+}
+
 double seconds_between(RequestHandler::Clock::time_point a, RequestHandler::Clock::time_point b) {
   return std::chrono::duration<double>(b - a).count();
 }
@@ -294,7 +300,7 @@ void RequestHandler::num_episodes(Session*, objectnav_Reply* reply) {
 
 void RequestHandler::reset(Session* s, objectnav_Reply* reply) {
   if (s->in_flight) {
-    refuse(objectnav_STATUS_BAD_REQUEST, "reset while episode " + run_->episode(s->index).episode_id +
+    refuse(objectnav_STATUS_BAD_REQUEST, "reset while episode " + agent_name_of(*run_, s->index) +
                                              " is in flight (step " + std::to_string(s->env->metrics().steps) + " of " +
                                              std::to_string(config_.rules.max_steps) +
                                              "): act until it is done (goodbye ends it as failed)");
@@ -311,9 +317,7 @@ void RequestHandler::reset(Session* s, objectnav_Reply* reply) {
     ++counters_.episodes_started;
 
     reply->status = objectnav_STATUS_OK;
-    msg::to_wire(EpisodeInfo{episode.episode_id, episode.scene_id, episode.object_category,
-                             static_cast<int>(s->episodes - 1)},
-                 &reply->episode);
+    msg::to_wire(run_->episode_info(*next, static_cast<int>(s->episodes - 1)), &reply->episode);
     msg::to_wire(s->env->observe(), session_info_.semantics, &reply->observation);
     reply->has_observation = true;
     reply->episode_over = false;
@@ -334,7 +338,7 @@ void RequestHandler::act(Session* s, const objectnav_Request& request, objectnav
     refuse(objectnav_STATUS_BAD_REQUEST,
            s->episodes == 0
                ? "act_on_environment before reset: call reset to start an episode"
-               : "episode " + run_->episode(s->index).episode_id + " has ended: call reset for the next episode");
+               : "episode " + agent_name_of(*run_, s->index) + " has ended: call reset for the next episode");
   }
   if (request.action < 0 || request.action >= config_.rules.num_actions) {
     refuse(objectnav_STATUS_BAD_REQUEST, "action " + std::to_string(request.action) + " is outside the action space " +
@@ -346,7 +350,7 @@ void RequestHandler::act(Session* s, const objectnav_Request& request, objectnav
     try {
       record(s, "", "");
     } catch (const Error& e) {
-      throw Error("episode " + run_->episode(s->index).episode_id + " ended but could not be recorded (" +
+      throw Error("episode " + agent_name_of(*run_, s->index) + " ended but could not be recorded (" +
                   e.what() + "): it will be run again");
     }
     reply->has_metrics = true;
@@ -366,7 +370,7 @@ void RequestHandler::episode_over(Session* s, objectnav_Reply* reply) {
 void RequestHandler::get_metrics(Session* s, objectnav_Reply* reply) {
   if (s->in_flight) {
     refuse(objectnav_STATUS_BAD_REQUEST,
-           "episode " + run_->episode(s->index).episode_id +
+           "episode " + agent_name_of(*run_, s->index) +
                " is in flight: its metrics come with the reply that ends it (they hold the distance to "
                "the goal, which an agent may not see before)");
   }

@@ -3,6 +3,8 @@
 #include <chrono>
 
 #include "common/check.h"
+#include "common/hash.h"
+#include "common/random.h"
 #include "server/task/evaluation.h"
 #include "server/task/failure.h"
 
@@ -196,6 +198,25 @@ std::string Run::progress(double elapsed_seconds) {
   return progress_line(s.episodes, keys_.size(), s.success.mean, s.spl.mean, elapsed_seconds);
 }
 
+std::string Run::handle(size_t index) const {
+  // splitmix64's finaliser spreads FNV's last bytes over the whole handle
+  return hex64(splitmix64_mix(fnv1a64(dataset_hash_ + "/" + keys_.at(index))));
+}
+
+EpisodeInfo Run::episode_info(size_t index, int index_in_session) const {
+  EpisodeInfo info;
+  info.index = index_in_session;
+  info.handle = handle(index);
+  // challenge mode withholds every name an agent could look a map up by
+  if (options_.config.mode != Mode::kChallenge) {
+    const task::Episode& e = episode(index);
+    info.episode_id = e.episode_id;
+    info.scene_id = e.scene_id;
+    info.object_category = e.object_category;
+  }
+  return info;
+}
+
 std::vector<EpisodeRecord> play(Run* run, Agent* agent, task::Environment* env, const EpisodeCallback& progress) {
   ONAV_CHECK(run != nullptr && agent != nullptr && env != nullptr);
   using Clock = std::chrono::steady_clock;
@@ -219,8 +240,7 @@ std::vector<EpisodeRecord> play(Run* run, Agent* agent, task::Environment* env, 
     }
     if (!index) break;
 
-    const task::Episode& episode = run->episode(*index);
-    const EpisodeInfo info{episode.episode_id, episode.scene_id, episode.object_category, index_in_session++};
+    const EpisodeInfo info = run->episode_info(*index, index_in_session++);
     const Clock::time_point start = Clock::now();
     agent->reset(session, info, env->observe());
     while (!env->done()) {

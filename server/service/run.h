@@ -95,6 +95,14 @@ class Run {
 
   const task::Dataset& dataset() const { return dataset_; }
   const task::Episode& episode(size_t index) const { return dataset_.episodes.at(index); }
+  // Episode `index`'s opaque handle: FNV-1a 64 of the dataset's hash and the episode's key,
+  // through splitmix64's finaliser, in hex, so the same whenever this split is run and telling nothing to an agent that does not
+  // hold the split file (one that does could tell episodes apart by their order anyway).
+  std::string handle(size_t index) const;
+  // What an agent is told of episode `index`, its `index_in_session`-th (reset's reply, and the
+  // same in process): in challenge mode only the handle and the index; in gt and train modes
+  // the episode id, scene id and category too (docs/SERVICE.md).
+  EpisodeInfo episode_info(size_t index, int index_in_session) const;
   // The run's episodes (the split's first max_episodes).
   size_t size() const { return keys_.size(); }
   size_t in_flight() const { return in_flight_.size(); }

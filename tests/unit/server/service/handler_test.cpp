@@ -42,6 +42,16 @@ rpc::Incoming incoming(const FakeClient& c, int32_t call, uint64_t seq, int32_t 
 
 std::string error_of(const objectnav_Reply& r) { return std::string(msg::get(r.error)); }
 
+// the episode a reset reply started: challenge mode names it by its opaque handle only, which
+// only the server side can turn back into the episode's id
+std::string episode_id_of(RequestHandler& h, const objectnav_Reply& r) {
+  const std::string handle(msg::get(r.episode.handle));
+  for (size_t i = 0; i < h.run().size(); ++i) {
+    if (h.run().handle(i) == handle) return h.run().episode(i).episode_id;
+  }
+  return "";
+}
+
 class HandlerTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
@@ -149,12 +159,71 @@ TEST_F(HandlerTest, ChallengeModeSendsNoSemanticsAndGtModeDoes) {
     EXPECT_EQ(o.step, 0u);
     EXPECT_GE(o.objectgoal, 0);
     EXPECT_LE(o.objectgoal, 20);
-    EXPECT_FALSE(msg::get(r.episode.episode_id).empty());
+    EXPECT_FALSE(episode_id_of(h, r).empty());
     // nothing about the goal's position before the end: no metrics
     EXPECT_FALSE(r.has_metrics);
     r = send(&h, &c, objectnav_CALL_GET_METRICS);
     EXPECT_EQ(r.status, objectnav_STATUS_BAD_REQUEST);
     EXPECT_NE(error_of(r).find("in flight"), std::string::npos) << error_of(r);
+  }
+}
+
+TEST_F(HandlerTest, ChallengeRepliesNameNoSceneEpisodeOrCategory) {
+  const task::Dataset dataset = task::read_dataset(split_->split());
+  // every string of a reply an agent reads
+  auto strings = [](const objectnav_Reply& r) {
+    return std::vector<std::string>{std::string(msg::get(r.error)), std::string(msg::get(r.session)),
+                                    std::string(msg::get(r.episode.episode_id)),
+                                    std::string(msg::get(r.episode.scene_id)),
+                                    std::string(msg::get(r.episode.object_category)),
+                                    std::string(msg::get(r.episode.handle))};
+  };
+  for (const onav::Mode mode : {onav::Mode::kChallenge, onav::Mode::kGt}) {
+    ServiceOptions o = options(mode);
+    o.run_dir = run_ / std::string(onav::mode_name(mode));
+    RequestHandler h(o, renderer_, Log::silent());
+    FakeClient c = hello(&h, "client-a");
+    for (size_t i = 0; i < 2; ++i) {
+      const task::Episode& e = dataset.episodes[i];
+      const objectnav_Reply reset = send(&h, &c, objectnav_CALL_RESET);
+      ASSERT_EQ(reset.status, objectnav_STATUS_OK) << error_of(reset);
+      const objectnav_Reply step = send(&h, &c, objectnav_CALL_ACT_ON_ENVIRONMENT, 2);
+      ASSERT_EQ(step.status, objectnav_STATUS_OK) << error_of(step);
+      // the handle: 16 hex digits, the run's for this episode, in both modes
+      const std::string handle(msg::get(reset.episode.handle));
+      EXPECT_EQ(handle.size(), 16u);
+      EXPECT_EQ(handle, h.run().handle(i));
+      EXPECT_EQ(reset.episode.index, i);
+      EXPECT_GE(reset.observation.objectgoal, 0);
+      if (mode == onav::Mode::kChallenge) {
+        // nothing an agent could look a map up by, in the reset or the step
+        for (const objectnav_Reply* r : {&reset, &step}) {
+          EXPECT_TRUE(msg::get(r->episode.episode_id).empty());
+          EXPECT_TRUE(msg::get(r->episode.scene_id).empty());
+          EXPECT_TRUE(msg::get(r->episode.object_category).empty());
+          EXPECT_FALSE(r->has_metrics);
+          const std::string scene = fs::path(e.scene_id).stem().string();
+          for (const std::string& text : strings(*r)) {
+            EXPECT_EQ(text.find(scene), std::string::npos) << text;
+            EXPECT_EQ(text.find(e.object_category), std::string::npos) << text;
+            if (e.episode_id.size() > 2) {
+              EXPECT_EQ(text.find(e.episode_id), std::string::npos) << text;
+            }
+          }
+        }
+        // a refusal names the episode by its handle too
+        const objectnav_Reply refused = send(&h, &c, objectnav_CALL_RESET);
+        EXPECT_EQ(refused.status, objectnav_STATUS_BAD_REQUEST);
+        EXPECT_NE(error_of(refused).find(handle), std::string::npos) << error_of(refused);
+        EXPECT_EQ(error_of(refused).find(fs::path(e.scene_id).stem().string()), std::string::npos);
+      } else {
+        // gt mode stays informative
+        EXPECT_EQ(msg::get(reset.episode.episode_id), e.episode_id);
+        EXPECT_EQ(msg::get(reset.episode.scene_id), e.scene_id);
+        EXPECT_EQ(msg::get(reset.episode.object_category), e.object_category);
+      }
+      send(&h, &c, objectnav_CALL_ACT_ON_ENVIRONMENT, 0);
+    }
   }
 }
 
@@ -167,7 +236,7 @@ TEST_F(HandlerTest, ServesEveryEpisodeOnceInSplitOrderAndWritesResults) {
     EXPECT_EQ(r.num_episodes, dataset.episodes.size() - i);
     r = send(&h, &c, objectnav_CALL_RESET);
     ASSERT_EQ(r.status, objectnav_STATUS_OK) << error_of(r);
-    EXPECT_EQ(msg::get(r.episode.episode_id), dataset.episodes[i].episode_id);
+    EXPECT_EQ(episode_id_of(h, r), dataset.episodes[i].episode_id);
     EXPECT_EQ(r.episode.index, i);
     r = send(&h, &c, objectnav_CALL_EPISODE_OVER);
     EXPECT_FALSE(r.episode_over);
@@ -231,7 +300,8 @@ TEST_F(HandlerTest, EveryBadRequestGetsItsStatusAndChangesNothing) {
 
   objectnav_Reply r = send(&h, &c, objectnav_CALL_RESET);
   ASSERT_EQ(r.status, objectnav_STATUS_OK);
-  const std::string episode(msg::get(r.episode.episode_id));
+  // refusals name the episode as the agent knows it: by its handle
+  const std::string episode(msg::get(r.episode.handle));
   r = send(&h, &c, objectnav_CALL_ACT_ON_ENVIRONMENT, 2);
   ASSERT_EQ(r.observation.step, 1u);
   const float compass = r.observation.compass;
@@ -361,7 +431,7 @@ TEST_F(HandlerTest, AnAgentThatLeavesDiesOrHangsCostsItsEpisodeOnly) {
   for (FakeClient* c : {&left, &lost, &hung}) {
     objectnav_Reply r = send(&h, c, objectnav_CALL_RESET);
     ASSERT_EQ(r.status, objectnav_STATUS_OK);
-    episode_of[c->key] = std::string(msg::get(r.episode.episode_id));
+    episode_of[c->key] = episode_id_of(h, r);
     send(&h, c, objectnav_CALL_ACT_ON_ENVIRONMENT, 1);
   }
   EXPECT_EQ(h.in_flight(), 3u);
@@ -406,7 +476,7 @@ TEST_F(HandlerTest, ARestartResumesAndReleasedEpisodesRunAgain) {
     FakeClient c = hello(&h, "a");
     for (int i = 0; i < 3; ++i) play(&h, &c, 2);
     objectnav_Reply r = send(&h, &c, objectnav_CALL_RESET);
-    released = std::string(msg::get(r.episode.episode_id));
+    released = episode_id_of(h, r);
     EXPECT_EQ(released, dataset.episodes[3].episode_id);
     EXPECT_TRUE(fs::exists(run_ / "claims" / (episode_key(dataset.episodes[3].scene_id, released) + ".claim")));
     h.release_in_flight();  // SIGTERM
@@ -417,7 +487,7 @@ TEST_F(HandlerTest, ARestartResumesAndReleasedEpisodesRunAgain) {
   FakeClient c = hello(&h, "b");
   EXPECT_EQ(send(&h, &c, objectnav_CALL_NUM_EPISODES).num_episodes, dataset.episodes.size() - 3);
   objectnav_Reply r = send(&h, &c, objectnav_CALL_RESET);
-  EXPECT_EQ(msg::get(r.episode.episode_id), released);
+  EXPECT_EQ(episode_id_of(h, r), released);
 }
 
 TEST_F(HandlerTest, TwoHandlersOnOneRunDirectoryNeverShareAnEpisode) {
@@ -431,7 +501,7 @@ TEST_F(HandlerTest, TwoHandlersOnOneRunDirectoryNeverShareAnEpisode) {
       objectnav_Reply r = send(h, c, objectnav_CALL_RESET);
       if (r.status == objectnav_STATUS_NO_MORE_EPISODES) continue;
       ASSERT_EQ(r.status, objectnav_STATUS_OK) << error_of(r);
-      EXPECT_TRUE(seen.insert(std::string(msg::get(r.episode.episode_id))).second);
+      EXPECT_TRUE(seen.insert(episode_id_of(*h, r)).second);
       send(h, c, objectnav_CALL_ACT_ON_ENVIRONMENT, 0);
       any = true;
     }

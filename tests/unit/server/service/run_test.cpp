@@ -15,6 +15,7 @@
 
 #include "agent/baselines/baselines.h"
 #include "common/check.h"
+#include "common/hash.h"
 #include "server/service/handler.h"
 #include "server/sim/renderer.h"
 #include "server/task/oracle.h"
@@ -194,6 +195,56 @@ TEST_F(RunTest, AnAgentThatRefusesTheSessionCostsNoEpisode) {
   EXPECT_THROW(play(&run, &refuser, &env), Error);
   EXPECT_EQ(run.available(), 8u);
   EXPECT_TRUE(run.records().empty());
+}
+
+TEST_F(RunTest, InProcessAgentsAreToldWhatRemoteOnesAre) {
+  // an agent that keeps what each reset told it and stops at once
+  struct Recorder : Agent {
+    std::vector<EpisodeInfo> seen;
+    std::string name() const override { return "recorder"; }
+    void reset(const SessionInfo&, const EpisodeInfo& e, const Observation&) override { seen.push_back(e); }
+    Action act(const Observation&) override { return Action::kStop; }
+  };
+  for (const Mode mode : {Mode::kChallenge, Mode::kGt}) {
+    RunOptions o = options();
+    o.run_dir = dir_ / ("run-" + std::string(mode_name(mode)));
+    o.config = task::config_for(mode);
+    o.max_episodes = 3;
+    service::Run run(o, Log::silent());
+    task::Environment env(o.config, renderer_);
+    Recorder recorder;
+    play(&run, &recorder, &env);
+    ASSERT_EQ(recorder.seen.size(), 3u);
+    for (size_t i = 0; i < 3; ++i) {
+      const EpisodeInfo& e = recorder.seen[i];
+      // the handle the handler sends, and what the agent seeds from
+      EXPECT_EQ(e.handle, run.handle(i));
+      EXPECT_EQ(episode_seed(7, e), 7 ^ fnv1a64(e.handle));
+      EXPECT_EQ(e.index, static_cast<int>(i));
+      if (mode == Mode::kChallenge) {
+        EXPECT_TRUE(e.episode_id.empty());
+        EXPECT_TRUE(e.scene_id.empty());
+        EXPECT_TRUE(e.object_category.empty());
+      } else {
+        EXPECT_EQ(e.episode_id, run.episode(i).episode_id);
+        EXPECT_EQ(e.scene_id, run.episode(i).scene_id);
+      }
+    }
+    // the run directory keeps every name, server side
+    for (const EpisodeRecord& r : run.records()) {
+      EXPECT_FALSE(r.episode_id.empty());
+      EXPECT_FALSE(r.scene_id.empty());
+      EXPECT_FALSE(r.category.empty());
+    }
+  }
+  // handles depend on the episode and the split alone: a second run directory agrees
+  RunOptions o = options();
+  o.run_dir = dir_ / "again";
+  service::Run again(o, Log::silent());
+  RunOptions first = options();
+  first.run_dir = dir_ / "run-challenge";
+  service::Run before(first, Log::silent());
+  for (size_t i = 0; i < again.size(); ++i) EXPECT_EQ(again.handle(i), before.handle(i));
 }
 
 }  // namespace
