@@ -1,17 +1,13 @@
 #include "common/agent.h"
 
+#include "common/hash.h"
+
 namespace onav {
 
 uint64_t episode_seed(uint64_t seed, const EpisodeInfo& episode) {
   // challenge mode names no scene or episode: the handle is the episode's only name
-  const std::string name =
-      episode.handle.empty() ? episode.scene_id + "/" + episode.episode_id : episode.handle;
-  uint64_t h = 0xcbf29ce484222325ull;
-  for (const unsigned char c : name) {
-    h ^= c;
-    h *= 0x100000001b3ull;
-  }
-  return seed ^ h;
+  if (!episode.handle.empty()) return seed ^ fnv1a64(episode.handle);
+  return seed ^ fnv1a64(episode.scene_id + "/" + episode.episode_id);
 }
 
 }  // namespace onav

@@ -138,10 +138,12 @@ std::string receive_buffer_warning(size_t sample_bytes) {
          "share it): sysctl -w net.core.rmem_max=4194304";
 }
 
-int32_t check(int32_t rc, const std::string& call) {
-  if (rc < 0) throw Error(call + ": " + dds_strretcode(rc));
+int32_t check(int32_t rc, const char* call) {
+  if (rc < 0) throw Error(std::string(call) + ": " + dds_strretcode(rc));
   return rc;
 }
+
+int32_t check(int32_t rc, const std::string& call) { return check(rc, call.c_str()); }
 
 Entity& Entity::operator=(Entity&& other) noexcept {
   if (this != &other) {

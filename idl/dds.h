@@ -38,7 +38,9 @@ size_t socket_receive_buffer_max();
 // names net.core.rmem_max, what it allows, and the fix. For a server or client to log at start.
 std::string receive_buffer_warning(size_t sample_bytes);
 
-// Throws onav::Error "`call`: <Cyclone's text for rc>" when rc < 0; returns rc otherwise.
+// Throws onav::Error "`call`: <Cyclone's text for rc>" when rc < 0; returns rc otherwise. The
+// literal form builds no string unless it throws (the step loop calls it on every wait and take).
+int32_t check(int32_t rc, const char* call);
 int32_t check(int32_t rc, const std::string& call);
 
 // ---- QoS

@@ -14,16 +14,13 @@
 #include <unordered_map>
 
 #include "common/check.h"
+#include "common/duration.h"
 #include "idl/dds.h"
 
 namespace onav::rpc {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-double seconds_between(Clock::time_point a, Clock::time_point b) {
-  return std::chrono::duration<double>(b - a).count();
-}
 
 Clock::time_point after(Clock::time_point t, double seconds) {
   return t + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds));
@@ -137,6 +134,7 @@ std::string reason_name(LostClient::Reason reason) {
 // ---------------------------------------------------------------------------------- server
 
 struct RpcServer::Impl {
+  std::vector<intptr_t> triggered = std::vector<intptr_t>(16);  // RpcServer::next's, reused
   // one client: its reply writer (in its partition) and where its requests stand
   struct Client {
     std::string key;
@@ -373,7 +371,8 @@ RpcServer::~RpcServer() = default;
 
 bool RpcServer::next(Incoming* incoming, double timeout_s) {
   const Clock::time_point deadline = after(Clock::now(), std::max(0.0, timeout_s));
-  std::vector<intptr_t> triggered;
+  // the waitset's answer, kept across calls (sized once)
+  std::vector<intptr_t>& triggered = impl_->triggered;
   for (;;) {
     impl_->process(triggered);
     if (!impl_->ready.empty()) {
@@ -461,6 +460,7 @@ struct RpcClient::Impl {
   dds::ReadCondition reply_ready;
   dds::WaitSet on_reply;
   dds::WaitSet on_match;
+  std::vector<intptr_t> triggered;  // the waitsets' answer, sized once: a call allocates nothing
   uint64_t seq = 0;
   ClientStats stats;
 
@@ -478,6 +478,7 @@ struct RpcClient::Impl {
         on_match(participant) {
     on_reply.attach(reply_ready, 1);
     on_match.attach(requests, 2);
+    triggered.reserve(16);
   }
 
   // a clean close: dispose this client's request instance (the server reports kClosed), then
@@ -494,7 +495,6 @@ struct RpcClient::Impl {
   }
 
   bool wait_for_server(Clock::time_point deadline) {
-    std::vector<intptr_t> triggered;
     for (;;) {
       (void)requests.take_match_status();  // clears the trigger
       if (requests.matched() > 0) return true;
@@ -541,7 +541,6 @@ void RpcClient::call(objectnav_Request* request, msg::OwnedReply* reply, double 
   double backoff = std::min(0.05, m.options.retry_interval_s);
   Clock::time_point resend = after(Clock::now(), backoff);
   const std::string_view server = msg::get(request->server);
-  std::vector<intptr_t> triggered;
   dds::SampleInfo info;
   for (;;) {
     while (m.replies.take(&reply->get(), &info)) {
@@ -568,7 +567,7 @@ void RpcClient::call(objectnav_Request* request, msg::OwnedReply* reply, double 
       backoff = std::min(backoff * 2, m.options.retry_interval_s);
       resend = after(now, backoff);
     }
-    m.on_reply.wait(seconds_between(now, std::min(deadline, resend)), &triggered);
+    m.on_reply.wait(seconds_between(now, std::min(deadline, resend)), &m.triggered);
   }
 }
 

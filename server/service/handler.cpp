@@ -6,6 +6,7 @@
 #include <system_error>
 
 #include "common/check.h"
+#include "common/duration.h"
 
 namespace onav::service {
 
@@ -19,10 +20,6 @@ constexpr size_t kClosedRemembered = 256;  // closed sessions named in UNKNOWN_S
 std::string agent_name_of(const Run& run, size_t index) {
   const EpisodeInfo info = run.episode_info(index, 0);
   return info.episode_id.empty() ? info.handle : info.episode_id;
-}
-
-double seconds_between(RequestHandler::Clock::time_point a, RequestHandler::Clock::time_point b) {
-  return std::chrono::duration<double>(b - a).count();
 }
 
 std::string format_seconds(double s) {

@@ -13,6 +13,7 @@
 #include <system_error>
 
 #include "common/check.h"
+#include "common/hash.h"
 #include "server/service/json_io.h"
 
 namespace onav::service {
@@ -237,14 +238,7 @@ std::string episode_key(const std::string& scene_id, const std::string& episode_
   append_escaped(episode_id, &key);
   if (key.size() <= kMaxKeyBytes) return key;
   // too long for a file name: a prefix and the hash of the whole key
-  uint64_t h = 14695981039346656037ull;
-  for (const char c : key) {
-    h ^= static_cast<unsigned char>(c);
-    h *= 1099511628211ull;
-  }
-  char hex[17];
-  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
-  return key.substr(0, kKeyPrefixBytes) + "~" + hex;
+  return key.substr(0, kKeyPrefixBytes) + "~" + hex64(fnv1a64(key));
 }
 
 std::string record_to_json(const EpisodeRecord& r) {

@@ -13,6 +13,7 @@
 #include <system_error>
 
 #include "common/check.h"
+#include "common/duration.h"
 #include "common/file.h"
 #include "server/service/json_io.h"
 
@@ -25,8 +26,6 @@ namespace {
 
 constexpr int kResultsVersion = 1;
 constexpr int kTraceVersion = 1;
-
-
 
 json stat_json(const Stat& s) {
   return {{"mean", json_io::number(s.mean)}, {"ci95", std::isnan(s.ci95) ? json() : json(s.ci95)}, {"n", s.n}};
@@ -66,16 +65,6 @@ struct Values {
   std::vector<double> success, spl, softspl;
   GroupSummary summary() const { return {success.size(), stat_of(success), stat_of(spl), stat_of(softspl)}; }
 };
-
-std::string format_duration(double seconds) {
-  const long s = std::lround(std::max(0.0, seconds));
-  char buf[64];
-  if (s < 60) std::snprintf(buf, sizeof buf, "%lds", s);
-  else if (s < 3600) std::snprintf(buf, sizeof buf, "%ldm%02lds", s / 60, s % 60);
-  else if (s < 86400) std::snprintf(buf, sizeof buf, "%ldh%02ldm", s / 3600, (s % 3600) / 60);
-  else std::snprintf(buf, sizeof buf, "%ldd%02ldh", s / 86400, (s % 86400) / 3600);
-  return buf;
-}
 
 json quaternion_json(const Eigen::Quaternionf& q) {
   using json_io::number;

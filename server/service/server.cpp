@@ -7,9 +7,9 @@
 #include <csignal>
 
 #include "common/check.h"
+#include "common/duration.h"
 #include "idl/dds.h"
 #include "idl/rpc.h"
-
 
 namespace onav::service {
 
@@ -20,10 +20,6 @@ using Clock = std::chrono::steady_clock;
 volatile std::sig_atomic_t g_signal = 0;
 
 void on_signal(int signo) { g_signal = signo; }
-
-double seconds_between(Clock::time_point a, Clock::time_point b) {
-  return std::chrono::duration<double>(b - a).count();
-}
 
 // SIGINT and SIGTERM set g_signal while it lives; the previous handlers come back after
 class SignalScope {
@@ -59,7 +55,6 @@ std::string counters_line(const HandlerCounters& c, const rpc::ServerStats& t) {
 }
 
 }  // namespace
-
 
 int run_server(const ServerOptions& options, const Log& log) {
   const Clock::time_point start = Clock::now();

@@ -4,9 +4,10 @@
 #include <cmath>
 #include <limits>
 
-#include "common/check.h"
-#include "server/sim/body.h"
 #include "common/categories.h"
+#include "common/check.h"
+#include "common/random.h"
+#include "server/sim/body.h"
 #include "server/sim/navmesh.h"
 
 namespace onav::task {
@@ -56,10 +57,7 @@ int CellCounts::add(int64_t key, int n) {
   }
   const size_t mask = keys_.size() - 1;
   // splitmix64's finaliser spreads the packed cell coordinates over the table
-  uint64_t h = static_cast<uint64_t>(key);
-  h = (h ^ (h >> 30)) * 0xbf58476d1ce4e5b9ull;
-  h = (h ^ (h >> 27)) * 0x94d049bb133111ebull;
-  h ^= h >> 31;
+  const uint64_t h = splitmix64_mix(static_cast<uint64_t>(key));
   for (size_t i = h & mask;; i = (i + 1) & mask) {
     if (keys_[i] == key) return counts_[i] += n;
     if (keys_[i] == kEmpty) {

@@ -5,12 +5,15 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <numbers>
 #include <map>
 #include <random>
 #include <string_view>
 
-#include "common/check.h"
 #include "common/categories.h"
+#include "common/check.h"
+#include "common/hash.h"
+#include "common/random.h"
 #include "server/sim/house_generator.h"
 #include "server/sim/navmesh.h"
 #include "server/sim/pose.h"
@@ -20,32 +23,12 @@ namespace onav::task {
 
 namespace {
 
-constexpr float kPi = 3.14159265358979f;
 // how far above or below the level's floor a navmesh point may lie to count as on it
 constexpr float kFloorTolerance = 0.5f;
 // view points closer than this are one point (two candidates snapped to one edge point)
 constexpr float kSamePoint = 1e-3f;
 
-// splitmix64's finaliser: spreads a 64-bit value over all bits
-uint64_t mix64(uint64_t x) {
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
-
-// FNV-1a over the bytes of a string
-uint64_t fnv1a(std::string_view s) {
-  uint64_t h = 0xCBF29CE484222325ull;
-  for (const char c : s) {
-    h ^= static_cast<unsigned char>(c);
-    h *= 0x100000001B3ull;
-  }
-  return h;
-}
-
-// onav's own draws from the engine (the std distributions differ between libraries)
-double uniform01(std::mt19937_64* rng) { return static_cast<double>((*rng)() >> 11) * 0x1.0p-53; }
+constexpr float kPi = std::numbers::pi_v<float>;
 
 size_t uniform_index(std::mt19937_64* rng, size_t n) {
   // rejection sampling: unbiased and the same on every machine
@@ -193,7 +176,7 @@ std::vector<Episode> generate_episodes(const sim::Scene& scene, const std::strin
   for (const auto& [name, c] : by_name) order.push_back(&c);
 
   // one generator per scene, from the run's seed and the scene id; the round-robin order
-  std::mt19937_64 rng(mix64(options.seed ^ mix64(fnv1a(scene_id))));
+  std::mt19937_64 rng(mix64(options.seed ^ mix64(fnv1a64(scene_id))));
   for (size_t i = order.size(); i > 1; --i) std::swap(order[i - 1], order[uniform_index(&rng, i)]);
 
   sim::NavQuery nav(scene.navmesh());

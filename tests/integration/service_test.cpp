@@ -21,6 +21,7 @@
 #include "server/task/dataset.h"
 #include "tests/integration/process.h"
 #include "tests/integration/test_split.h"
+#include "tests/support/allocation_counter.h"
 
 namespace onav {
 namespace {
@@ -384,6 +385,28 @@ TEST_F(ServiceTest, EveryKindOfBadRequestGetsItsStatusAndChangesNothing) {
   const std::string log = s->output();
   EXPECT_NE(log.find("act_on_environment: BAD_REQUEST: action 4 is outside"), std::string::npos) << log;
   EXPECT_NE(log.find("5 bad, 2 unknown session"), std::string::npos) << log;
+}
+
+TEST_F(ServiceTest, TheClientsStepLoopAllocatesNothingAfterTheFirstEpisode) {
+  server("server");
+  client::EnvClient env;
+  env.connect(domain_, "counted", 30);
+  // the first episode: the reply's buffers grow to the observation's size
+  ASSERT_TRUE(env.reset());
+  for (int i = 0; i < 10; ++i) env.step(i % 3 ? Action::kTurnLeft : Action::kMoveForward);
+  ASSERT_TRUE(env.step(Action::kStop));
+  ASSERT_TRUE(env.reset());
+  size_t bytes = 0;
+  {
+    testing::AllocationWindow window;
+    for (int i = 0; i < 100; ++i) {
+      ASSERT_FALSE(env.step(i % 3 ? Action::kTurnLeft : Action::kMoveForward));
+      bytes += env.observation().rgb.size();
+    }
+    EXPECT_EQ(window.allocations(), 0) << "over 100 steps";
+  }
+  EXPECT_EQ(bytes, 100u * 640 * 480 * 3) << "every step brought a whole frame";
+  env.goodbye();
 }
 
 TEST_F(ServiceTest, AHungAgentFailsItsEpisodeAtTheDeadline) {

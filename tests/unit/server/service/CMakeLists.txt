@@ -11,3 +11,8 @@ onav_test(run_test SOURCE run_test.cpp DEPS onav_service onav_baselines onav_tas
 if(TARGET run_test)
   target_compile_definitions(run_test PRIVATE ONAV_TEST_CACHE_DIR="${CMAKE_CURRENT_BINARY_DIR}/run_test-data")
 endif()
+# the step loop allocates nothing after the first episode (environment and handler)
+onav_test(step_alloc_test SOURCE step_alloc_test.cpp DEPS onav_service onav_task_eval onav_task_episodes TIMEOUT 300)
+if(TARGET step_alloc_test)
+  target_compile_definitions(step_alloc_test PRIVATE ONAV_TEST_CACHE_DIR="${CMAKE_CURRENT_BINARY_DIR}/step_alloc_test-data")
+endif()

@@ -1,7 +1,6 @@
 #include "server/task/env.h"
 
 #include <cmath>
-
 #include <numbers>
 
 #include <gtest/gtest.h>
