@@ -46,3 +46,10 @@ if(TARGET onav-bench AND TARGET onav_trainer)
   target_link_libraries(onav-bench PRIVATE onav_trainer onav_task_episodes onav_sim_render)
   target_compile_definitions(onav-bench PRIVATE ONAV_BENCH_TRAIN=1)
 endif()
+
+# The learn suite: one PPO update of the trainer's default configuration (onav_trainer).
+if(TARGET onav-bench AND TARGET onav_trainer)
+  target_sources(onav-bench PRIVATE bench_learn.cpp)
+  target_link_libraries(onav-bench PRIVATE onav_trainer)
+  target_compile_definitions(onav-bench PRIVATE ONAV_BENCH_LEARN=1)
+endif()

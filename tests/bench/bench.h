@@ -40,6 +40,7 @@ int run_task(const Options& options);
 int run_dds(const Options& options);
 int run_policy(const Options& options);  // bench_policy.cpp, built with ONAV_BENCH_POLICY
 int run_train(const Options& options);   // bench_train.cpp, built with ONAV_BENCH_TRAIN
+int run_learn(const Options& options);   // bench_learn.cpp, built with ONAV_BENCH_LEARN
 
 // Multiply-accumulates of one policy step (one frame through the network), from the layout:
 // convolutions, linears, GRUs; norms, pooling and activations left out (bench_policy.cpp).

@@ -43,6 +43,9 @@ int main(int argc, char** argv) {
 #ifdef ONAV_BENCH_TRAIN
   suites["train"] = onav::bench::run_train;
 #endif
+#ifdef ONAV_BENCH_LEARN
+  suites["learn"] = onav::bench::run_learn;
+#endif
   for (const auto& [name, run] : suites) {
     CLI::App* sub = app.add_subcommand(name, "the " + name + " suite");
     sub->add_flag("--quick", options.quick, "a short run (under a minute)");
