@@ -1,5 +1,11 @@
 #include "agent/policy/policy_net.h"
 
+#include <ATen/Parallel.h>
+#include <torch/csrc/autograd/custom_function.h>
+
+#include <algorithm>
+#include <array>
+#include <atomic>
 #include <cmath>
 #include <utility>
 
@@ -36,6 +42,265 @@ std::pair<torch::Tensor, torch::Tensor> rgb_and_depth(const PolicyInput& input, 
 std::pair<torch::Tensor, torch::Tensor> channel_moments(const torch::Tensor& x) {
   const torch::Tensor mean = x.mean({0, 2, 3}, /*keepdim=*/false, torch::kFloat64);
   const torch::Tensor var = (x.to(torch::kFloat64) - mean.view({1, -1, 1, 1})).square().mean({0, 2, 3});
+  return {mean, var};
+}
+
+// ---- the visual input at the pre-pool's resolution ----------------------------------------
+//
+// The CNN's first step averages 2x3 windows (stride 2x3, one column of zero padding on each
+// side, counted: every window divides by 6) of the 8-channel frame [d, r, g, b normalised by
+// the running statistics | semantic embedding]. Every channel is a function of its own pixel,
+// so the pooled input is computed here window by window from the frame as it comes (uint8
+// rgb, float depth, uint8 classes), in the same float operations and order as normalising,
+// embedding, concatenating and pooling the full-resolution tensors did (the (N, 8, H, W)
+// float tensors, 630 MB at batch 256, and their gradient are never made). Only the embedding
+// is trained: its gradient is the pooled gradient / 6 summed per class over each window's
+// pixels.
+
+constexpr int64_t kPoolH = 2, kPoolW = 3, kPadW = 1, kPoolArea = kPoolH * kPoolW;
+constexpr int64_t kSemanticClasses = 42, kSemanticDim = 4, kVisualChannels = 4 + kSemanticDim;
+
+int64_t pooled_height(int64_t h) { return (h - kPoolH) / kPoolH + 1; }
+int64_t pooled_width(int64_t w) { return (w + 2 * kPadW - kPoolW) / kPoolW + 1; }
+
+// the frame's pieces, contiguous: rgb (N, H, W, 3) uint8 or float 0..255, depth (N, H, W) float
+// (not yet times depth_scale), classes (N, H, W) uint8 (the embedding's rows)
+struct Frame {
+  torch::Tensor rgb, depth, classes;
+  int64_t n = 0, h = 0, w = 0;
+};
+
+Frame frame_of(const PolicyInput& input) {
+  Frame f;
+  f.n = input.rgb.size(0), f.h = input.rgb.size(1), f.w = input.rgb.size(2);
+  ONAV_CHECK(input.rgb.dim() == 4 && input.rgb.size(3) == 3);
+  f.rgb = input.rgb.scalar_type() == torch::kUInt8 ? input.rgb.contiguous() : input.rgb.to(torch::kFloat32).contiguous();
+  f.depth = input.depth.to(torch::kFloat32).reshape({f.n, f.h, f.w}).contiguous();
+  if (!input.semantic.defined()) {
+    f.classes = torch::zeros({f.n, f.h, f.w}, torch::kUInt8);
+  } else if (input.semantic.scalar_type() == torch::kUInt8) {
+    f.classes = input.semantic.reshape({f.n, f.h, f.w}).contiguous();
+  } else {
+    const torch::Tensor c = input.semantic.to(torch::kInt64) + 1;
+    ONAV_CHECK(c.numel() == 0 || (c.min().item<int64_t>() >= 0 && c.max().item<int64_t>() < kSemanticClasses));
+    f.classes = c.to(torch::kUInt8).reshape({f.n, f.h, f.w}).contiguous();
+  }
+  return f;
+}
+
+// the normalised value of one rgb sample: (x / 255 - mean) / std, as the tensors computed it
+struct RgbNormaliser {
+  std::array<std::array<float, 256>, 3> table;  // for uint8 frames
+  float mean[3], stdv[3];
+  RgbNormaliser(const float* m, const float* s) {
+    for (int c = 0; c < 3; ++c) {
+      mean[c] = m[c], stdv[c] = s[c];
+      for (int v = 0; v < 256; ++v) table[c][v] = (static_cast<float>(v) / 255.0f - m[c]) / s[c];
+    }
+  }
+  float operator()(int c, uint8_t x) const { return table[c][x]; }
+  float operator()(int c, float x) const { return (x / 255.0f - mean[c]) / stdv[c]; }
+};
+
+// out (N, 8, Ho, Wo) from the frame; norm: [mean d, r, g, b, std d, r, g, b]; emb (42, 4)
+template <typename RgbT>
+void prepool_forward(const Frame& f, const float* norm, const float* emb, float depth_scale, float* out) {
+  const int64_t h = f.h, w = f.w, ho = pooled_height(h), wo = pooled_width(w);
+  const RgbT* rgb = f.rgb.data_ptr<RgbT>();
+  const float* depth = f.depth.data_ptr<float>();
+  const uint8_t* classes = f.classes.data_ptr<uint8_t>();
+  const RgbNormaliser nrgb(norm + 1, norm + 5);
+  const float dm = norm[0], ds = norm[4];
+  std::atomic<bool> bad{false};
+  at::parallel_for(0, f.n * ho, 1, [&](int64_t begin, int64_t end) {
+    for (int64_t row = begin; row < end; ++row) {
+      const int64_t n = row / ho, oh = row % ho;
+      float* o = out + n * kVisualChannels * ho * wo + oh * wo;
+      for (int64_t ow = 0; ow < wo; ++ow) {
+        const int64_t w0 = std::max<int64_t>(ow * kPoolW - kPadW, 0), w1 = std::min<int64_t>(ow * kPoolW - kPadW + kPoolW, w);
+        float sum[kVisualChannels] = {0, 0, 0, 0, 0, 0, 0, 0};
+        for (int64_t ih = oh * kPoolH; ih < oh * kPoolH + kPoolH; ++ih) {
+          for (int64_t iw = w0; iw < w1; ++iw) {
+            const int64_t p = (n * h + ih) * w + iw;
+            sum[0] += (depth[p] * depth_scale - dm) / ds;
+            for (int c = 0; c < 3; ++c) sum[1 + c] += nrgb(c, rgb[3 * p + c]);
+            const uint8_t k = classes[p];
+            if (k >= kSemanticClasses) {
+              bad = true;
+              continue;
+            }
+            for (int c = 0; c < kSemanticDim; ++c) sum[4 + c] += emb[k * kSemanticDim + c];
+          }
+        }
+        for (int64_t c = 0; c < kVisualChannels; ++c) o[c * ho * wo + ow] = sum[c] / static_cast<float>(kPoolArea);
+      }
+    }
+  });
+  ONAV_CHECK_MSG(!bad, "semantic class out of range (the embedding has 42 rows)");
+}
+
+// d loss / d emb (42, 4) from the pooled input's gradient (N, 8, Ho, Wo)
+torch::Tensor prepool_embedding_grad(const torch::Tensor& classes_t, const torch::Tensor& grad_t) {
+  const int64_t n = classes_t.size(0), h = classes_t.size(1), w = classes_t.size(2);
+  const int64_t ho = pooled_height(h), wo = pooled_width(w);
+  const torch::Tensor grad = grad_t.contiguous();
+  const uint8_t* classes = classes_t.data_ptr<uint8_t>();
+  const float* g = grad.data_ptr<float>();
+  const int64_t rows = n * ho, chunks = std::max<int64_t>(1, std::min<int64_t>(rows, 4 * at::get_num_threads()));
+  std::vector<std::array<double, kSemanticClasses * kSemanticDim>> partial(static_cast<size_t>(chunks));
+  at::parallel_for(0, chunks, 1, [&](int64_t cb, int64_t ce) {
+    for (int64_t chunk = cb; chunk < ce; ++chunk) {
+      auto& acc = partial[static_cast<size_t>(chunk)];
+      acc.fill(0.0);
+      for (int64_t row = rows * chunk / chunks; row < rows * (chunk + 1) / chunks; ++row) {
+        const int64_t b = row / ho, oh = row % ho;
+        const float* gr = g + (b * kVisualChannels + 4) * ho * wo + oh * wo;
+        for (int64_t ow = 0; ow < wo; ++ow) {
+          // the pool's backward hands each pixel of the window the output's gradient / 6
+          float gc[kSemanticDim];
+          for (int c = 0; c < kSemanticDim; ++c) gc[c] = gr[c * ho * wo + ow] / static_cast<float>(kPoolArea);
+          const int64_t w0 = std::max<int64_t>(ow * kPoolW - kPadW, 0), w1 = std::min<int64_t>(ow * kPoolW - kPadW + kPoolW, w);
+          for (int64_t ih = oh * kPoolH; ih < oh * kPoolH + kPoolH; ++ih)
+            for (int64_t iw = w0; iw < w1; ++iw) {
+              const int64_t k = classes[(b * h + ih) * w + iw];
+              for (int c = 0; c < kSemanticDim; ++c) acc[static_cast<size_t>(k * kSemanticDim + c)] += gc[c];
+            }
+        }
+      }
+    }
+  });
+  torch::Tensor out = torch::zeros({kSemanticClasses, kSemanticDim}, torch::kFloat64);
+  double* o = out.data_ptr<double>();
+  for (const auto& acc : partial)
+    for (size_t i = 0; i < acc.size(); ++i) o[i] += acc[i];
+  return out.to(torch::kFloat32);
+}
+
+// the pooled input, differentiable in the embedding's weight alone
+struct PrePool : public torch::autograd::Function<PrePool> {
+  static torch::Tensor forward(torch::autograd::AutogradContext* ctx, torch::Tensor weight, torch::Tensor rgb,
+                               torch::Tensor depth, torch::Tensor classes, torch::Tensor norm, double depth_scale) {
+    Frame f;
+    f.rgb = rgb, f.depth = depth, f.classes = classes;
+    f.n = rgb.size(0), f.h = rgb.size(1), f.w = rgb.size(2);
+    ONAV_CHECK_MSG(f.h >= kPoolH && f.w >= 1, "frame too small for the pre-pool");
+    const torch::Tensor emb = weight.detach().to(torch::kFloat32).contiguous();
+    const torch::Tensor nm = norm.to(torch::kFloat32).contiguous();
+    torch::Tensor out = torch::empty({f.n, kVisualChannels, pooled_height(f.h), pooled_width(f.w)});
+    if (f.rgb.scalar_type() == torch::kUInt8)
+      prepool_forward<uint8_t>(f, nm.data_ptr<float>(), emb.data_ptr<float>(), static_cast<float>(depth_scale), out.data_ptr<float>());
+    else
+      prepool_forward<float>(f, nm.data_ptr<float>(), emb.data_ptr<float>(), static_cast<float>(depth_scale), out.data_ptr<float>());
+    ctx->save_for_backward({classes});
+    return out;
+  }
+  static torch::autograd::variable_list backward(torch::autograd::AutogradContext* ctx,
+                                                 torch::autograd::variable_list grads) {
+    const torch::Tensor classes = ctx->get_saved_variables()[0];
+    return {prepool_embedding_grad(classes, grads[0]), torch::Tensor(), torch::Tensor(), torch::Tensor(),
+            torch::Tensor(), torch::Tensor()};
+  }
+};
+
+// per-channel mean and biased variance, float64, of [r, g, b] = rgb / 255 and d = depth * scale
+// over the frame, as channel_moments computes them on those tensors (without making them):
+// uint8 rgb by its histogram, depth in two passes
+std::pair<torch::Tensor, torch::Tensor> frame_moments(const Frame& f, double depth_scale) {
+  const int64_t pixels = f.n * f.h * f.w;
+  torch::Tensor mean = torch::zeros({4}, torch::kFloat64), var = torch::zeros({4}, torch::kFloat64);
+  if (pixels == 0) return {mean, var};
+  const int64_t chunks = std::max<int64_t>(1, std::min<int64_t>(pixels / 4096 + 1, 4 * at::get_num_threads()));
+  auto range = [&](int64_t chunk) { return std::pair{pixels * chunk / chunks, pixels * (chunk + 1) / chunks}; };
+  double* m = mean.data_ptr<double>();
+  double* v = var.data_ptr<double>();
+
+  if (f.rgb.scalar_type() == torch::kUInt8) {
+    const uint8_t* rgb = f.rgb.data_ptr<uint8_t>();
+    std::vector<std::array<int64_t, 3 * 256>> hist(static_cast<size_t>(chunks));
+    at::parallel_for(0, chunks, 1, [&](int64_t cb, int64_t ce) {
+      for (int64_t chunk = cb; chunk < ce; ++chunk) {
+        auto& hc = hist[static_cast<size_t>(chunk)];
+        hc.fill(0);
+        const auto [b, e] = range(chunk);
+        for (int64_t p = b; p < e; ++p)
+          for (int c = 0; c < 3; ++c) ++hc[static_cast<size_t>(c * 256 + rgb[3 * p + c])];
+      }
+    });
+    std::array<int64_t, 3 * 256> total{};
+    for (const auto& hc : hist)
+      for (size_t i = 0; i < hc.size(); ++i) total[i] += hc[i];
+    for (int c = 0; c < 3; ++c) {
+      double s = 0;
+      for (int x = 0; x < 256; ++x)
+        s += static_cast<double>(total[static_cast<size_t>(c * 256 + x)]) * static_cast<double>(static_cast<float>(x) / 255.0f);
+      m[c] = s / static_cast<double>(pixels);
+      double q = 0;
+      for (int x = 0; x < 256; ++x) {
+        const double d = static_cast<double>(static_cast<float>(x) / 255.0f) - m[c];
+        q += static_cast<double>(total[static_cast<size_t>(c * 256 + x)]) * d * d;
+      }
+      v[c] = q / static_cast<double>(pixels);
+    }
+  } else {
+    const float* rgb = f.rgb.data_ptr<float>();
+    for (int c = 0; c < 3; ++c) {
+      std::vector<double> part(static_cast<size_t>(chunks));
+      at::parallel_for(0, chunks, 1, [&](int64_t cb, int64_t ce) {
+        for (int64_t chunk = cb; chunk < ce; ++chunk) {
+          double s = 0;
+          const auto [b, e] = range(chunk);
+          for (int64_t p = b; p < e; ++p) s += static_cast<double>(rgb[3 * p + c] / 255.0f);
+          part[static_cast<size_t>(chunk)] = s;
+        }
+      });
+      double s = 0;
+      for (const double x : part) s += x;
+      m[c] = s / static_cast<double>(pixels);
+      at::parallel_for(0, chunks, 1, [&](int64_t cb, int64_t ce) {
+        for (int64_t chunk = cb; chunk < ce; ++chunk) {
+          double q = 0;
+          const auto [b, e] = range(chunk);
+          for (int64_t p = b; p < e; ++p) {
+            const double d = static_cast<double>(rgb[3 * p + c] / 255.0f) - m[c];
+            q += d * d;
+          }
+          part[static_cast<size_t>(chunk)] = q;
+        }
+      });
+      double q = 0;
+      for (const double x : part) q += x;
+      v[c] = q / static_cast<double>(pixels);
+    }
+  }
+
+  const float* depth = f.depth.data_ptr<float>();
+  const float scale = static_cast<float>(depth_scale);
+  std::vector<double> part(static_cast<size_t>(chunks));
+  at::parallel_for(0, chunks, 1, [&](int64_t cb, int64_t ce) {
+    for (int64_t chunk = cb; chunk < ce; ++chunk) {
+      double s = 0;
+      const auto [b, e] = range(chunk);
+      for (int64_t p = b; p < e; ++p) s += static_cast<double>(depth[p] * scale);
+      part[static_cast<size_t>(chunk)] = s;
+    }
+  });
+  double s = 0;
+  for (const double x : part) s += x;
+  m[3] = s / static_cast<double>(pixels);
+  at::parallel_for(0, chunks, 1, [&](int64_t cb, int64_t ce) {
+    for (int64_t chunk = cb; chunk < ce; ++chunk) {
+      double q = 0;
+      const auto [b, e] = range(chunk);
+      for (int64_t p = b; p < e; ++p) {
+        const double d = static_cast<double>(depth[p] * scale) - m[3];
+        q += d * d;
+      }
+      part[static_cast<size_t>(chunk)] = q;
+    }
+  });
+  double q = 0;
+  for (const double x : part) q += x;
+  v[3] = q / static_cast<double>(pixels);
   return {mean, var};
 }
 
@@ -135,8 +400,11 @@ VisualEncoderImpl::VisualEncoderImpl(const PolicyOptions& options) {
 
 torch::Tensor VisualEncoderImpl::forward(const torch::Tensor& x) {
   // the pre-pool: 240x320 -> 120x107
-  torch::Tensor y = torch::avg_pool2d(x, {2, 3}, {2, 3}, {0, 1});
-  y = compression_->forward(backbone_(y));
+  return forward_pooled(torch::avg_pool2d(x, {kPoolH, kPoolW}, {kPoolH, kPoolW}, {0, kPadW}));
+}
+
+torch::Tensor VisualEncoderImpl::forward_pooled(const torch::Tensor& x) {
+  const torch::Tensor y = compression_->forward(backbone_(x));
   return torch::relu(fc_(y.flatten(1)));
 }
 
@@ -213,27 +481,21 @@ PolicyOutput PolicyNetImpl::forward_sequence(const PolicyInput& input, const tor
   PolicyOutput out;
 
   // the running statistics learn from a training batch before it is normalised
-  const auto [rgb, depth] = rgb_and_depth(input, options_.depth_scale);
+  const Frame frame = frame_of(input);
   if (is_training()) {
     torch::NoGradGuard no_grad;
-    const auto [rgb_mean, rgb_var] = channel_moments(rgb);
-    const auto [d_mean, d_var] = channel_moments(depth);
-    running_stats->fold(torch::cat({rgb_mean, d_mean}), torch::cat({rgb_var, d_var}), static_cast<double>(rows));
+    const auto [mean, var] = frame_moments(frame, options_.depth_scale);
+    running_stats->fold(mean, var, static_cast<double>(rows));
   }
 
   // the visual input: depth, rgb (normalised by the running statistics of [r, g, b, d], taken
-  // in the order [d, r, g, b] so that every piece is contiguous and the concatenations copy
-  // blocks) and the semantic embedding
+  // in the order [d, r, g, b]) and the semantic embedding, pooled (PrePool above)
   const torch::Tensor drgb_order = torch::tensor({3, 0, 1, 2}, torch::kInt64);
-  const torch::Tensor normalised =
-      normalise(torch::cat({depth, rgb}, 1), running_stats->mean.index_select(0, drgb_order),
-                running_stats->var.index_select(0, drgb_order));
-  torch::Tensor semantic;
-  if (!input.semantic.defined()) semantic = torch::zeros({rows, options_.height, options_.width}, torch::kInt64);
-  else if (input.semantic.scalar_type() == torch::kUInt8) semantic = input.semantic.to(torch::kInt64);
-  else semantic = input.semantic.to(torch::kInt64) + 1;
-  const torch::Tensor sem = semantic_embedding_(semantic).permute({0, 3, 1, 2}).contiguous();
-  out.visual = visual_(torch::cat({normalised, sem}, 1));
+  const torch::Tensor norm =
+      torch::cat({running_stats->mean.index_select(0, drgb_order),
+                  torch::sqrt(torch::clamp_min(running_stats->var, 1e-2)).index_select(0, drgb_order)});
+  out.visual = visual_->forward_pooled(PrePool::apply(semantic_embedding_->weight, frame.rgb, frame.depth,
+                                                      frame.classes, norm, options_.depth_scale));
 
   // the step embedding
   std::vector<torch::Tensor> parts = {out.visual, goal_embedding_(input.goal.to(torch::kInt64)),

@@ -72,6 +72,8 @@ class VisualEncoderImpl : public torch::nn::Module {
  public:
   explicit VisualEncoderImpl(const PolicyOptions& options);
   torch::Tensor forward(const torch::Tensor& x);
+  // the same from the pre-pooled input (N, 8, H', W') (PolicyNet pools while it builds it)
+  torch::Tensor forward_pooled(const torch::Tensor& x);
 
  private:
   ResNet backbone_{nullptr};
