@@ -12,6 +12,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 
 #include "agent/policy/threads.h"
@@ -35,7 +36,8 @@ int plot(const std::string& run_dir, std::string out) {
   if (out.empty()) out = (fs::path(run_dir) / "curves.png").string();
   const fs::path table = fs::path(run_dir) / "curves.tsv";
   const std::vector<std::string> columns = {"frames", "episode_success", "episode_spl", "loss_value", "loss_policy",
-                                            "entropy", "reward_exploration", "frames_per_s"};
+                                            "entropy", "reward_exploration", "frames_per_s",
+                                            "eval_success", "eval_spl"};
   {
     std::ofstream t(table);
     std::string line;
@@ -62,8 +64,14 @@ int plot(const std::string& run_dir, std::string out) {
     g << "set datafile missing 'NaN'\nset multiplot layout 2,3 title '" << run_dir << "'\nset xlabel 'frames'\n";
     const std::vector<std::pair<int, std::string>> panels = {{2, "success"}, {3, "SPL"},         {4, "value loss"},
                                                              {5, "policy loss"}, {6, "entropy"}, {7, "exploration reward"}};
-    for (const auto& [col, title] : panels)
-      g << "set title '" << title << "'\nplot '" << table.string() << "' using 1:" << col << " with lines notitle\n";
+    // success and SPL: the training episodes' and, as points, the evaluations' on val
+    const std::map<int, int> val = {{2, 9}, {3, 10}};
+    for (const auto& [col, title] : panels) {
+      g << "set title '" << title << "'\nplot '" << table.string() << "' using 1:" << col << " with lines "
+        << (val.count(col) ? "title 'train'" : "notitle");
+      if (val.count(col)) g << ", '' using 1:" << val.at(col) << " with linespoints title 'val'";
+      g << "\n";
+    }
     g << "unset multiplot\n";
   }
   const std::string cmd = "gnuplot '" + script.string() + "'";
