@@ -353,11 +353,13 @@ BasicBlockImpl::BasicBlockImpl(int64_t in, int64_t out, int64_t stride, int64_t 
   }
 }
 
+// The ReLUs and the residual sum run in place on the GroupNorms' outputs, which no backward
+// reads (GroupNorm's keeps its input): the same values, one activation fewer each to allocate
 torch::Tensor BasicBlockImpl::forward(const torch::Tensor& x) {
-  torch::Tensor y = torch::relu(norm1_(conv1_(x)));
+  torch::Tensor y = norm1_(conv1_(x)).relu_();
   y = norm2_(conv2_(y));
   const torch::Tensor skip = down_conv_ ? down_norm_(down_conv_(x)) : x;
-  return torch::relu(y + skip);
+  return y.add_(skip).relu_();
 }
 
 ResNetImpl::ResNetImpl(int64_t in_channels, int64_t base, int64_t groups) {
@@ -375,7 +377,7 @@ ResNetImpl::ResNetImpl(int64_t in_channels, int64_t base, int64_t groups) {
 }
 
 torch::Tensor ResNetImpl::forward(const torch::Tensor& x) {
-  torch::Tensor y = torch::relu(stem_norm_(stem_conv_(x)));
+  torch::Tensor y = stem_norm_(stem_conv_(x)).relu_();
   y = torch::max_pool2d(y, 3, 2, 1);
   for (nn::Sequential& layer : layers_) y = layer->forward(y);
   return y;
