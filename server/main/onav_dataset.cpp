@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <numbers>
 #include <random>
 #include <string>
 #include <vector>
@@ -83,7 +84,7 @@ int run_preview(const PreviewArgs& args) {
   camera.width = args.width;
   camera.height = args.height;
   std::mt19937_64 rng(args.seed);
-  std::uniform_real_distribution<float> yaw(-3.14159f, 3.14159f);
+  std::uniform_real_distribution<float> yaw(-std::numbers::pi_v<float>, std::numbers::pi_v<float>);
   const int island = scene->navmesh().largest_island();
   for (int k = 0; k < args.views; ++k) {
     const std::optional<Eigen::Vector3f> p = nav.random_point(&rng, island);

@@ -229,7 +229,7 @@ std::vector<EpisodeRecord> play(Run* run, Agent* agent, task::Environment* env, 
 
   std::vector<EpisodeRecord> made;
   const size_t total = run->size();
-  size_t done = run->size() - run->available() - run->in_flight();
+  size_t done = run->records().size();  // recorded before this call, by anyone
   int index_in_session = 0;
   for (;;) {
     std::vector<EpisodeRecord> unplayable;

@@ -2,6 +2,8 @@
 // right-handed, metres; the agent looks along its local -z; yaw turns about +y.
 #pragma once
 
+#include <numbers>
+
 #include <Eigen/Geometry>
 
 namespace onav::sim {
@@ -16,7 +18,7 @@ struct AgentPose {
 
 // The challenge's camera: 0.88 m above the floor point, HFOV 79 deg.
 inline constexpr float kCameraHeight = 0.88f;
-inline constexpr float kDefaultHfovRad = 79.0f * 3.14159265358979f / 180.0f;
+inline constexpr float kDefaultHfovRad = 79.0f * std::numbers::pi_v<float> / 180.0f;
 
 // A rotation of `yaw` radians about +y (positive turns left, as TURN_LEFT does).
 Eigen::Quaternionf yaw_rotation(float yaw);

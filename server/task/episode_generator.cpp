@@ -12,6 +12,7 @@
 
 #include "common/categories.h"
 #include "common/check.h"
+#include "common/duration.h"
 #include "common/hash.h"
 #include "common/random.h"
 #include "server/sim/house_generator.h"
@@ -306,17 +307,16 @@ void generate_split(const std::filesystem::path& out, const SplitOptions& option
       const size_t made = episodes.size();
       for (Episode& e : episodes) dataset.episodes.push_back(std::move(e));
       if (progress) {
-        const auto seconds = [](auto a, auto b) { return std::chrono::duration<double>(b - a).count(); };
         const size_t skipped = static_cast<size_t>(options.episodes_per_scene) - made;
         progress(format("%s [%d/%d] %s: %zu goal objects, %zu view points (%.1f s), %zu/%d episodes%s (%.1f s)",
                         split.name, i + 1, split.scenes, scene->name().c_str(), goals.size(), points,
-                        seconds(t0, t1), made, options.episodes_per_scene,
+                        seconds_between(t0, t1), made, options.episodes_per_scene,
                         skipped == 0   ? ""
                         : goals.empty() ? ", all skipped: no goal object has a view point"
                                         : format(", %zu skipped: no start met the distance filters in %d tries",
                                                  skipped, episode_options.max_attempts_per_episode)
                                               .c_str(),
-                        seconds(t1, t2)));
+                        seconds_between(t1, t2)));
       }
     }
     if (dataset.episodes.empty()) {

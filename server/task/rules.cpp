@@ -1,5 +1,7 @@
 #include "server/task/rules.h"
 
+#include <numbers>
+
 #include "common/check.h"
 
 namespace onav::task {
@@ -76,7 +78,7 @@ void check(const TaskConfig& config) {
     throw Error("task config: sensor size must be positive, got " + std::to_string(s.width) + "x" +
                 std::to_string(s.height));
   }
-  if (!(s.hfov > 0 && s.hfov < 3.14159f)) throw Error("task config: hfov must be in (0, pi) radians");
+  if (!(s.hfov > 0 && s.hfov < std::numbers::pi_v<float>)) throw Error("task config: hfov must be in (0, pi) radians");
   if (!(s.max_depth > s.min_depth && s.min_depth >= 0)) throw Error("task config: need 0 <= min_depth < max_depth");
   if (config.mode == Mode::kChallenge && s.semantics) {
     throw Error("task config: challenge mode never sends ground-truth semantics");

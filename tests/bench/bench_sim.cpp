@@ -2,6 +2,7 @@
 // moves, on a generated house, from poses along walks through it.
 #include <cmath>
 #include <cstdio>
+#include <numbers>
 #include <random>
 
 #include "server/sim/body.h"
@@ -124,7 +125,7 @@ int run_sim(const Options& options) {
     sim::BodyWorld world(*scene);
     sim::Body body(world);
     std::mt19937_64 rng(options.seed + 2);
-    std::uniform_real_distribution<float> yaw(-3.14159f, 3.14159f);
+    std::uniform_real_distribution<float> yaw(-std::numbers::pi_v<float>, std::numbers::pi_v<float>);
     size_t k = 0;
     int collided = 0, moves = 0;
     const double per_s = rate([&] {
