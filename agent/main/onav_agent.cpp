@@ -128,10 +128,12 @@ int play(PlayArgs args, char** argv) {
     success += m.success;
     spl += m.spl;
     if (!args.quiet) {
-      std::printf("episode %s (%s, %s): success %.0f spl %.3f softspl %.3f distance %.2f m, %d steps, %d collisions\n",
-                  env.episode().episode_id.c_str(), env.episode().object_category.c_str(),
-                  env.episode().scene_id.c_str(), m.success, m.spl, m.softspl, m.distance_to_goal, m.steps,
-                  m.collisions);
+      // challenge mode names an episode by its opaque handle only
+      const EpisodeInfo& e = env.episode();
+      const std::string name = e.episode_id.empty() ? "#" + e.handle
+                                                    : e.episode_id + " (" + e.object_category + ", " + e.scene_id + ")";
+      std::printf("episode %s: success %.0f spl %.3f softspl %.3f distance %.2f m, %d steps, %d collisions\n",
+                  name.c_str(), m.success, m.spl, m.softspl, m.distance_to_goal, m.steps, m.collisions);
       std::fflush(stdout);
     }
   }
