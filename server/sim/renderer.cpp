@@ -13,6 +13,7 @@
 
 #include "common/check.h"
 #include "server/sim/egl_context.h"
+#include "server/sim/shading.h"
 
 namespace onav::sim {
 
@@ -33,23 +34,8 @@ struct Vertex {
 };
 static_assert(sizeof(Vertex) == 24);
 
-// the shading: albedo * (ambient + headlight + sky), roughly in linear light (sRGB
-// approximated by a square), double-sided; tests/bench/bare_draw.cpp copies it
-constexpr const char* kShade = R"(
-precision highp float;
-precision highp int;
-uniform vec3 u_sky;  // world up in the eye frame
-vec3 shade(vec3 srgb, vec3 normal, vec3 eye) {
-  float len = length(normal);
-  vec3 n = len > 1e-6 ? normal / len : -normalize(eye);
-  n = faceforward(n, eye, n);
-  const vec3 headlight = vec3(0.267, 0.356, 0.895);  // behind, above and right of the camera
-  float head = max(dot(n, headlight), 0.0);
-  float sky = 0.5 + 0.5 * dot(n, u_sky);
-  vec3 linear = srgb * srgb * (0.15 + 0.6 * head + 0.35 * sky);
-  return sqrt(clamp(linear, 0.0, 1.0));
-}
-)";
+// the shading (server/sim/shading.h), shared with tests/bench/bare_draw.cpp
+constexpr const char* kShade = kShadeGlsl;
 
 // lit per vertex: exact for flat normals (n . p_eye, hence the facing side, is constant over
 // a planar triangle) and cheaper than per fragment, which is what llvmpipe pays for

@@ -10,6 +10,7 @@
 
 #include "common/check.h"
 #include "server/sim/egl_context.h"
+#include "server/sim/shading.h"
 
 namespace onav::bench {
 
@@ -28,23 +29,9 @@ struct BareVertex {
 };
 static_assert(sizeof(BareVertex) == 16);
 
-// the Renderer's lighting (server/sim/renderer.cpp, kShade), copied so that the baseline
-// shades the same; renderer_test's BareBaselineAgreesWithRender holds the two together
-constexpr const char* kShade = R"(
-precision highp float;
-precision highp int;
-uniform vec3 u_sky;  // world up in the eye frame
-vec3 shade(vec3 srgb, vec3 normal, vec3 eye) {
-  float len = length(normal);
-  vec3 n = len > 1e-6 ? normal / len : -normalize(eye);
-  n = faceforward(n, eye, n);
-  const vec3 headlight = vec3(0.267, 0.356, 0.895);  // behind, above and right of the camera
-  float head = max(dot(n, headlight), 0.0);
-  float sky = 0.5 + 0.5 * dot(n, u_sky);
-  vec3 linear = srgb * srgb * (0.15 + 0.6 * head + 0.35 * sky);
-  return sqrt(clamp(linear, 0.0, 1.0));
-}
-)";
+// the Renderer's lighting (server/sim/shading.h), so that the baseline shades the same;
+// renderer_test's BareBaselineAgreesWithRender holds the two together
+constexpr const char* kShade = sim::kShadeGlsl;
 
 constexpr const char* kVertexShader = R"(
 layout(location = 0) in vec3 a_position;
