@@ -22,7 +22,7 @@ target_include_directories(onav_sim_core PRIVATE ${RECAST_INCLUDE_DIR})
 onav_library(onav_sim_body SOURCES body.cpp DEPS onav_sim_core PRIVATE_DEPS PkgConfig::ODE)
 
 # the headless EGL renderer
-onav_library(onav_sim_render SOURCES renderer.cpp egl_context.cpp
+onav_library(onav_sim_render SOURCES renderer.cpp egl_context.cpp gl_program.cpp
   DEPS onav_sim_core PRIVATE_DEPS ${EGL_LIBRARY} ${GLES_LIBRARY})
 
 # procedural houses

@@ -13,6 +13,7 @@
 
 #include "common/check.h"
 #include "server/sim/egl_context.h"
+#include "server/sim/gl_program.h"
 #include "server/sim/shading.h"
 
 namespace onav::sim {
@@ -88,54 +89,7 @@ std::string hex(unsigned value) {
   return buf;
 }
 
-void check_gl(const char* what) {
-  const GLenum error = glGetError();
-  if (error != GL_NO_ERROR) {
-    throw Error(std::string("renderer: GL error ") + hex(error) + " " + what);
-  }
-}
-
-GLuint compile(GLenum type, const std::string& source, const char* what) {
-  const GLuint shader = glCreateShader(type);
-  const char* text = source.c_str();
-  glShaderSource(shader, 1, &text, nullptr);
-  glCompileShader(shader);
-  GLint ok = GL_FALSE;
-  glGetShaderiv(shader, GL_COMPILE_STATUS, &ok);
-  if (ok != GL_TRUE) {
-    char log[2048] = {};
-    glGetShaderInfoLog(shader, sizeof log, nullptr, log);
-    glDeleteShader(shader);
-    throw Error(std::string("renderer: compiling the ") + what + " shader failed: " + log);
-  }
-  return shader;
-}
-
-GLuint link(const std::string& vertex, const std::string& fragment, const char* what) {
-  const GLuint vs = compile(GL_VERTEX_SHADER, vertex, what);
-  GLuint fs = 0;
-  try {
-    fs = compile(GL_FRAGMENT_SHADER, fragment, what);
-  } catch (...) {
-    glDeleteShader(vs);
-    throw;
-  }
-  const GLuint program = glCreateProgram();
-  glAttachShader(program, vs);
-  glAttachShader(program, fs);
-  glLinkProgram(program);
-  glDeleteShader(vs);
-  glDeleteShader(fs);
-  GLint ok = GL_FALSE;
-  glGetProgramiv(program, GL_LINK_STATUS, &ok);
-  if (ok != GL_TRUE) {
-    char log[2048] = {};
-    glGetProgramInfoLog(program, sizeof log, nullptr, log);
-    glDeleteProgram(program);
-    throw Error(std::string("renderer: linking the ") + what + " program failed: " + log);
-  }
-  return program;
-}
+void check_gl(const std::string& what) { gl::check("renderer", what); }
 
 void validate(const CameraSpec& c, GLint max_size) {
   if (c.width <= 0 || c.height <= 0 || c.width > max_size || c.height > max_size) {
@@ -149,21 +103,6 @@ void validate(const CameraSpec& c, GLint max_size) {
     throw Error("renderer: camera clip planes near " + std::to_string(c.near_plane) + " far " +
                 std::to_string(c.far_plane) + " (need 0 < near < far)");
   }
-}
-
-// clip from eye for a pinhole camera, with y negated: GL's first row (bottom) is the image's
-// top row, so glReadPixels returns rows top to bottom; that mirrors winding (glFrontFace CW)
-Eigen::Matrix4f projection(const CameraSpec& c) {
-  const float tx = std::tan(c.hfov / 2);
-  const float ty = tx * static_cast<float>(c.height) / static_cast<float>(c.width);
-  const float n = c.near_plane, f = c.far_plane;
-  Eigen::Matrix4f p = Eigen::Matrix4f::Zero();
-  p(0, 0) = 1 / tx;
-  p(1, 1) = -1 / ty;
-  p(2, 2) = (f + n) / (n - f);
-  p(2, 3) = 2 * f * n / (n - f);
-  p(3, 2) = -1;
-  return p;
 }
 
 // the six frustum planes (a, b, c, d), inside where a x + b y + c z + d >= 0 (Gribb-Hartmann)
@@ -299,7 +238,7 @@ struct Renderer::Impl {
     // programs
     const std::string header = std::string("#version 300 es\n") +
                                (depth_as_bits ? "#define DEPTH_AS_BITS\n" : "");
-    program = link(header + kShade + kVertexShader, header + kFragmentShader, "scene");
+    program = gl::link_program(header + kShade + kVertexShader, header + kFragmentShader, "renderer", "scene");
     u_view = glGetUniformLocation(program, "u_view");
     u_projection = glGetUniformLocation(program, "u_projection");
     u_sky = glGetUniformLocation(program, "u_sky");
@@ -529,7 +468,7 @@ struct Renderer::Impl {
     glVertexAttribIPointer(kIdLoc, 1, GL_UNSIGNED_INT, stride,
                            reinterpret_cast<const void*>(offsetof(Vertex, id)));
     glBindVertexArray(0);
-    check_gl(("uploading scene " + scene.name()).c_str());
+    check_gl("uploading scene " + scene.name());
     gpu.bytes = vertices.size() * sizeof(Vertex) + indices.size() * sizeof(uint32_t);
     return scenes.emplace(&scene, std::move(gpu)).first->second;
   }
@@ -581,7 +520,7 @@ struct Renderer::Impl {
 
     // camera
     const Eigen::Matrix4f view = world_from_camera.inverse().matrix();
-    const Eigen::Matrix4f proj = projection(camera);
+    const Eigen::Matrix4f proj = gl::projection(camera);
 
     // targets and state
     bind_targets(w, h);

@@ -10,6 +10,7 @@
 
 #include "common/check.h"
 #include "server/sim/egl_context.h"
+#include "server/sim/gl_program.h"
 #include "server/sim/shading.h"
 
 namespace onav::bench {
@@ -58,65 +59,7 @@ void main() {
 }
 )";
 
-void check_gl(const char* what) {
-  const GLenum error = glGetError();
-  if (error != GL_NO_ERROR) {
-    char hex[16];
-    std::snprintf(hex, sizeof hex, "0x%04X", static_cast<unsigned>(error));
-    throw Error(std::string("bare draw: GL error ") + hex + " " + what);
-  }
-}
-
-GLuint compile(GLenum type, const std::string& source) {
-  const GLuint shader = glCreateShader(type);
-  const char* text = source.c_str();
-  glShaderSource(shader, 1, &text, nullptr);
-  glCompileShader(shader);
-  GLint ok = GL_FALSE;
-  glGetShaderiv(shader, GL_COMPILE_STATUS, &ok);
-  if (ok != GL_TRUE) {
-    char log[2048] = {};
-    glGetShaderInfoLog(shader, sizeof log, nullptr, log);
-    glDeleteShader(shader);
-    throw Error(std::string("bare draw: compiling a shader failed: ") + log);
-  }
-  return shader;
-}
-
-GLuint link_program() {
-  const std::string header = "#version 300 es\n";
-  const GLuint vs = compile(GL_VERTEX_SHADER, header + kVertexShader);
-  const GLuint fs = compile(GL_FRAGMENT_SHADER, header + kShade + kFragmentShader);
-  const GLuint program = glCreateProgram();
-  glAttachShader(program, vs);
-  glAttachShader(program, fs);
-  glLinkProgram(program);
-  glDeleteShader(vs);
-  glDeleteShader(fs);
-  GLint ok = GL_FALSE;
-  glGetProgramiv(program, GL_LINK_STATUS, &ok);
-  if (ok != GL_TRUE) {
-    char log[2048] = {};
-    glGetProgramInfoLog(program, sizeof log, nullptr, log);
-    glDeleteProgram(program);
-    throw Error(std::string("bare draw: linking the program failed: ") + log);
-  }
-  return program;
-}
-
-// clip from eye as the Renderer builds it: a pinhole with y negated, so rows read top first
-Eigen::Matrix4f projection(const sim::CameraSpec& c) {
-  const float tx = std::tan(c.hfov / 2);
-  const float ty = tx * static_cast<float>(c.height) / static_cast<float>(c.width);
-  const float n = c.near_plane, f = c.far_plane;
-  Eigen::Matrix4f p = Eigen::Matrix4f::Zero();
-  p(0, 0) = 1 / tx;
-  p(1, 1) = -1 / ty;
-  p(2, 2) = (f + n) / (n - f);
-  p(2, 3) = 2 * f * n / (n - f);
-  p(3, 2) = -1;
-  return p;
-}
+void check_gl(const std::string& what) { sim::gl::check("bare draw", what); }
 
 }  // namespace
 
@@ -134,7 +77,8 @@ struct BareDraw::Impl {
   GLsizei vertices = 0;
 
   Impl(const sim::RendererOptions& o, const Log& log) : egl(o.cuda_device, o.force_surfaceless, log) {
-    program = link_program();
+    const std::string header = "#version 300 es\n";
+    program = sim::gl::link_program(header + kVertexShader, header + kShade + kFragmentShader, "bare draw", "bare");
     u_view = glGetUniformLocation(program, "u_view");
     u_projection = glGetUniformLocation(program, "u_projection");
     u_sky = glGetUniformLocation(program, "u_sky");
@@ -199,7 +143,7 @@ struct BareDraw::Impl {
     glVertexAttribPointer(kColorLoc, 3, GL_UNSIGNED_BYTE, GL_TRUE, stride,
                           reinterpret_cast<const void*>(offsetof(BareVertex, color)));
     glBindVertexArray(0);
-    check_gl(("uploading the soup of scene " + s.name()).c_str());
+    check_gl("uploading the soup of scene " + s.name());
     vertices = static_cast<GLsizei>(soup.size());
     scene = &s;
     positions = s.all_positions().data();
@@ -237,7 +181,7 @@ struct BareDraw::Impl {
     glViewport(0, 0, w, h);
     glUseProgram(program);
     const Eigen::Matrix4f view = world_from_camera.inverse().matrix();
-    const Eigen::Matrix4f proj = projection(camera);
+    const Eigen::Matrix4f proj = sim::gl::projection(camera);
     glUniformMatrix4fv(u_view, 1, GL_FALSE, view.data());
     glUniformMatrix4fv(u_projection, 1, GL_FALSE, proj.data());
     const Eigen::Vector3f sky = view.block<3, 1>(0, 1);
