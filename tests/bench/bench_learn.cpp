@@ -39,25 +39,9 @@ using policy::PolicyOutput;
 // multiply-accumulates of one frame's forward (convolutions, linears, GRUs of the network and
 // the auxiliary tasks' query GRUs, MLPs and classifiers; norms, pooling and activations left out)
 double frame_macs(const policy::PolicyOptions& o, const trainer::AuxConfig& aux) {
-  auto out = [](int64_t s, int64_t k, int64_t st, int64_t p) { return (s + 2 * p - k) / st + 1; };
-  int64_t h = out(o.height, 2, 2, 0), w = out(o.width, 3, 3, 1);
-  h = out(h, 7, 2, 3), w = out(w, 7, 2, 3);
-  double macs = 8.0 * 32 * 49 * static_cast<double>(h * w);
-  h = out(h, 3, 2, 1), w = out(w, 3, 2, 1);
-  int64_t in = 32;
-  for (int i = 0; i < 4; ++i) {
-    const int64_t c = int64_t{32} << i;
-    if (i > 0) h = out(h, 3, 2, 1), w = out(w, 3, 2, 1);
-    const double hw = static_cast<double>(h * w);
-    macs += (static_cast<double>(in * c) + 3.0 * static_cast<double>(c * c)) * 9 * hw;
-    if (in != c) macs += static_cast<double>(in * c) * hw;
-    in = c;
-  }
-  macs += 256.0 * 128 * 9 * static_cast<double>(h * w) + 128.0 * static_cast<double>(h * w) * o.belief_size;
-  const double e = o.step_embedding_size(), hs = o.hidden_size();
-  macs += o.num_beliefs() * 3 * hs * (e + hs);
-  if (o.auxiliary_beliefs) macs += e * hs;
-  macs += (o.tethered ? 2 : 1) * hs * (o.num_actions + 1);
+  // the network's own (bench.h, shared with the policy suite)
+  double macs = policy_macs(o);
+  const double hs = o.hidden_size();
   // the auxiliary tasks, per row: query GRUs of 196 over k actions, their heads
   const double gru196 = 3 * hs * (4 + hs), gru32 = 3 * 32 * (4 + 32);
   macs += aux.cpca_short.k * (gru196 + 2 * (2 * hs * 32 + 32));
