@@ -24,27 +24,16 @@
 #include "server/sim/navmesh.h"
 #include "server/sim/scene_loader.h"
 #include "server/sim/shapes.h"
+#include "tests/support/temp_dir.h"
 
 namespace onav::sim {
 namespace {
 
 namespace fs = std::filesystem;
 
-// A fresh directory under the system's temp dir, removed at the end of the test.
-class TempDir {
- public:
-  TempDir() {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    path_ = fs::temp_directory_path() /
-            ("onav_scene_io_" + std::string(info->name()) + "_" + std::to_string(::getpid()));
-    fs::remove_all(path_);
-    fs::create_directories(path_);
-  }
-  ~TempDir() { fs::remove_all(path_); }
-  const fs::path& path() const { return path_; }
-
- private:
-  fs::path path_;
+// a fresh directory for one test (tests/support/temp_dir.h)
+struct TempDir : testing::TempDir {
+  TempDir() : testing::TempDir("scene_io") {}
 };
 
 std::string slurp(const fs::path& p) {
