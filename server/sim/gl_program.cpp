@@ -27,7 +27,7 @@ GLuint compile(GLenum type, const std::string& source, const char* who, const ch
 
 }  // namespace
 
-void check(const char* who, const std::string& what) {
+void check(const char* who, const char* what) {
   const GLenum error = glGetError();
   if (error == GL_NO_ERROR) return;
   char hex[16];

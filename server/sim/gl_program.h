@@ -13,8 +13,9 @@
 
 namespace onav::sim::gl {
 
-// Throws onav::Error "<who>: GL error 0x0502 <what>" when GL has an error pending.
-void check(const char* who, const std::string& what);
+// Throws onav::Error "<who>: GL error 0x0502 <what>" when GL has an error pending. It builds
+// no string unless it throws (the render loop calls it every frame).
+void check(const char* who, const char* what);
 
 // Compiles and links a program of one vertex and one fragment shader. Throws onav::Error
 // "<who>: compiling the <what> shader failed: <log>" (or linking), deleting what it made.

@@ -89,7 +89,7 @@ std::string hex(unsigned value) {
   return buf;
 }
 
-void check_gl(const std::string& what) { gl::check("renderer", what); }
+void check_gl(const char* what) { gl::check("renderer", what); }
 
 void validate(const CameraSpec& c, GLint max_size) {
   if (c.width <= 0 || c.height <= 0 || c.width > max_size || c.height > max_size) {
@@ -468,7 +468,7 @@ struct Renderer::Impl {
     glVertexAttribIPointer(kIdLoc, 1, GL_UNSIGNED_INT, stride,
                            reinterpret_cast<const void*>(offsetof(Vertex, id)));
     glBindVertexArray(0);
-    check_gl("uploading scene " + scene.name());
+    check_gl(("uploading scene " + scene.name()).c_str());
     gpu.bytes = vertices.size() * sizeof(Vertex) + indices.size() * sizeof(uint32_t);
     return scenes.emplace(&scene, std::move(gpu)).first->second;
   }

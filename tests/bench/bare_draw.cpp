@@ -59,7 +59,7 @@ void main() {
 }
 )";
 
-void check_gl(const std::string& what) { sim::gl::check("bare draw", what); }
+void check_gl(const char* what) { sim::gl::check("bare draw", what); }
 
 }  // namespace
 
@@ -143,7 +143,7 @@ struct BareDraw::Impl {
     glVertexAttribPointer(kColorLoc, 3, GL_UNSIGNED_BYTE, GL_TRUE, stride,
                           reinterpret_cast<const void*>(offsetof(BareVertex, color)));
     glBindVertexArray(0);
-    check_gl("uploading the soup of scene " + s.name());
+    check_gl(("uploading the soup of scene " + s.name()).c_str());
     vertices = static_cast<GLsizei>(soup.size());
     scene = &s;
     positions = s.all_positions().data();
