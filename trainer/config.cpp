@@ -243,8 +243,14 @@ const std::vector<Field>& fields() {
     ONAV_FIELD(double, "ppo.gamma", ppo.gamma, "number");
     ONAV_FIELD(double, "ppo.lambda", ppo.lambda, "number");
     ONAV_FIELD(double, "ppo.max_grad_norm", ppo.max_grad_norm, "number");
+    ONAV_FIELD(int64_t, "ppo.critic_warmup_frames", ppo.critic_warmup_frames, "integer");
+    ONAV_FIELD(int64_t, "ppo.actor_ramp_frames", ppo.actor_ramp_frames, "integer");
 
     ONAV_FIELD(int64_t, "tether.switch_frames", tether.switch_frames, "integer");
+
+    ONAV_FIELD(bool, "bc.enabled", bc.enabled, "boolean");
+    ONAV_FIELD(double, "bc.teacher_forcing", bc.teacher_forcing, "number");
+    ONAV_FIELD(double, "bc.inflection_weight", bc.inflection_weight, "number");
 
     ONAV_FIELD(int64_t, "eval.every_frames", eval.every_frames, "integer");
     ONAV_FIELD(int, "eval.max_episodes", eval.max_episodes, "integer");
@@ -305,6 +311,15 @@ void validate(const TrainConfig& c, const std::function<void(const std::string&,
   if (p.gamma <= 0 || p.gamma > 1) fail("ppo.gamma", "must be in (0, 1]");
   if (p.lambda < 0 || p.lambda > 1) fail("ppo.lambda", "must be in [0, 1]");
   if (p.max_grad_norm <= 0) fail("ppo.max_grad_norm", "must be positive");
+  if (p.critic_warmup_frames < 0) fail("ppo.critic_warmup_frames", "must not be negative");
+  if (p.actor_ramp_frames < 0) fail("ppo.actor_ramp_frames", "must not be negative");
+  if ((p.critic_warmup_frames > 0 || p.actor_ramp_frames > 0) && c.warm_start.empty())
+    fail("run.warm_start", "the critic warm-up and the actor's ramp follow a warm start (a behaviour-cloned "
+                           "checkpoint): name it");
+  if (c.bc.teacher_forcing < 0 || c.bc.teacher_forcing > 1) fail("bc.teacher_forcing", "must be in [0, 1]");
+  if (c.bc.inflection_weight < 1) fail("bc.inflection_weight", "must be at least 1");
+  if (c.bc.enabled && (p.critic_warmup_frames > 0 || p.actor_ramp_frames > 0))
+    fail("bc.enabled", "behaviour cloning trains no critic: the critic warm-up belongs to the RL run after it");
   if (c.tether.switch_frames < 0) fail("tether.switch_frames", "must not be negative");
   if (c.eval.every_frames < 0) fail("eval.every_frames", "must not be negative (0: no evaluation)");
   if (c.eval.max_episodes == 0) fail("eval.max_episodes", "must be positive, or negative for every val episode");

@@ -67,6 +67,11 @@ struct PpoConfig {
   double attention_entropy_coef = 0.075;
   double gamma = 0.99, lambda = 0.95;
   double max_grad_norm = 0.5;
+  // PIRLNav's schedule for RL after behaviour cloning, in frames since run.warm_start: the
+  // critic alone learns for critic_warmup_frames (every other parameter's learning rate is 0),
+  // then the others' rate ramps linearly to lr over actor_ramp_frames. 0 and 0: no schedule.
+  int64_t critic_warmup_frames = 0;
+  int64_t actor_ramp_frames = 0;
 
   double entropy(int num_actions) const {
     return entropy_coef >= 0 ? entropy_coef : (num_actions == 4 ? 0.01 : 0.0075);
@@ -75,6 +80,20 @@ struct PpoConfig {
 
 struct TetherConfig {
   int64_t switch_frames = 100000000;  // the behaviour head becomes 1 from this frame count
+};
+
+// Behaviour cloning from onav's A* oracle (server/task/oracle.h) instead of PPO: the rollout
+// executes the oracle's action with probability teacher_forcing (1: teacher forcing; below 1:
+// DAgger, the policy's own sampled action otherwise), and the oracle labels every step, so the
+// policy learns to recover from its own mistakes. The loss is the cross-entropy of every head
+// on the oracle's action, a step whose label differs from the previous step's (an inflection,
+// the episode's first step included) weighted inflection_weight, plus the auxiliary losses and
+// the attention entropy term; ppo.epochs, ppo.minibatches, ppo.lr and ppo.max_grad_norm apply.
+// Values are not trained (bc-then-ppo's critic warm-up does that).
+struct BcConfig {
+  bool enabled = false;
+  double teacher_forcing = 1.0;   // in [0, 1]
+  double inflection_weight = 1.0; // >= 1 (1: every step alike)
 };
 
 // The paper's evaluation protocol during training (spec/METHOD.md): the current weights play
@@ -106,6 +125,7 @@ struct TrainConfig {
   AuxConfig aux;
   PpoConfig ppo;
   TetherConfig tether;
+  BcConfig bc;
   EvalConfig eval;
 };
 

@@ -78,3 +78,23 @@ HeadLosses head_losses(const std::vector<torch::Tensor>& logits, const std::vect
 }
 
 }  // namespace onav::trainer
+
+namespace onav::trainer {
+
+HeadLosses cloning_losses(const std::vector<torch::Tensor>& logits, const torch::Tensor& labels,
+                          const torch::Tensor& weights) {
+  ONAV_CHECK(!logits.empty());
+  HeadLosses out{torch::zeros({}), torch::zeros({}), torch::zeros({})};
+  const torch::Tensor w = weights.reshape({-1});
+  for (const torch::Tensor& l : logits) {
+    const torch::Tensor log_p = torch::log_softmax(l, -1);
+    const torch::Tensor lp = log_p.gather(-1, labels.reshape({-1, 1})).squeeze(-1);
+    out.policy = out.policy - (w * lp).sum() / w.sum();
+    out.entropy = out.entropy + (-(log_p.exp() * log_p).sum(-1)).mean();
+  }
+  out.policy = out.policy / static_cast<double>(logits.size());
+  out.entropy = out.entropy / static_cast<double>(logits.size());
+  return out;
+}
+
+}  // namespace onav::trainer

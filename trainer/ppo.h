@@ -52,3 +52,13 @@ HeadLosses head_losses(const std::vector<torch::Tensor>& logits, const std::vect
                        const torch::Tensor& returns, int behaviour, double clip, double value_clip);
 
 }  // namespace onav::trainer
+
+namespace onav::trainer {
+
+// Behaviour cloning's terms (spec: trainer/config.h's BcConfig): policy = the mean over heads of
+// the weighted cross-entropy -sum(w log pi_k(label)) / sum(w); value = 0; entropy as
+// head_losses'. logits per head (M, A); labels (M) i64; weights (M) f32.
+HeadLosses cloning_losses(const std::vector<torch::Tensor>& logits, const torch::Tensor& labels,
+                          const torch::Tensor& weights);
+
+}  // namespace onav::trainer

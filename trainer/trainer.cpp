@@ -47,7 +47,8 @@ struct Rollout {
   torch::Tensor rgb, depth, semantic;          // (T+1, N, H, W, 3) u8, (T+1, N, H, W, 1) f32, (T+1, N, H, W) u8
   torch::Tensor goal, gps, compass, sge;       // (T+1, N) i64, (T+1, N, 3), (T+1, N, 1), (T+1, N, 1)
   torch::Tensor masks, visits, coverage;       // (T+1, N) f32: 0 where an episode starts; v_s; C_s
-  torch::Tensor actions;                       // (T, N) i64
+  torch::Tensor actions;                       // (T, N) i64, executed
+  torch::Tensor labels, label_weights;         // (T, N) i64, f32: behaviour cloning's oracle actions
   torch::Tensor log_probs, values, rewards;    // (T, N, heads), (T+1, N, heads), (T, N, heads)
   torch::Tensor hidden0;                       // (N, K, hidden)
 
@@ -64,6 +65,8 @@ struct Rollout {
     visits = torch::zeros({t + 1, n});
     coverage = torch::zeros({t + 1, n});
     actions = torch::zeros({t, n}, torch::kInt64);
+    labels = torch::zeros({t, n}, torch::kInt64);
+    label_weights = torch::ones({t, n});
     log_probs = torch::zeros({t, n, heads});
     values = torch::zeros({t + 1, n, heads});
     rewards = torch::zeros({t, n, heads});
@@ -130,17 +133,19 @@ struct Rollout {
 
 struct Counters {
   int64_t update = 0, frames = 0, episodes = 0;
+  int64_t warm_frames = 0;           // the frame count the run started from (its warm start's)
   std::deque<EpisodeRecord> recent;  // the last 100 finished episodes (running success)
 
   json to_json() const {
     json r = json::array();
     for (const EpisodeRecord& e : recent) r.push_back({e.success, e.spl, e.softspl, e.steps, e.reward});
-    return {{"update", update}, {"frames", frames}, {"episodes", episodes}, {"recent", r}};
+    return {{"update", update}, {"frames", frames}, {"episodes", episodes}, {"warm_frames", warm_frames}, {"recent", r}};
   }
   void from_json(const json& j) {
     update = j.at("update").get<int64_t>();
     frames = j.at("frames").get<int64_t>();
     episodes = j.at("episodes").get<int64_t>();
+    warm_frames = j.value("warm_frames", int64_t{0});
     recent.clear();
     for (const json& e : j.at("recent"))
       recent.push_back({e[0].get<float>(), e[1].get<float>(), e[2].get<float>(), e[3].get<int>(), e[4].get<float>()});
@@ -183,11 +188,21 @@ class Trainer {
     net_ = policy::make_policy_net(config_.policy, config_.seed);
     aux_ = AuxiliaryTasks(config_.policy, config_.aux);
     generator_ = at::detail::createCPUGenerator(mix64(config_.seed ^ 0x7261696eull));
-    std::vector<torch::Tensor> params = net_->parameters();
-    for (const torch::Tensor& p : aux_->parameters()) params.push_back(p);
-    params_ = params;
-    optimizer_ = std::make_unique<torch::optim::Adam>(
-        params, torch::optim::AdamOptions(config_.ppo.lr).eps(config_.ppo.adam_eps).weight_decay(0));
+    // two groups, so that PIRLNav's schedule can hold the actor while the critic learns: the
+    // critics (each head's value layer), and every other parameter of the policy and the
+    // auxiliary modules
+    std::vector<torch::Tensor> actor, critic;
+    for (const auto& item : net_->named_parameters())
+      (item.key().find(".critic.") != std::string::npos ? critic : actor).push_back(item.value());
+    for (const torch::Tensor& p : aux_->parameters()) actor.push_back(p);
+    params_ = actor;
+    params_.insert(params_.end(), critic.begin(), critic.end());
+    const torch::optim::AdamOptions adam = torch::optim::AdamOptions(config_.ppo.lr).eps(config_.ppo.adam_eps).weight_decay(0);
+    std::vector<torch::optim::OptimizerParamGroup> groups;
+    groups.emplace_back(actor, std::make_unique<torch::optim::AdamOptions>(adam));
+    groups.emplace_back(critic, std::make_unique<torch::optim::AdamOptions>(adam));
+    optimizer_ = std::make_unique<torch::optim::Adam>(std::move(groups), adam);
+    previous_label_.assign(static_cast<size_t>(config_.ppo.envs), -1);
     env_ = std::make_unique<VectorEnv>(config_, config_.split, config_.seed, 0, log_);
     rollout_ = std::make_unique<Rollout>(config_.ppo.rollout, config_.ppo.envs, config_.policy, heads_);
   }
@@ -253,6 +268,7 @@ class Trainer {
             if (!aux_->tasks().empty() && a->try_read("auxiliary", nested)) aux_->load(nested);
           });
       counters_.frames = info.frames;
+      counters_.warm_frames = info.frames;
       log_.info("warm start from " + config_.warm_start + " (" + std::to_string(info.frames) + " frames)");
     }
     env_->start();
@@ -294,6 +310,9 @@ class Trainer {
       at::Generator global = at::detail::getDefaultCPUGenerator();
       global.set_state(g);
       state.read("hidden", hidden_);
+      torch::Tensor labels;
+      if (state.try_read("previous_labels", labels))
+        previous_label_.assign(labels.data_ptr<int64_t>(), labels.data_ptr<int64_t>() + labels.numel());
     });
     // libtorch's zero_grad() zeroes gradients and keeps them, so Adam keeps stepping (by its
     // moments) every parameter that ever had one, as the release's PyTorch did; a resumed
@@ -321,6 +340,7 @@ class Trainer {
                               state.write("generator", generator_.get_state());
                               state.write("torch_generator", at::detail::getDefaultCPUGenerator().get_state());
                               state.write("hidden", hidden_);
+                              state.write("previous_labels", torch::tensor(previous_label_, torch::kInt64));
                               a->write("trainer", state);
                               a->write("config_yaml", c10::IValue(to_yaml(config_)));
                             });
@@ -356,6 +376,22 @@ class Trainer {
                  n ? success / static_cast<double>(n) : 0.0, n);
   }
 
+  // PIRLNav's schedule after a warm start: the actor's group at 0 for ppo.critic_warmup_frames,
+  // then ramping linearly to ppo.lr over ppo.actor_ramp_frames; the critics' always at ppo.lr
+  void set_learning_rates() {
+    const PpoConfig& p = config_.ppo;
+    double actor = p.lr;
+    if (p.critic_warmup_frames > 0 || p.actor_ramp_frames > 0) {
+      const int64_t since = counters_.frames - counters_.warm_frames;
+      if (since < p.critic_warmup_frames) actor = 0;
+      else if (p.actor_ramp_frames > 0)
+        actor = p.lr * std::min(1.0, static_cast<double>(since - p.critic_warmup_frames) /
+                                         static_cast<double>(p.actor_ramp_frames));
+    }
+    optimizer_->param_groups()[0].options().set_lr(actor);
+    optimizer_->param_groups()[1].options().set_lr(p.lr);
+  }
+
   // one rollout and one PPO update; the metrics line
   json update() {
     Rollout& ro = *rollout_;
@@ -382,6 +418,9 @@ class Trainer {
 
     // ---- the rollout: acting batched over the environments, in eval mode
     const Clock::time_point t_roll = Clock::now();
+    const bool bc = config_.bc.enabled;
+    const double teacher_s0 = env_->teacher_seconds();
+    int64_t teacher_steps = 0;
     double act_s = 0;
     double slack = 0, exploration = 0, success_reward = 0;
     net_->eval();
@@ -399,10 +438,28 @@ class Trainer {
           ro.log_probs[s].select(1, k).copy_(lp.gather(-1, actions.unsqueeze(-1)).squeeze(-1));
           ro.values[s].select(1, k).copy_(out.values[static_cast<size_t>(k)].squeeze(-1));
         }
-        ro.actions[s].copy_(actions);
         hidden_ = out.hidden;
       }
       act_s += seconds_since(t_act);
+      if (bc) {
+        // the oracle labels the step; its action is executed with probability teacher_forcing
+        const torch::Tensor u = at::rand({n}, generator_);
+        int64_t* a = actions.data_ptr<int64_t>();
+        int64_t* label = ro.labels[s].data_ptr<int64_t>();
+        float* w = ro.label_weights[s].data_ptr<float>();
+        const float* first = ro.masks[s].data_ptr<float>();
+        for (int i = 0; i < n; ++i) {
+          label[i] = env_->teacher_action(i);
+          const bool inflection = first[i] == 0 || label[i] != previous_label_[static_cast<size_t>(i)];
+          w[i] = inflection ? static_cast<float>(config_.bc.inflection_weight) : 1.0f;
+          previous_label_[static_cast<size_t>(i)] = label[i];
+          if (u.data_ptr<float>()[i] < config_.bc.teacher_forcing) {
+            a[i] = label[i];
+            ++teacher_steps;
+          }
+        }
+      }
+      ro.actions[s].copy_(actions);
       const int64_t* a = actions.data_ptr<int64_t>();
       float* r = ro.rewards[s].data_ptr<float>();
       for (int i = 0; i < n; ++i) {
@@ -428,7 +485,9 @@ class Trainer {
     // ---- the returns of each head: GAE, importance-weighted for the head that does not act
     const Clock::time_point t_learn = Clock::now();
     const Returns returns =
-        head_returns(ro.rewards, ro.values, ro.masks, ro.log_probs, b, config_.ppo.gamma, config_.ppo.lambda);
+        bc ? Returns{}
+           : head_returns(ro.rewards, ro.values, ro.masks, ro.log_probs, b, config_.ppo.gamma, config_.ppo.lambda);
+    set_learning_rates();
 
     // ---- PPO epochs over minibatches of whole trajectories, in train mode
     net_->train();
@@ -443,10 +502,16 @@ class Trainer {
         const torch::Tensor masks = Rollout::rows(ro.masks, idx, t).view({t * per, 1});
         const PolicyOutput out = net_->forward_sequence(ro.batch_input(idx), ro.hidden0.index_select(0, idx), masks, t);
         const torch::Tensor actions = Rollout::rows(ro.actions, idx, t);
-        const HeadLosses heads = head_losses(
-            out.logits, out.values, actions, Rollout::rows(ro.log_probs, idx, t),
-            Rollout::rows(ro.values.slice(0, 0, t), idx, t), Rollout::rows(returns.advantages, idx, t),
-            Rollout::rows(returns.returns, idx, t), b, config_.ppo.clip, config_.ppo.value_clip);
+        HeadLosses heads;
+        if (bc) {
+          heads = cloning_losses(out.logits, Rollout::rows(ro.labels, idx, t), Rollout::rows(ro.label_weights, idx, t));
+          sums["bc_accuracy"] += (out.logits[static_cast<size_t>(b)].argmax(-1) == Rollout::rows(ro.labels, idx, t))
+                                     .to(torch::kFloat64).mean().item<double>();
+        } else {
+          heads = head_losses(out.logits, out.values, actions, Rollout::rows(ro.log_probs, idx, t),
+                              Rollout::rows(ro.values.slice(0, 0, t), idx, t), Rollout::rows(returns.advantages, idx, t),
+                              Rollout::rows(returns.returns, idx, t), b, config_.ppo.clip, config_.ppo.value_clip);
+        }
         const torch::Tensor &policy_loss = heads.policy, &value_loss = heads.value, &entropy = heads.entropy;
         const torch::Tensor attention_entropy = out.attention_entropy.mean();
 
@@ -464,9 +529,12 @@ class Trainer {
         torch::Tensor aux_total = torch::zeros({});
         for (const auto& [name, l] : aux) aux_total = aux_total + l;
 
-        const torch::Tensor total = config_.ppo.value_coef * value_loss + policy_loss + aux_total -
-                                    config_.ppo.entropy(config_.policy.num_actions) * entropy -
-                                    config_.ppo.attention_entropy_coef * attention_entropy;
+        // behaviour cloning: the cross-entropy (in policy_loss) and no value or entropy term
+        const torch::Tensor total =
+            bc ? policy_loss + aux_total - config_.ppo.attention_entropy_coef * attention_entropy
+               : config_.ppo.value_coef * value_loss + policy_loss + aux_total -
+                     config_.ppo.entropy(config_.policy.num_actions) * entropy -
+                     config_.ppo.attention_entropy_coef * attention_entropy;
         optimizer_->zero_grad();
         total.backward();
         const double grad_norm = torch::nn::utils::clip_grad_norm_(params_, config_.ppo.max_grad_norm);
@@ -510,6 +578,11 @@ class Trainer {
     m["episodes"] = done.size();
     m["episode_success"] = done.empty() ? json(nullptr) : json(ep_success / static_cast<double>(done.size()));
     m["episode_spl"] = done.empty() ? json(nullptr) : json(ep_spl / static_cast<double>(done.size()));
+    if (bc) {
+      m["teacher_share"] = static_cast<double>(teacher_steps) / steps;
+      m["time_teacher_s"] = env_->teacher_seconds() - teacher_s0;
+    }
+    m["lr_actor"] = optimizer_->param_groups()[0].options().get_lr();
     m["time_env_s"] = env_->step_seconds() - env_s0;
     m["time_render_s"] = env_->render_seconds() - render_s0;
     m["time_act_s"] = act_s;
@@ -531,6 +604,7 @@ class Trainer {
   std::unique_ptr<Rollout> rollout_;
   torch::Tensor hidden_;
   Counters counters_;
+  std::vector<int64_t> previous_label_;  // per environment: the oracle's last label
 };
 
 }  // namespace

@@ -12,6 +12,7 @@
 #include "server/task/dataset.h"
 #include "server/task/env.h"
 #include "server/task/evaluation.h"
+#include "server/task/oracle.h"
 
 namespace onav::trainer {
 
@@ -43,6 +44,7 @@ struct VectorEnv::Impl {
   struct Slot {
     std::unique_ptr<task::Environment> env;
     EpisodeCoverage coverage;
+    std::unique_ptr<Agent> oracle;  // the teacher of behaviour cloning
     uint64_t stream = 0;        // the episode stream's splitmix64 state
     size_t episode = 0;         // index into the dataset's episodes
     std::vector<int> actions;   // of the current episode
@@ -61,7 +63,7 @@ struct VectorEnv::Impl {
   std::vector<Slot> slots;
   std::vector<EpisodeRecord> finished;
   const Log* log = nullptr;
-  double step_s = 0, render_s = 0;
+  double step_s = 0, render_s = 0, teacher_s = 0;
   int skipped = 0;
 
   // draws the next episode of slot s from its stream and starts it (an episode that cannot be
@@ -91,6 +93,7 @@ struct VectorEnv::Impl {
     s.observed = false;
     // the reset position is the episode's first visit
     s.coverage.reset(gps_now(*s.env));
+    s.oracle->reset(SessionInfo{}, EpisodeInfo{}, Observation{});
   }
 
 };
@@ -112,6 +115,7 @@ VectorEnv::VectorEnv(const TrainConfig& config, const fs::path& split, uint64_t 
   m.renderer = std::make_unique<sim::Renderer>(sim::RendererOptions{}, log);
   for (int i = 0; i < config.ppo.envs; ++i) {
     Impl::Slot s{std::make_unique<task::Environment>(m.task, m.renderer.get()), EpisodeCoverage(config.reward)};
+    s.oracle = task::make_oracle(s.env.get());
     s.stream = mix64(seed ^ mix64(stream + static_cast<uint64_t>(i) + 1));
     m.slots.push_back(std::move(s));
   }
@@ -170,6 +174,15 @@ const Observation& VectorEnv::observe(int i) {
   return o;
 }
 
+int VectorEnv::teacher_action(int i) {
+  Impl& m = *impl_;
+  Impl::Slot& s = m.slots.at(static_cast<size_t>(i));
+  const Clock::time_point t0 = Clock::now();
+  const int a = static_cast<int>(s.oracle->act(Observation{}));
+  m.teacher_s += seconds_since(t0);
+  return a;
+}
+
 float VectorEnv::sge(int i) const { return impl_->slots.at(static_cast<size_t>(i)).sge; }
 int VectorEnv::visits(int i) const { return impl_->slots.at(static_cast<size_t>(i)).coverage.voxel_visits(); }
 int VectorEnv::cells(int i) const { return impl_->slots.at(static_cast<size_t>(i)).coverage.cells(); }
@@ -220,5 +233,6 @@ void VectorEnv::restore(const std::string& state) {
 
 double VectorEnv::step_seconds() const { return impl_->step_s; }
 double VectorEnv::render_seconds() const { return impl_->render_s; }
+double VectorEnv::teacher_seconds() const { return impl_->teacher_s; }
 
 }  // namespace onav::trainer

@@ -50,6 +50,10 @@ class VectorEnv {
   EnvStep step(int i, int action);
   // Renders environment i's observation (after start(), and after each step()).
   const Observation& observe(int i);
+  // The A* oracle's action in environment i's current state (server/task/oracle.h): behaviour
+  // cloning's label. It plans once per episode and again whenever the executed actions left
+  // its plan. Renders nothing.
+  int teacher_action(int i);
 
   // Of environment i's current observation: SGE (the goal category's pixel fraction), v (its
   // voxel's visits, the reset included), C (distinct cells so far), whether it starts an episode.
@@ -69,6 +73,7 @@ class VectorEnv {
   // Seconds spent stepping and rendering so far.
   double step_seconds() const;
   double render_seconds() const;
+  double teacher_seconds() const;  // in teacher_action()
 
  private:
   struct Impl;

@@ -255,6 +255,19 @@ int main(int argc, char** argv) {
   sp->add_option("--test-scenes", split.test_scenes, "houses in test")->capture_default_str();
   sp->add_option("--episodes-per-scene", split.episodes_per_scene, "episodes per house")->capture_default_str();
   sp->add_option("--seed", split.seed, "seed of the houses and the starts")->capture_default_str();
+  bool single_storey = false;
+  int max_rooms = split.house.max_rooms;
+  sp->add_flag("--single-storey", single_storey, "curriculum: no house has a second storey");
+  sp->add_option("--max-rooms", max_rooms, "curriculum: at most N rooms a storey")->capture_default_str();
+  sp->add_option("--min-start-distance", split.min_start_distance,
+                 "curriculum: the least geodesic distance from a start to the goal, metres")->capture_default_str();
+  sp->add_option("--max-start-distance", split.max_start_distance,
+                 "curriculum: the largest geodesic distance from a start to the goal, metres")->capture_default_str();
+  sp->callback([&] {
+    if (single_storey) split.house.two_storey_probability = 0;
+    split.house.max_rooms = max_rooms;
+    split.house.min_rooms = std::min(split.house.min_rooms, max_rooms);
+  });
 
   onav::InspectArgs inspect;
   CLI::App* in = app.add_subcommand("inspect", "counts of an episode file; its problems go to stderr");

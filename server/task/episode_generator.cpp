@@ -266,11 +266,20 @@ void generate_split(const std::filesystem::path& out, const SplitOptions& option
     throw Error(format("--episodes-per-scene: must be at least 1, got %d", options.episodes_per_scene));
   }
 
+  if (options.house.max_rooms < 2) {
+    throw Error(format("--max-rooms: must be at least 2, got %d", options.house.max_rooms));
+  }
+  if (!(options.min_start_distance > 0) || !(options.max_start_distance > options.min_start_distance)) {
+    throw Error(format("--min-start-distance %.2f, --max-start-distance %.2f: need 0 < min < max (metres)",
+                       options.min_start_distance, options.max_start_distance));
+  }
   const std::filesystem::path scenes_dir = out / "scenes";
   std::filesystem::create_directories(scenes_dir);
   EpisodeOptions episode_options;
   episode_options.episodes = options.episodes_per_scene;
   episode_options.seed = options.seed;
+  episode_options.min_geodesic = options.min_start_distance;
+  episode_options.max_geodesic = options.max_start_distance;
 
   for (const Split& split : splits) {
     if (split.scenes == 0) continue;
@@ -286,7 +295,7 @@ void generate_split(const std::filesystem::path& out, const SplitOptions& option
     for (int i = 0; i < split.scenes; ++i) {
       const auto t0 = std::chrono::steady_clock::now();
       // the scene: its files, then the model
-      sim::SceneData data = sim::generate_house(split.first_seed + static_cast<uint64_t>(i));
+      sim::SceneData data = sim::generate_house(split.first_seed + static_cast<uint64_t>(i), options.house);
       const std::string scene_id = data.name + ".glb";
       const std::filesystem::path glb = scenes_dir / scene_id;
       sim::write_scene(data, glb);

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "server/sim/house_generator.h"
 #include "server/sim/renderer.h"
 #include "server/sim/scene.h"
 #include "server/task/dataset.h"
@@ -52,6 +53,12 @@ struct SplitOptions {
   int episodes_per_scene = 20;
   uint64_t seed = 0;                   // scene seeds: train from seed, val and test disjoint
   ViewPointOptions view_points;        // of every goal object
+  // a curriculum (onav-dataset split --single-storey, --max-rooms, --min-start-distance,
+  // --max-start-distance): the houses' generator options and the starts' geodesic distance to
+  // the closest view point, metres
+  sim::HouseOptions house;
+  float min_start_distance = EpisodeOptions{}.min_geodesic;
+  float max_start_distance = EpisodeOptions{}.max_geodesic;
 };
 
 // Generates scenes and episodes for train / val / test into `out`:

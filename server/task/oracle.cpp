@@ -27,6 +27,8 @@ class Oracle : public Agent {
   explicit Oracle(const Environment* env) : env_(env) {}
   std::string name() const override { return "oracle"; }
   void reset(const SessionInfo&, const EpisodeInfo&, const Observation&) override {
+    distance_cache_.clear();
+    goals_ready_ = false;
     plan_.clear();
     expected_.clear();
     next_ = 0;
@@ -36,9 +38,11 @@ class Oracle : public Agent {
     const Environment& env = *env_;
     const Rules& rules = env.config().rules;
     if (env.metrics().distance_to_goal < rules.success_distance) return Action::kStop;
-    // follow the plan while the body is where the plan expects it
+    // follow the plan while the body is where the plan expects it, facing the same way (a
+    // caller may have executed another action: the trainer's DAgger does)
     if (next_ < plan_.size() && next_ > 0 &&
-        (env.pose().position - expected_[next_ - 1]).norm() > 1e-4f) {
+        ((env.pose().position - expected_[next_ - 1].position).norm() > 1e-4f ||
+         env.pose().rotation.angularDistance(expected_[next_ - 1].rotation) > 1e-3f)) {
       plan_.clear();
     }
     if (next_ >= plan_.size()) {
@@ -68,22 +72,31 @@ class Oracle : public Agent {
     // poses within 4 cm (and of one heading) are one state: 2 cm gave the same SPL at twice
     // the nodes
     constexpr float kCell = 0.04f;
+    constexpr float kHeuristicCell = 0.12f;
+    constexpr float kHeuristicSlack = 0.21f;  // the heuristic's largest error: a 12 cm cell's diagonal
     constexpr size_t kMaxNodes = 400000;
-    const sim::NavGoals goals = env.nav().prepare_goals(env.episode().view_points);
+    if (!goals_ready_) {
+      goals_ = env.nav().prepare_goals(env.episode().view_points);
+      goals_ready_ = true;
+    }
+    const sim::NavGoals& goals = goals_;
 
     std::vector<Node> nodes;
     std::unordered_map<uint64_t, int> seen;                  // state -> node
-    std::unordered_map<uint64_t, float> distance_cache;      // cell -> geodesic distance
-    auto cell_of = [&](const Eigen::Vector3f& p) {
-      const auto q = [&](float v) { return static_cast<uint64_t>(static_cast<int64_t>(std::floor(v / kCell)) + (1 << 20)) & 0x1FFFFF; };
+    const auto cell = [](const Eigen::Vector3f& p, float size) {
+      const auto q = [&](float v) { return static_cast<uint64_t>(static_cast<int64_t>(std::floor(v / size)) + (1 << 20)) & 0x1FFFFF; };
       return q(p.x()) | (q(p.y()) << 21) | (q(p.z()) << 42);
     };
+    auto cell_of = [&](const Eigen::Vector3f& p) { return cell(p, kCell); };
+    // the heuristic: the geodesic distance at the first point seen of its cell, kept for the
+    // episode (a replan reuses it). The geodesic to hundreds of view points is the search's
+    // cost: 12 cm cells need a ninth of the queries of 4 cm ones for an error under 17 cm.
     auto distance = [&](const Eigen::Vector3f& p) {
-      const uint64_t c = cell_of(p);
-      auto it = distance_cache.find(c);
-      if (it != distance_cache.end()) return it->second;
+      const uint64_t c = cell(p, kHeuristicCell);
+      auto it = distance_cache_.find(c);
+      if (it != distance_cache_.end()) return it->second;
       const float d = env.nav().geodesic_distance(p, goals);
-      distance_cache.emplace(c, d);
+      distance_cache_.emplace(c, d);
       return d;
     };
     auto key = [&](const Eigen::Vector3f& p, int heading) {
@@ -112,7 +125,7 @@ class Oracle : public Agent {
       const Node n = nodes[static_cast<size_t>(id)];
       if (f > n.g + n.h + 1e-6f) continue;  // a stale entry
       if (seen[key(n.pose.position, n.heading)] != id) continue;
-      if (n.h <= 0 && env.distance_from(n.pose.position) < rules.success_distance) {
+      if (n.h <= kHeuristicSlack && env.distance_from(n.pose.position) < rules.success_distance) {
         goal = id;
         break;
       }
@@ -143,17 +156,20 @@ class Oracle : public Agent {
     if (goal < 0) return;
     for (int id = goal; nodes[static_cast<size_t>(id)].parent >= 0; id = nodes[static_cast<size_t>(id)].parent) {
       plan_.push_back(nodes[static_cast<size_t>(id)].action);
-      expected_.push_back(nodes[static_cast<size_t>(id)].pose.position);
+      expected_.push_back(nodes[static_cast<size_t>(id)].pose);
     }
     std::reverse(plan_.begin(), plan_.end());
     std::reverse(expected_.begin(), expected_.end());
     plan_.push_back(Action::kStop);
-    expected_.push_back(expected_.empty() ? env.pose().position : expected_.back());
+    expected_.push_back(expected_.empty() ? env.pose() : expected_.back());
   }
 
   const Environment* env_;
   std::vector<Action> plan_;
-  std::vector<Eigen::Vector3f> expected_;  // the body's position after each planned action
+  sim::NavGoals goals_;  // the episode's view points, prepared at its first plan
+  bool goals_ready_ = false;
+  std::unordered_map<uint64_t, float> distance_cache_;  // heuristic cell -> geodesic distance, this episode's
+  std::vector<sim::AgentPose> expected_;  // the body's pose after each planned action
   size_t next_ = 0;
 };
 

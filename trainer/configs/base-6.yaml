@@ -57,8 +57,14 @@ ppo:
   gamma: 0.99
   lambda: 0.95
   max_grad_norm: 0.5
+  critic_warmup_frames: 0    # after a warm start (bc-then-ppo.yaml): the critic alone learns
+  actor_ramp_frames: 0       # then every other parameter's learning rate ramps to lr
 tether:
   switch_frames: 100000000   # the behaviour head becomes the tethered one (the release: 1e8)
+bc:                          # behaviour cloning from the A* oracle instead of PPO (bc-oracle.yaml)
+  enabled: false
+  teacher_forcing: 1.0       # chance the oracle's action is executed (below 1: DAgger); it labels every step
+  inflection_weight: 1.0     # weight of a step whose label differs from the previous one
 eval:                        # the paper's protocol: val in gt mode, sampled actions, best.ckpt by SPL
   every_frames: 4000000      # frames between evaluations on SPLIT/objectnav/val (and one at the end); 0: never
   max_episodes: -1           # the first N val episodes (all when < 0)

@@ -48,7 +48,7 @@ TEST_F(ConfigTest, EveryShippedConfigurationLoadsOrIsRefusedByName) {
     if (name == "predicted-semantics.yaml") {
       EXPECT_NE(error_of(e.path()).find("run.semantics"), std::string::npos) << error_of(e.path());
       EXPECT_NE(error_of(e.path()).find("not implemented"), std::string::npos);
-    } else if (name == "sparse-finetune.yaml") {
+    } else if (name == "sparse-finetune.yaml" || name == "bc-then-ppo.yaml") {
       EXPECT_NE(error_of(e.path()).find("run.warm_start"), std::string::npos) << error_of(e.path());
     } else {
       EXPECT_EQ(error_of(e.path()), "") << name;

@@ -86,5 +86,23 @@ TEST(Ppo, TheTetheredRatioIsAgainstTheBehaviourHead) {
   EXPECT_NEAR(l.entropy.item<float>(), (h0 + h1) / 2, 1e-6);
 }
 
+TEST(Ppo, CloningLossIsTheWeightedCrossEntropyOfEveryHead) {
+  // two rows, two heads: head 0 gives the labels 0.5 and 0.25, head 1 0.8 and 0.5
+  const std::vector<torch::Tensor> logits = {torch::log(torch::tensor({{0.5f, 0.5f}, {0.75f, 0.25f}})),
+                                             torch::log(torch::tensor({{0.2f, 0.8f}, {0.5f, 0.5f}}))};
+  const torch::Tensor labels = torch::tensor({1, 1}, torch::kInt64);
+  // the second row an inflection weighted 3
+  const torch::Tensor weights = torch::tensor({1.0f, 3.0f});
+  const HeadLosses l = cloning_losses(logits, labels, weights);
+  const float head0 = -(std::log(0.5f) + 3 * std::log(0.25f)) / 4, head1 = -(std::log(0.8f) + 3 * std::log(0.5f)) / 4;
+  EXPECT_NEAR(l.policy.item<float>(), (head0 + head1) / 2, 1e-6);
+  EXPECT_EQ(l.value.item<float>(), 0.0f);
+  // its gradient raises the label's probability
+  torch::Tensor x = torch::zeros({1, 3}, torch::requires_grad());
+  cloning_losses({x}, torch::tensor({2}, torch::kInt64), torch::ones({1})).policy.backward();
+  EXPECT_LT(x.grad()[0][2].item<float>(), 0.0f);
+  EXPECT_GT(x.grad()[0][0].item<float>(), 0.0f);
+}
+
 }  // namespace
 }  // namespace onav::trainer

@@ -10,6 +10,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 
 #include "agent/policy/checkpoint.h"
 #include "agent/policy/policy_agent.h"
@@ -150,6 +151,87 @@ TEST_F(RunTest, AResumedRunEndsWithTheSameWeights) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("another configuration"), std::string::npos) << e.what();
   }
+}
+
+TEST_F(RunTest, TheTeachersActionsPlayEachEpisodeToSuccess) {
+  TrainConfig c = tiny();
+  c.max_episode_steps = 500;
+  VectorEnv env(c, c.split, c.seed, 0, Log::silent());
+  env.start();
+  int successes = 0;
+  for (int t = 0; t < 3000 && successes < 2; ++t) {
+    const int a = env.teacher_action(0);
+    // the first steps off the oracle's plan (turns it did not choose): it replans from there
+    const EnvStep st = env.step(0, t < 3 ? static_cast<int>(Action::kTurnLeft) : a);
+    env.observe(0);
+    if (st.done) {
+      ASSERT_TRUE(st.success) << "the oracle's episode " << successes << " failed at step " << t;
+      ++successes;
+    }
+  }
+  EXPECT_EQ(successes, 2);
+}
+
+TEST_F(RunTest, BehaviourCloningLearnsTheTeachersLabelsAndResumesExactly) {
+  TrainConfig c = tiny();
+  c.bc.enabled = true;
+  c.bc.teacher_forcing = 0.5;  // DAgger: both the oracle's and the policy's actions executed
+  c.bc.inflection_weight = 3;
+  c.ppo.epochs = 1;
+  const RunSummary whole = train(c, options("bc-whole", 32), Log::silent());
+  EXPECT_EQ(whole.updates, 4);
+  const RunSummary first = train(c, options("bc-halves", 16), Log::silent());
+  const RunSummary second = train(c, options("bc-halves", 32, true), Log::silent());
+  EXPECT_EQ(second.weights_sha256, whole.weights_sha256);
+  std::ifstream metrics(*dir_ / "bc-whole" / "metrics.jsonl");
+  double share = 0;
+  int lines = 0;
+  for (std::string line; std::getline(metrics, line); ++lines) {
+    const nlohmann::json m = nlohmann::json::parse(line);
+    share += m.at("teacher_share").get<double>();
+    EXPECT_GT(m.at("loss_policy").get<double>(), 0.0);  // a cross-entropy
+    EXPECT_EQ(m.at("loss_value").get<double>(), 0.0);
+    EXPECT_GE(m.at("bc_accuracy").get<double>(), 0.0);
+  }
+  EXPECT_EQ(lines, 4);
+  share /= lines;
+  EXPECT_GT(share, 0.2);
+  EXPECT_LT(share, 0.8);
+
+  // the same network learning the same labels fits them: the loss falls
+  TrainConfig fit = c;
+  fit.bc.teacher_forcing = 1;
+  fit.ppo.lr = 1e-3;
+  fit.ppo.epochs = 8;
+  train(fit, options("bc-fit", 16), Log::silent());
+  std::ifstream fitted(*dir_ / "bc-fit" / "metrics.jsonl");
+  std::vector<double> loss;
+  for (std::string line; std::getline(fitted, line);) loss.push_back(nlohmann::json::parse(line).at("loss_policy").get<double>());
+  ASSERT_EQ(loss.size(), 2u);
+  EXPECT_LT(loss[1], loss[0]);
+}
+
+TEST_F(RunTest, TheCriticWarmsUpAloneAfterAWarmStart) {
+  TrainConfig bc = tiny();
+  bc.bc.enabled = true;
+  bc.ppo.epochs = 1;
+  const RunSummary cloned = train(bc, options("warm-bc", 8), Log::silent());
+  TrainConfig rl = tiny();
+  rl.warm_start = cloned.last_checkpoint;
+  rl.ppo.critic_warmup_frames = 16;
+  rl.ppo.actor_ramp_frames = 16;
+  train(rl, options("warm-rl", 8 + 48), Log::silent());
+  std::ifstream metrics(*dir_ / "warm-rl" / "metrics.jsonl");
+  std::vector<double> lr;
+  for (std::string line; std::getline(metrics, line);) lr.push_back(nlohmann::json::parse(line).at("lr_actor").get<double>());
+  // frames since the warm start at each update's learning: 0, 8 (warm-up), 16, 24 (ramp), 32, 40
+  ASSERT_EQ(lr.size(), 6u);
+  EXPECT_EQ(lr[0], 0.0);
+  EXPECT_EQ(lr[1], 0.0);
+  EXPECT_DOUBLE_EQ(lr[2], 0.0);
+  EXPECT_DOUBLE_EQ(lr[3], rl.ppo.lr * 0.5);
+  EXPECT_DOUBLE_EQ(lr[4], rl.ppo.lr);
+  EXPECT_DOUBLE_EQ(lr[5], rl.ppo.lr);
 }
 
 TEST_F(RunTest, TheCheckpointIsWhatOnavAgentPlays) {
