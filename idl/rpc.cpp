@@ -141,6 +141,8 @@ struct RpcServer::Impl {
     intptr_t token = 0;
     dds::Publisher publisher;
     dds::Writer writer;
+    uint64_t owner = 0;         // the DDS writer (publication handle) whose first request
+                                // made this client: the only one whose samples count for it
     uint64_t last_seq = 0;      // the newest seq handed on (or refused)
     uint64_t answered_seq = 0;  // the newest seq answered
     bool answer_unmatched = false;  // that answer was written before the reader matched
@@ -241,6 +243,14 @@ struct RpcServer::Impl {
       auto it = instance_keys.find(info.instance_handle);
       if (it != instance_keys.end() && info.instance_state != dds::InstanceState::kAlive) {
         const std::string key = it->second;
+        // a dispose by another writer than the client's own (one that wrote with its key) is
+        // an impersonation: the client stays
+        const auto c = clients.find(key);
+        if (info.instance_state == dds::InstanceState::kDisposed && c != clients.end() &&
+            info.publication_handle != c->second->owner) {
+          ++stats.impersonations;
+          return;
+        }
         instance_keys.erase(it);
         lose(key, info.instance_state == dds::InstanceState::kDisposed ? LostClient::Reason::kClosed
                                                                       : LostClient::Reason::kLiveliness);
@@ -262,12 +272,19 @@ struct RpcServer::Impl {
       ++stats.stale;  // from a client already gone (and reported): nobody to answer
       return;
     }
+    // a session belongs to the writer that opened it: another writer using its key (an
+    // eavesdropper that read it off the topic) can neither act, stale its seqs nor close it
+    if (const auto c = clients.find(key); c != clients.end() && c->second->owner != info.publication_handle) {
+      ++stats.impersonations;
+      return;
+    }
     instance_keys[info.instance_handle] = key;
     std::shared_ptr<Client> client = find_or_add(key);
     if (!client) {
       ++stats.dropped_full;
       return;
     }
+    if (client->owner == 0) client->owner = info.publication_handle;
     client->idle_reported = false;
     const uint64_t seq = request.seq;
     if (seq != 0 && seq < client->last_seq) {
@@ -462,6 +479,7 @@ struct RpcClient::Impl {
   dds::WaitSet on_match;
   std::vector<intptr_t> triggered;  // the waitsets' answer, sized once: a call allocates nothing
   uint64_t seq = 0;
+  uint64_t server_writer = 0;  // the reply writer that answered the last hello (0: none yet)
   ClientStats stats;
 
   Impl(uint32_t domain, Options o, std::string k)
@@ -541,16 +559,22 @@ void RpcClient::call(objectnav_Request* request, msg::OwnedReply* reply, double 
   double backoff = std::min(0.05, m.options.retry_interval_s);
   Clock::time_point resend = after(Clock::now(), backoff);
   const std::string_view server = msg::get(request->server);
+  // replies count from the writer that answered the session's hello only; a hello binds anew
+  // (a restarted server answers with another writer)
+  const bool hello = request->call == objectnav_CALL_HELLO;
   dds::SampleInfo info;
   for (;;) {
     while (m.replies.take(&reply->get(), &info)) {
       if (!info.valid) continue;
       if (msg::get(reply->get().client) != m.key) {
         ++m.stats.foreign_replies;
+      } else if (!hello && m.server_writer != 0 && info.publication_handle != m.server_writer) {
+        ++m.stats.impostor_replies;
       } else if (reply->get().seq != request->seq ||
                  (!server.empty() && msg::get(reply->get().server) != server)) {
         ++m.stats.stale_replies;
       } else {
+        if (hello) m.server_writer = info.publication_handle;
         return;
       }
     }

@@ -23,6 +23,12 @@
 //   and requests with seq 0 (STATUS_BAD_REQUEST); it drops samples without a valid client key
 //   (they cannot be answered) and requests addressed to another server. It never throws on a
 //   sample.
+// - A client belongs to the DDS writer whose request made it: requests and disposes carrying
+//   its key from any other writer are dropped (stats().impersonations), so a participant that
+//   read a key off the topic cannot act, push the sequence numbers ahead or close the session.
+//   A client takes replies only from the reply writer that answered its last CALL_HELLO.
+//   (Against a forged first reply, or a reader of other clients' traffic, only DDS Security
+//   helps: docs/PROTOCOL.md.)
 // - A client is reported lost (take_lost()) when its request writer's liveliness lease expires
 //   (crash, SIGKILL, a cut network: 1-1.5 x liveliness_lease_s later), when it closes (its writer
 //   disposes its instance), when its reply reader unmatches, or, when idle_timeout_s is set,
@@ -91,6 +97,8 @@ struct ServerStats {
   uint64_t replies = 0;
   uint64_t unmatched_replies = 0;  // written before the client's reader matched (timed out)
   uint64_t clients_lost = 0;
+  uint64_t impersonations = 0;     // dropped: a request or dispose with a client's key from
+                                   // another DDS writer than the one that opened it
 };
 
 class RpcServer {
@@ -134,6 +142,8 @@ struct ClientStats {
   uint64_t stale_replies = 0;    // replies to an earlier seq (answers to retries), dropped
   uint64_t foreign_replies = 0;  // replies with another client's key, dropped (0 with the
                                  // per-client partitions)
+  uint64_t impostor_replies = 0; // replies from another writer than the one that answered the
+                                 // last hello, dropped
 };
 
 class RpcClient {

@@ -269,28 +269,54 @@ TEST(Rpc, RepeatOfAnAnsweredRequestIsFlaggedRetry) {
   rpc::Options options = test_options("repeat");
   options.retry_interval_s = 0.2;  // the server takes a repeat this long after its answer as a lost reply
   ServerThread server(options, answer_hello);
-  rpc::RpcClient client(test_domain(), options);
-  objectnav_Request req = msg::make_request(objectnav_CALL_HELLO);
-  msg::OwnedReply reply;
-  client.call(&req, &reply, 10);
-  // the same request again, written by hand (as if the client had missed the reply)
+  // a client written by hand (its requests repeated as if it had missed the replies): one
+  // writer, which owns its key, and a reader in its partition
   dds::Participant raw(test_domain());
   dds::Topic topic(raw, "onav_" + options.service + "_request", objectnav_Request_desc);
+  dds::Topic rep_topic(raw, "onav_" + options.service + "_reply", objectnav_Reply_desc);
   dds::Qos qos;
   qos.history = dds::Qos::History::kKeepAll;
   dds::Writer writer(raw, topic, qos);
+  const std::string key = "raw-repeat";
+  dds::Qos part;
+  part.partitions = {rpc::reply_partition(options.service, key)};
+  dds::Subscriber sub(raw, part);
+  dds::Reader reader(sub, rep_topic, qos);
   const Clock::time_point t0 = Clock::now();
   while (writer.matched() == 0 && since(t0) < 5) std::this_thread::sleep_for(std::chrono::milliseconds(5));
   std::this_thread::sleep_for(std::chrono::milliseconds(300));  // let the reader see the writer
+  auto request = [&](uint64_t seq, int32_t call) {
+    objectnav_Request r = msg::make_request(call);
+    msg::set(r.client, key);
+    r.seq = seq;
+    r.protocol_version = msg::kProtocolVersion;
+    return r;
+  };
+  msg::OwnedReply got;
+  dds::SampleInfo info;
+  auto replied = [&] {
+    const Clock::time_point t = Clock::now();
+    while (since(t) < 5) {
+      if (reader.take(&got.get(), &info) && info.valid) return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+    return false;
+  };
+  const objectnav_Request req = request(1, objectnav_CALL_HELLO);
+  writer.write(&req);
+  ASSERT_TRUE(replied());
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // past retry_interval_s
   writer.write(&req);
   while (server.seen().size() < 2 && since(t0) < 5) std::this_thread::sleep_for(std::chrono::milliseconds(5));
   ASSERT_EQ(server.seen().size(), 2u);
   EXPECT_FALSE(server.seen()[0].retry);
   EXPECT_TRUE(server.seen()[1].retry);
   EXPECT_EQ(server.seen()[1].request.seq, 1u);
+  ASSERT_TRUE(replied());
   // older seqs are dropped
-  objectnav_Request step = msg::make_request(objectnav_CALL_NUM_EPISODES);
-  client.call(&step, &reply, 10);
+  const objectnav_Request step = request(2, objectnav_CALL_NUM_EPISODES);
+  writer.write(&step);
+  ASSERT_TRUE(replied());
   writer.write(&req);  // seq 1 again: stale now
   const Clock::time_point t1 = Clock::now();
   while (server.server().stats().stale == 0 && since(t1) < 5) std::this_thread::sleep_for(std::chrono::milliseconds(5));
@@ -582,6 +608,110 @@ TEST(Rpc, MalformedRequestsAreRefusedOrDropped) {
   msg::OwnedReply reply;
   client.call(&hello, &reply, 10);
   EXPECT_EQ(reply->status, objectnav_STATUS_OK);
+}
+
+// A hostile participant of its own (a second DDS participant writing the topics directly, not
+// RpcClient) that has read an honest client's key off the request topic: whatever it writes
+// with that key, the server hands nothing on, the honest client's seqs stay its own, and its
+// session is not closed.
+TEST(Rpc, AnotherWriterCannotActAsAClient) {
+  const rpc::Options options = test_options("impostor");
+  ServerThread server(options, answer_hello);
+  rpc::RpcClient honest(test_domain(), options);
+  objectnav_Request hello = msg::make_request(objectnav_CALL_HELLO);
+  msg::OwnedReply reply;
+  honest.call(&hello, &reply, 10);
+
+  dds::Participant hostile(test_domain());
+  dds::Topic topic(hostile, "onav_" + options.service + "_request", objectnav_Request_desc);
+  dds::Qos keep_all;
+  keep_all.history = dds::Qos::History::kKeepAll;
+  keep_all.autodispose = false;
+  dds::Writer writer(hostile, topic, keep_all);
+  const Clock::time_point t0 = Clock::now();
+  while (writer.matched() == 0 && since(t0) < 5) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  ASSERT_GT(writer.matched(), 0u);
+  auto forged = [&](uint64_t seq, int32_t call) {
+    objectnav_Request r = msg::make_request(call);
+    msg::set(r.client, honest.key());
+    msg::set(r.session, msg::get(reply->session));
+    r.seq = seq;
+    r.protocol_version = msg::kProtocolVersion;
+    return r;
+  };
+  // the next seq with a STOP, a goodbye far ahead (would stale the honest client's), a dispose
+  objectnav_Request stop = forged(honest.last_seq() + 1, objectnav_CALL_ACT_ON_ENVIRONMENT);
+  stop.action = 0;
+  writer.write(&stop);
+  const objectnav_Request bye = forged(1000, objectnav_CALL_GOODBYE);
+  writer.write(&bye);
+  while (server.server().stats().impersonations < 2 && since(t0) < 5)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  EXPECT_EQ(server.server().stats().impersonations, 2u);
+  writer.dispose(&bye);  // taken on its own: an instance state change from the hostile writer
+  while (server.server().stats().impersonations < 3 && since(t0) < 5)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  EXPECT_EQ(server.server().stats().impersonations, 3u);
+
+  // the honest client goes on with its own next seq, its session open
+  objectnav_Request count = msg::make_request(objectnav_CALL_NUM_EPISODES);
+  honest.call(&count, &reply, 10);
+  EXPECT_EQ(reply->status, objectnav_STATUS_OK);
+  EXPECT_EQ(reply->seq, 2u);
+  const std::vector<rpc::Incoming> seen = server.seen();
+  ASSERT_EQ(seen.size(), 2u);
+  EXPECT_EQ(seen[0].request.call, objectnav_CALL_HELLO);
+  EXPECT_EQ(seen[1].request.call, objectnav_CALL_NUM_EPISODES);
+  EXPECT_TRUE(server.lost().empty());
+  EXPECT_EQ(server.server().clients(), 1u);
+}
+
+// A reply writer of the hostile participant in the honest client's partition: its reply to the
+// honest client's pending request (right key, seq and server id, written before the server's)
+// is not taken; the server's is.
+TEST(Rpc, AForgedReplyIsNotTaken) {
+  const rpc::Options options = test_options("forged");
+  ServerThread server(options, [](const rpc::Incoming& in, objectnav_Reply* reply) {
+    answer_hello(in, reply);
+    if (in.request.call == objectnav_CALL_NUM_EPISODES)
+      std::this_thread::sleep_for(std::chrono::milliseconds(400));  // the forger writes first
+  });
+  rpc::RpcClient honest(test_domain(), options);
+  objectnav_Request hello = msg::make_request(objectnav_CALL_HELLO);
+  msg::OwnedReply reply;
+  honest.call(&hello, &reply, 10);
+  const std::string server_id(msg::get(reply->server));
+
+  dds::Participant hostile(test_domain());
+  dds::Topic topic(hostile, "onav_" + options.service + "_reply", objectnav_Reply_desc);
+  dds::Qos part;
+  part.partitions = {rpc::reply_partition(options.service, honest.key())};
+  dds::Publisher publisher(hostile, part);
+  dds::Qos last;
+  last.history = dds::Qos::History::kKeepLast;
+  last.depth = 1;
+  dds::Writer writer(publisher, topic, last);
+  const Clock::time_point t0 = Clock::now();
+  while (writer.matched() == 0 && since(t0) < 5) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  ASSERT_GT(writer.matched(), 0u);
+
+  std::thread forger([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(150));
+    objectnav_Reply fake = msg::make_reply(objectnav_STATUS_NO_MORE_EPISODES);
+    msg::set(fake.client, honest.key());
+    msg::set(fake.server, server_id);
+    fake.seq = 2;
+    fake.call = objectnav_CALL_NUM_EPISODES;
+    fake.protocol_version = msg::kProtocolVersion;
+    fake.num_episodes = 99;
+    writer.write(&fake);
+  });
+  objectnav_Request count = msg::make_request(objectnav_CALL_NUM_EPISODES);
+  honest.call(&count, &reply, 10);
+  forger.join();
+  EXPECT_EQ(reply->status, objectnav_STATUS_OK);
+  EXPECT_EQ(reply->num_episodes, 3u);
+  EXPECT_GE(honest.stats().impostor_replies, 1u);
 }
 
 }  // namespace
