@@ -153,7 +153,8 @@ struct RpcServer::Impl {
         : publisher(participant, partition_qos(partition)), writer(publisher, topic, reply_qos()) {}
   };
 
-  // a reply the transport itself owes (a refusal), sent once the client's reader has matched
+  // a reply owed to a client whose reader has not matched yet (a refusal, a first reply),
+  // written by process() once it has, or at match_timeout_s
   struct Deferred {
     std::string key;
     objectnav_Reply reply;
@@ -433,7 +434,24 @@ void RpcServer::reply(const Incoming& request, objectnav_Reply* reply) {
   reply->call = request.request.call;
   reply->protocol_version = msg::kProtocolVersion;
   msg::set(reply->server, impl_->id);
-  // the first reply to a client waits until its reader has matched (or it would be lost)
+  // the first reply to a client must wait until its reader has matched (or it would be lost).
+  // One without an observation (a hello's, a refusal's: the usual first) is held and written
+  // by next() on match or at match_timeout_s, so a key without a reader never blocks the
+  // server's thread; one with an observation views the caller's buffers and waits here.
+  if (!matched && !(reply->has_observation && (reply->observation.rgb._length > 0 ||
+                                               reply->observation.depth._length > 0 ||
+                                               reply->observation.semantic._length > 0))) {
+    Impl::Deferred d;
+    d.key = request.client;
+    d.reply = *reply;
+    d.reply.observation.rgb = {};
+    d.reply.observation.depth = {};
+    d.reply.observation.semantic = {};
+    d.since = Clock::now();
+    std::lock_guard<std::mutex> lock(impl_->mutex);
+    impl_->deferred.push_back(d);
+    return;
+  }
   if (!matched) {
     const Clock::time_point deadline = after(Clock::now(), impl_->options.match_timeout_s);
     while (!(matched = client->writer.matched() > 0) && Clock::now() < deadline) {

@@ -11,8 +11,11 @@
 // - Replies reach only their client: each client reads replies in its own partition, and the
 //   server writes them with a writer per client in that partition, so DDS matches the pair at
 //   discovery and a 2 MB observation is sent to one reader, not filtered on arrival.
-// - Before the first reply to a new client the server waits (up to match_timeout_s) until that
-//   client's reader has matched the client's reply writer, so the first reply is not lost.
+// - The first reply to a new client is written once that client's reader has matched the
+//   client's reply writer (or after match_timeout_s), so it is not lost: a reply without an
+//   observation is held and written by next(), so a client without a reader never blocks the
+//   server's thread; one with an observation (a first request that is a reset) waits in
+//   reply().
 // - A client re-sends an unanswered request with the same seq (after 50 ms, doubling up to
 //   retry_interval_s). The server hands each (client, seq) to its caller once: repeats that come
 //   while it is being answered, or soon after, are dropped; one that comes retry_interval_s after
@@ -119,8 +122,8 @@ class RpcServer {
   // request with the same key starts afresh). Any thread.
   std::vector<LostClient> take_lost();
 
-  // Answers `request`: sets the reply's client, seq, call, server and protocol_version, waits
-  // for the client's reader to match if this is its first reply, and writes. The reply's
+  // Answers `request`: sets the reply's client, seq, call, server and protocol_version and
+  // writes (a first reply: see above). The reply's
   // sequences may be views of the caller's buffers (msg::view): they are read during this
   // call only. Any thread. Throws onav::Error when Cyclone fails to write; a client that is
   // gone by now is not an error (the reply is dropped).

@@ -714,5 +714,41 @@ TEST(Rpc, AForgedReplyIsNotTaken) {
   EXPECT_GE(honest.stats().impostor_replies, 1u);
 }
 
+// Hellos from keys without a reply reader (a client that died at once, or a hostile one) cost
+// the server nothing: their replies wait for a match off the server's thread, and an honest
+// client is answered at once. (Before, each blocked the thread for match_timeout_s.)
+TEST(Rpc, KeysWithoutAReaderDoNotBlockTheServer) {
+  rpc::Options options = test_options("readerless");
+  options.match_timeout_s = 3;
+  ServerThread server(options, answer_hello);
+  dds::Participant raw(test_domain());
+  dds::Topic topic(raw, "onav_" + options.service + "_request", objectnav_Request_desc);
+  dds::Qos qos;
+  qos.history = dds::Qos::History::kKeepAll;
+  dds::Writer writer(raw, topic, qos);
+  const Clock::time_point t0 = Clock::now();
+  while (writer.matched() == 0 && since(t0) < 5) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  for (int k = 0; k < 3; ++k) {
+    objectnav_Request r = msg::make_request(objectnav_CALL_HELLO);
+    msg::set(r.client, "readerless-" + std::to_string(k));
+    r.seq = 1;
+    r.protocol_version = msg::kProtocolVersion;
+    writer.write(&r);
+  }
+  while (server.seen().size() < 3 && since(t0) < 5) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  ASSERT_EQ(server.seen().size(), 3u);
+  rpc::RpcClient honest(test_domain(), options);
+  objectnav_Request hello = msg::make_request(objectnav_CALL_HELLO);
+  msg::OwnedReply reply;
+  const Clock::time_point t1 = Clock::now();
+  honest.call(&hello, &reply, 10);
+  EXPECT_LT(since(t1), 1.5) << "the honest hello waited behind the readerless ones";
+  EXPECT_EQ(reply->status, objectnav_STATUS_OK);
+  // the held replies are written at the deadline, counted as unmatched
+  while (server.server().stats().unmatched_replies < 3 && since(t0) < 8)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  EXPECT_EQ(server.server().stats().unmatched_replies, 3u);
+}
+
 }  // namespace
 }  // namespace onav
