@@ -2,7 +2,7 @@
 // RUN_DIR (docs/FORMATS.md, "Run directories").
 //   onav-server --split FILE --scenes DIR --mode challenge|gt --out RUN_DIR [--domain N]
 //               [--actions 4|6] [--trace] [--step-deadline S] [--serve-forever]
-//               [--max-sessions N]
+//               [--max-sessions N] [--max-sessions-per-client N]
 //   onav-server --print-results RUN_DIR      the results table of a finished run
 // Exit status: 0 when every episode is recorded (results.json written), 1 on an error at start,
 // 128 + the signal on SIGINT / SIGTERM (the episodes in flight are given back).
@@ -37,6 +37,10 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   app.add_flag("--serve-forever", options.serve_forever, "keep serving once every episode is recorded");
   app.add_option("--max-sessions", options.service.max_sessions, "sessions served at once")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 4096));
+  app.add_option("--max-sessions-per-client", options.service.max_sessions_per_client,
+                 "sessions one client key may hold open at once")
       ->capture_default_str()
       ->check(CLI::Range(1, 4096));
   app.add_option("--cuda-device", options.cuda_device, "the renderer's NVIDIA device (-1: the first, else Mesa)")

@@ -270,6 +270,12 @@ std::shared_ptr<RequestHandler::Session> RequestHandler::hello(const rpc::Incomi
                                              std::to_string(options_.max_sessions) +
                                              " sessions (--max-sessions): try again later");
   }
+  size_t held = 0;
+  for (const auto& [id, open] : sessions_) held += open->client == in.client;
+  if (held >= options_.max_sessions_per_client) {
+    refuse(objectnav_STATUS_SERVER_FULL, "client " + printable(in.client) + " already holds " + std::to_string(held) +
+                                             " open sessions here, the limit a client: close one (goodbye) first");
+  }
   auto s = std::make_shared<Session>();
   s->id = session_prefix_ + "-" + std::to_string(next_session_++);
   s->client = in.client;
@@ -432,11 +438,13 @@ void RequestHandler::client_lost(const std::string& client, const std::string& r
 int RequestHandler::check_deadlines(Clock::time_point now) {
   std::vector<std::string> late;
   for (const auto& [id, s] : sessions_) {
-    if (s->in_flight && seconds_between(s->last_reply, now) > options_.step_deadline_s) late.push_back(id);
+    if (seconds_between(s->last_reply, now) > options_.step_deadline_s) late.push_back(id);
   }
   for (const std::string& id : late) {
-    const std::string why = "deadline: no request for " + format_seconds(options_.step_deadline_s) +
-                            " s (--step-deadline) after step " + std::to_string(sessions_.at(id)->env->metrics().steps);
+    const Session& s = *sessions_.at(id);
+    const std::string why = "deadline: no request for " + format_seconds(options_.step_deadline_s) + " s (--step-deadline) " +
+                            (s.in_flight ? "after step " + std::to_string(s.env->metrics().steps)
+                                         : std::string("between episodes"));
     close(id, "deadline", why, why);
   }
   return static_cast<int>(late.size());

@@ -41,8 +41,12 @@ struct ServiceOptions {
   int num_actions = 6;                       // 4 or 6
   bool trace = false;                        // write RUN_DIR/traces/<key>.jsonl per episode
   double step_deadline_s = 30;               // an episode in flight fails after this long without a
-                                             // request from its session (since the last reply)
+                                             // request from its session (since the last reply); a
+                                             // session between episodes (a hello never followed by
+                                             // a reset) closes after it
   size_t max_sessions = 64;                  // hello beyond this: STATUS_SERVER_FULL
+  size_t max_sessions_per_client = 2;        // sessions one client key may hold open at once:
+                                             // a hello beyond it is refused (STATUS_SERVER_FULL)
   std::string server_id;                     // the transport's id (RpcServer::id()), for messages
 };
 
@@ -88,8 +92,8 @@ class RequestHandler {
   // in flight recorded failed ("agent_lost") with `reason` ("agent lost: liveliness lost").
   void client_lost(const std::string& client, const std::string& reason);
 
-  // Closes every session whose episode in flight got no request for step_deadline_s since its
-  // last reply (recorded failed, "deadline"). Returns how many.
+  // Closes every session that got no request for step_deadline_s since its last reply: its
+  // episode in flight recorded failed ("deadline"), or none between episodes. Returns how many.
   int check_deadlines(Clock::time_point now);
 
   // Gives back the claims of every episode in flight without recording anything (SIGTERM:

@@ -422,6 +422,25 @@ TEST_F(HandlerTest, RefusesSessionsBeyondItsLimit) {
   EXPECT_EQ(send(&h, &c, objectnav_CALL_HELLO).status, objectnav_STATUS_OK);
 }
 
+TEST_F(HandlerTest, AClientHoldsAtMostItsShareOfSessions) {
+  ServiceOptions o = options();
+  o.max_sessions_per_client = 2;
+  RequestHandler h(o, renderer_, Log::silent());
+  FakeClient c{"greedy"};  // one client key, its seqs in order
+  objectnav_Reply r = send(&h, &c, objectnav_CALL_HELLO);
+  ASSERT_EQ(r.status, objectnav_STATUS_OK);
+  const std::string first(msg::get(r.session));
+  ASSERT_EQ(send(&h, &c, objectnav_CALL_HELLO).status, objectnav_STATUS_OK);
+  r = send(&h, &c, objectnav_CALL_HELLO);
+  EXPECT_EQ(r.status, objectnav_STATUS_SERVER_FULL);
+  EXPECT_NE(error_of(r).find("already holds 2 open sessions"), std::string::npos) << error_of(r);
+  // another client is served; a goodbye makes room for the first
+  hello(&h, "other");
+  c.session = first;
+  EXPECT_EQ(send(&h, &c, objectnav_CALL_GOODBYE).status, objectnav_STATUS_OK);
+  EXPECT_EQ(send(&h, &c, objectnav_CALL_HELLO).status, objectnav_STATUS_OK);
+}
+
 TEST_F(HandlerTest, AnAgentThatLeavesDiesOrHangsCostsItsEpisodeOnly) {
   ServiceOptions o = options();
   o.step_deadline_s = 30;
@@ -443,9 +462,15 @@ TEST_F(HandlerTest, AnAgentThatLeavesDiesOrHangsCostsItsEpisodeOnly) {
   h.client_lost("lost", "agent lost: liveliness lost");
   EXPECT_EQ(h.check_deadlines(Clock::now()), 0);
   send(&h, &idle, objectnav_CALL_NUM_EPISODES);
-  EXPECT_EQ(h.check_deadlines(Clock::now() + std::chrono::seconds(31)), 1);  // idle has no episode
+  // the hung one fails its episode; the idle one (between episodes) closes, losing nothing
+  EXPECT_EQ(h.check_deadlines(Clock::now() + std::chrono::seconds(31)), 2);
   EXPECT_EQ(h.in_flight(), 0u);
-  EXPECT_EQ(h.sessions(), 1u);
+  EXPECT_EQ(h.sessions(), 0u);
+  {
+    objectnav_Reply r = send(&h, &idle, objectnav_CALL_RESET);
+    EXPECT_EQ(r.status, objectnav_STATUS_UNKNOWN_SESSION);
+    EXPECT_NE(error_of(r).find("between episodes"), std::string::npos) << error_of(r);
+  }
 
   std::map<std::string, EpisodeRecord> by_episode;
   for (const EpisodeRecord& r : h.run().records()) by_episode[r.episode_id] = r;
