@@ -35,6 +35,9 @@ int main(int argc, char** argv) {
                  "seconds an agent may take to send its next request before its episode fails")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
+  app.add_flag("--repair-journal", options.service.repair_journal,
+               "move the journal's lines that are not records to RUN_DIR/episodes.rejected.jsonl first "
+               "(with no other server on the run directory)");
   app.add_flag("--serve-forever", options.serve_forever, "keep serving once every episode is recorded");
   app.add_option("--max-sessions", options.service.max_sessions, "sessions served at once")
       ->capture_default_str()

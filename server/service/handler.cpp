@@ -94,6 +94,7 @@ RequestHandler::RequestHandler(const ServiceOptions& options, sim::Renderer* ren
   run.run_dir = options_.run_dir;
   run.config = config_;
   run.trace = options_.trace;
+  run.repair_journal = options_.repair_journal;
   run_ = std::make_unique<Run>(run, *log_);
   session_prefix_ = random_hex(8);
 }

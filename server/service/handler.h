@@ -45,6 +45,7 @@ struct ServiceOptions {
                                              // session between episodes (a hello never followed by
                                              // a reset) closes after it
   size_t max_sessions = 64;                  // hello beyond this: STATUS_SERVER_FULL
+  bool repair_journal = false;               // move the journal's lines that are not records aside
   size_t max_sessions_per_client = 2;        // sessions one client key may hold open at once:
                                              // a hello beyond it is refused (STATUS_SERVER_FULL)
   std::string server_id;                     // the transport's id (RpcServer::id()), for messages

@@ -13,6 +13,7 @@
 #include <system_error>
 
 #include "common/check.h"
+#include "common/file.h"
 #include "common/hash.h"
 #include "server/service/json_io.h"
 
@@ -290,7 +291,47 @@ EpisodeRecord record_from_json(const std::string& line) {
 
 std::string Journal::server_identity() { return hostname() + ":" + std::to_string(::getpid()); }
 
-Journal::Journal(const fs::path& run_dir, const Log& log) : log_(&log), identity_(server_identity()) {
+namespace {
+
+// --repair-journal: the complete lines that are not records go to episodes.rejected.jsonl, the
+// rest (the torn tail included) replace the journal (temp + rename); returns how many moved
+int repair_journal(const fs::path& journal, const fs::path& rejected) {
+  Fd fd(::open(journal.c_str(), O_RDONLY | O_CLOEXEC));
+  if (fd.get() < 0) return errno == ENOENT ? 0 : (throw_errno(journal, "cannot open the journal to repair it", errno), 0);
+  FileLock lock(fd.get(), LOCK_EX, journal);
+  const std::string bytes = read_range(fd.get(), 0, file_size(fd.get(), journal), journal);
+  std::string good, bad;
+  size_t pos = 0;
+  int moved = 0;
+  for (size_t nl = bytes.find('\n'); nl != std::string::npos; nl = bytes.find('\n', pos)) {
+    const std::string line = bytes.substr(pos, nl - pos + 1);
+    bool ok = line.find_first_not_of(" \t\r\n") == std::string::npos;
+    if (!ok) {
+      try {
+        record_from_json(line.substr(0, line.size() - 1));
+        ok = true;
+      } catch (const Error&) {
+      }
+    }
+    (ok ? good : bad) += line;
+    moved += ok ? 0 : 1;
+    pos = nl + 1;
+  }
+  if (moved == 0) return 0;
+  good += bytes.substr(pos);
+  {
+    Fd out(::open(rejected.c_str(), O_WRONLY | O_APPEND | O_CREAT | O_CLOEXEC, 0644));
+    if (out.get() < 0 || ::write(out.get(), bad.data(), bad.size()) != static_cast<ssize_t>(bad.size()) ||
+        ::fsync(out.get()) != 0)
+      throw_errno(rejected, "cannot write the rejected lines", errno);
+  }
+  write_file_atomically(journal, good);
+  return moved;
+}
+
+}  // namespace
+
+Journal::Journal(const fs::path& run_dir, const Log& log, bool repair) : log_(&log), identity_(server_identity()) {
   // the directories, then the journal (its creation made durable)
   std::error_code ec;
   fs::create_directories(run_dir / "claims", ec);
@@ -298,6 +339,12 @@ Journal::Journal(const fs::path& run_dir, const Log& log) : log_(&log), identity
   run_dir_ = fs::canonical(run_dir, ec);
   if (ec) throw Error(run_dir.string() + ": cannot resolve the run directory (" + ec.message() + ")");
   journal_path_ = run_dir_ / "episodes.jsonl";
+  if (repair) {
+    const fs::path rejected = run_dir_ / "episodes.rejected.jsonl";
+    const int moved = repair_journal(journal_path_, rejected);
+    if (moved > 0) log_->warning(journal_path_.string() + ": --repair-journal moved " + std::to_string(moved) +
+                                 " line(s) that are not records to " + rejected.string());
+  }
   fd_ = ::open(journal_path_.c_str(), O_WRONLY | O_APPEND | O_CREAT | O_CLOEXEC, 0644);
   if (fd_ < 0) throw_errno(journal_path_, "cannot open the journal", errno);
   read_fd_ = ::open(journal_path_.c_str(), O_RDONLY | O_CLOEXEC);
@@ -310,6 +357,7 @@ Journal::Journal(const fs::path& run_dir, const Log& log) : log_(&log), identity
     fsync_directory(run_dir_);
     fsync_directory(run_dir_ / "claims");
     refresh();
+    opened_ = true;
     // a claim of a recorded episode is left by a crash between an append and the claim's
     // removal: it guards nothing now, so it goes
     for (const fs::directory_entry& entry : fs::directory_iterator(run_dir_ / "claims", ec)) {
@@ -369,20 +417,29 @@ void Journal::refresh() {
     const int line_no = lines_read_ + 1;
     if (line.find_first_not_of(" \t\r") != std::string::npos) {
       EpisodeRecord r;
+      bool valid = true;
       try {
         r = record_from_json(line);
       } catch (const Error& e) {
-        throw Error(journal_path_.string() + ":" + std::to_string(line_no) + ": " + e.what());
+        const std::string where = journal_path_.string() + ":" + std::to_string(line_no) + ": " + e.what();
+        // at the start it refuses (its records may be lost otherwise); a line another writer
+        // appends while this one runs is skipped
+        if (!opened_) throw Error(where + " (onav-server --repair-journal moves such lines aside)");
+        log_->error(where + ": skipped (not a record of this format; counted in results.json)");
+        ++skipped_;
+        valid = false;
       }
-      const std::string key = episode_key(r.scene_id, r.episode_id);
-      const auto [it, inserted] = recorded_.emplace(key, line_no);
-      if (inserted) {
-        records_.push_back(std::move(r));
-      } else {
-        ++duplicates_;
-        log_->error(journal_path_.string() + ":" + std::to_string(line_no) + ": episode " + key +
-                    " is recorded again (first at line " + std::to_string(it->second) +
-                    "): the first record is kept");
+      if (valid) {
+        const std::string key = episode_key(r.scene_id, r.episode_id);
+        const auto [it, inserted] = recorded_.emplace(key, line_no);
+        if (inserted) {
+          records_.push_back(std::move(r));
+        } else {
+          ++duplicates_;
+          log_->error(journal_path_.string() + ":" + std::to_string(line_no) + ": episode " + key +
+                      " is recorded again (first at line " + std::to_string(it->second) +
+                      "): the first record is kept");
+        }
       }
     }
     lines_read_ = line_no;

@@ -55,7 +55,13 @@ class Journal {
   // a valid record. `log` gets torn lines, duplicates and stale claims taken over.
   // A Journal belongs to one process and one thread at a time: after fork(), each process
   // opens its own.
-  explicit Journal(const std::filesystem::path& run_dir, const Log& log = Log::standard());
+  // While the Journal is open, a line another writer appended that is not a valid record (a
+  // newer format, garbage) is logged with its file, line and reason, skipped and counted
+  // (skipped_lines()): a running server never dies of it. `repair` (onav-server
+  // --repair-journal; with no other server on the directory) first moves every complete line
+  // that is not a valid record to RUN_DIR/episodes.rejected.jsonl, so a journal that refuses
+  // to open can be opened.
+  explicit Journal(const std::filesystem::path& run_dir, const Log& log = Log::standard(), bool repair = false);
   // Releases the claims still held (their episodes will be run again).
   ~Journal();
   Journal(const Journal&) = delete;
@@ -89,6 +95,7 @@ class Journal {
   std::vector<EpisodeRecord> records();
   int torn_lines() const { return torn_lines_; }
   int duplicate_records() const { return duplicates_; }
+  int skipped_lines() const { return skipped_; }
 
   // This server's identity in claims and records: "<hostname>:<pid>".
   static std::string server_identity();
@@ -113,6 +120,8 @@ class Journal {
   std::vector<EpisodeRecord> records_;
   int torn_lines_ = 0;
   int duplicates_ = 0;
+  int skipped_ = 0;
+  bool opened_ = false;                // the first refresh() is over: bad lines are skipped
 };
 
 // JSON (one line, no newline) of a record, and back (format: docs/FORMATS.md, "Run

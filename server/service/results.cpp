@@ -230,6 +230,7 @@ void write_results(const fs::path& path, const RunIdentity& identity, const std:
   j["complete"] = sum.episodes == identity.split_episodes;
   j["failed_episodes"] = sum.failed;
   j["unplayable_episodes"] = sum.unplayable;
+  j["journal_skipped_lines"] = identity.journal_skipped_lines;
   j["success"] = stat_json(sum.success);
   j["spl"] = stat_json(sum.spl);
   j["softspl"] = stat_json(sum.softspl);

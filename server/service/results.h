@@ -24,6 +24,7 @@ struct RunIdentity {
   task::TaskConfig config;
   std::string agent;             // the agent names seen, comma-separated
   size_t split_episodes = 0;     // episodes in the split
+  int journal_skipped_lines = 0; // journal lines skipped as not records (Journal::skipped_lines)
 };
 
 // Mean and 95 % confidence half-width (normal approximation, 1.96 * s / sqrt(n)). With fewer

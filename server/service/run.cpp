@@ -47,7 +47,7 @@ Run::Run(const RunOptions& options, const Log& log) : options_(options), log_(&l
   }
   dataset_hash_ = task::dataset_hash(dataset_);
 
-  journal_ = std::make_unique<Journal>(options_.run_dir, *log_);
+  journal_ = std::make_unique<Journal>(options_.run_dir, *log_, options_.repair_journal);
   server_identity_ = Journal::server_identity();
   advance_first_open();
 }
@@ -190,6 +190,7 @@ void Run::write_results() {
   id.config = options_.config;
   for (const std::string& a : agents) id.agent += (id.agent.empty() ? "" : ",") + a;
   id.split_episodes = keys_.size();
+  id.journal_skipped_lines = journal_->skipped_lines();
   service::write_results(journal_->run_dir() / "results.json", id, recs);
 }
 

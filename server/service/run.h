@@ -39,6 +39,7 @@ struct RunOptions {
   task::TaskConfig config;        // the mode's configuration (task::config_for, then options)
   bool trace = false;             // write RUN_DIR/traces/<key>.jsonl per episode
   int max_episodes = -1;          // the first N episodes of the split are the run (all when < 0)
+  bool repair_journal = false;    // move the journal's lines that are not records aside first
 };
 
 // Who plays an episode, as the journal records it.

@@ -275,6 +275,45 @@ TEST_F(JournalTest, AMalformedCompleteLineIsAnErrorNamingFileAndLine) {
   }
 }
 
+TEST_F(JournalTest, ABadLineAppendedWhileItRunsIsSkippedAndRepairMovesItAside) {
+  std::vector<std::string> errors;
+  const Log log([&](LogLevel level, const std::string& m) {
+    if (level == LogLevel::kError) errors.push_back(m);
+  });
+  {
+    Journal running(dir_, log);
+    running.append(record("s", "1"));
+    // another writer (a newer server, say) appends what this one cannot read
+    std::ofstream(dir_ / "episodes.jsonl", std::ios::binary | std::ios::app)
+        << "{\"format_version\": 99, \"episode_id\": \"x\"}\n";
+    running.append(record("s", "2"));
+    EXPECT_EQ(running.records().size(), 2u);
+    EXPECT_TRUE(running.recorded(episode_key("s", "2")));
+    EXPECT_EQ(running.skipped_lines(), 1);
+    ASSERT_EQ(errors.size(), 1u);
+    EXPECT_NE(errors[0].find("episodes.jsonl:2: format_version 99"), std::string::npos) << errors[0];
+    EXPECT_NE(errors[0].find("skipped"), std::string::npos) << errors[0];
+  }
+  // at the start it still refuses, naming the line and the way out
+  try {
+    Journal again(dir_, Log::silent());
+    FAIL() << "opened a journal with a bad line";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("episodes.jsonl:2:"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("--repair-journal"), std::string::npos) << e.what();
+  }
+  // --repair-journal: the line moves aside, every record stays
+  Journal repaired(dir_, Log::silent(), /*repair=*/true);
+  EXPECT_EQ(repaired.records().size(), 2u);
+  EXPECT_EQ(repaired.skipped_lines(), 0);
+  std::ifstream rejected(dir_ / "episodes.rejected.jsonl");
+  std::string line;
+  ASSERT_TRUE(std::getline(rejected, line));
+  EXPECT_NE(line.find("\"format_version\": 99"), std::string::npos) << line;
+  repaired.append(record("s", "3"));
+  EXPECT_EQ(Journal(dir_, Log::silent()).records().size(), 3u);
+}
+
 TEST_F(JournalTest, ARestartedServerResumesFromTheJournal) {
   {
     Journal first(dir_, Log::silent());
