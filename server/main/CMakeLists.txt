@@ -10,5 +10,6 @@ if(TARGET onav-replay)
   target_include_directories(onav-replay SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 endif()
 # onav-server: the evaluation service over DDS
+onav_executable(onav-leaderboard SOURCES onav_leaderboard.cpp DEPS onav_service_run CLI11::CLI11)
 onav_executable(onav-server SOURCES onav_server.cpp
   DEPS onav_service CLI11::CLI11 nlohmann_json::nlohmann_json)

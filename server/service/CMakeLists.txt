@@ -8,7 +8,7 @@ set(ONAV_VERSION_STRING ${PROJECT_VERSION})
 if(_onav_git_rc EQUAL 0 AND _onav_git)
   set(ONAV_VERSION_STRING "${PROJECT_VERSION}-g${_onav_git}")
 endif()
-onav_library(onav_service_run SOURCES journal.cpp results.cpp run.cpp
+onav_library(onav_service_run SOURCES journal.cpp leaderboard.cpp results.cpp run.cpp
   DEPS onav_task_core onav_task_failure onav_task_dataset onav_task_eval onav_sim_io
   PRIVATE_DEPS nlohmann_json::nlohmann_json)
 if(TARGET onav_service_run)

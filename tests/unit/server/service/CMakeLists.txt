@@ -1,5 +1,6 @@
 onav_test(journal_test SOURCE journal_test.cpp DEPS onav_service_run)
 onav_test(results_test SOURCE results_test.cpp DEPS onav_service_run nlohmann_json::nlohmann_json)
+onav_test(leaderboard_test SOURCE leaderboard_test.cpp DEPS onav_service_run)
 # the request handler in process (no DDS): session logic, bad requests, a fuzz loop
 onav_test(handler_test SOURCE handler_test.cpp DEPS onav_service onav_task_episodes TIMEOUT 300)
 if(TARGET handler_test)

@@ -1,0 +1,353 @@
+#include "server/service/leaderboard.h"
+
+#include <sys/stat.h>
+
+#include <algorithm>
+#include <cmath>
+#include <ctime>
+#include <fstream>
+#include <limits>
+#include <nlohmann/json.hpp>
+#include <set>
+
+#include "common/check.h"
+#include "server/service/journal.h"
+
+namespace onav::service {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+// The regularised incomplete beta function I_x(a, b) by its continued fraction (modified
+// Lentz), with the symmetry I_x(a, b) = 1 - I_{1-x}(b, a) where the fraction converges slowly.
+double beta_fraction(double a, double b, double x) {
+  constexpr double kTiny = 1e-300, kEps = 1e-15;
+  double c = 1, d = 1 - (a + b) * x / (a + 1);
+  if (std::abs(d) < kTiny) d = kTiny;
+  d = 1 / d;
+  double h = d;
+  for (int m = 1; m <= 1000; ++m) {
+    const double m2 = 2.0 * m;
+    double aa = m * (b - m) * x / ((a + m2 - 1) * (a + m2));
+    d = 1 + aa * d;
+    if (std::abs(d) < kTiny) d = kTiny;
+    c = 1 + aa / c;
+    if (std::abs(c) < kTiny) c = kTiny;
+    d = 1 / d;
+    h *= d * c;
+    aa = -(a + m) * (a + b + m) * x / ((a + m2) * (a + m2 + 1));
+    d = 1 + aa * d;
+    if (std::abs(d) < kTiny) d = kTiny;
+    c = 1 + aa / c;
+    if (std::abs(c) < kTiny) c = kTiny;
+    d = 1 / d;
+    const double delta = d * c;
+    h *= delta;
+    if (std::abs(delta - 1) < kEps) break;
+  }
+  return h;
+}
+
+double incomplete_beta(double a, double b, double x) {
+  if (x <= 0) return 0;
+  if (x >= 1) return 1;
+  const double front =
+      std::exp(std::lgamma(a + b) - std::lgamma(a) - std::lgamma(b) + a * std::log(x) + b * std::log1p(-x));
+  if (x < (a + 1) / (a + b + 2)) return front * beta_fraction(a, b, x) / a;
+  return 1 - front * beta_fraction(b, a, 1 - x) / b;
+}
+
+std::string utc_date(const fs::path& file) {
+  struct stat st{};
+  if (::stat(file.c_str(), &st) != 0) return "?";
+  std::tm tm{};
+  gmtime_r(&st.st_mtime, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%d %H:%M UTC", &tm);
+  return buf;
+}
+
+std::string fixed(double v, int digits = 3) {
+  if (!std::isfinite(v)) return "n/a";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
+  return buf;
+}
+
+std::string stat_cell(const Stat& s) { return fixed(s.mean) + " ± " + fixed(s.ci95); }
+
+std::string p_text(double p) {
+  if (p < 0.001) return "<0.001";
+  return fixed(p);
+}
+
+std::string html_escape(const std::string& s) {
+  std::string out;
+  for (const char c : s) {
+    switch (c) {
+      case '&': out += "&amp;"; break;
+      case '<': out += "&lt;"; break;
+      case '>': out += "&gt;"; break;
+      case '"': out += "&quot;"; break;
+      default: out += c;
+    }
+  }
+  return out;
+}
+
+std::string md_escape(const std::string& s) {
+  std::string out;
+  for (const char c : s) {
+    if (c == '|') out += "\\|";
+    else if (c == '\n') out += ' ';
+    else out += c;
+  }
+  return out;
+}
+
+}  // namespace
+
+double student_t_p(double t, double df) {
+  ONAV_CHECK(df > 0);
+  if (!std::isfinite(t)) return 0;
+  return incomplete_beta(df / 2, 0.5, df / (df + t * t));
+}
+
+PairedTest paired_t_test(const std::vector<double>& a, const std::vector<double>& b) {
+  ONAV_CHECK(a.size() == b.size());
+  PairedTest r;
+  r.n = a.size();
+  if (r.n < 2) return r;
+  double mean = 0;
+  for (size_t i = 0; i < r.n; ++i) mean += a[i] - b[i];
+  mean /= static_cast<double>(r.n);
+  double ss = 0;
+  for (size_t i = 0; i < r.n; ++i) ss += (a[i] - b[i] - mean) * (a[i] - b[i] - mean);
+  const double sd = std::sqrt(ss / static_cast<double>(r.n - 1));
+  r.mean_difference = mean;
+  if (!(sd > 1e-12)) {
+    r.p = std::abs(mean) < 1e-12 ? 1.0 : 0.0;
+    return r;
+  }
+  r.p = student_t_p(mean / (sd / std::sqrt(static_cast<double>(r.n))), static_cast<double>(r.n - 1));
+  return r;
+}
+
+double mcnemar_exact_p(int b, int c) {
+  ONAV_CHECK(b >= 0 && c >= 0);
+  const int n = b + c;
+  if (n == 0) return 1;
+  const int k = std::min(b, c);
+  double tail = 0;
+  for (int i = 0; i <= k; ++i)
+    tail += std::exp(std::lgamma(n + 1.0) - std::lgamma(i + 1.0) - std::lgamma(n - i + 1.0) - n * std::log(2.0));
+  return std::min(1.0, 2 * tail);
+}
+
+LeaderboardEntry read_entry(const fs::path& run_dir) {
+  LeaderboardEntry e;
+  e.run_dir = run_dir;
+  const fs::path results = run_dir / "results.json";
+  std::ifstream in(results);
+  if (!in) throw Error(results.string() + ": cannot read (not a finished run directory?)");
+  try {
+    const json r = json::parse(in);
+    if (r.value("format", "") != "onav-results") throw Error(results.string() + ": not an onav results file");
+    const json& id = r.at("identity");
+    e.agent = id.at("agent").get<std::string>();
+    e.mode = id.at("mode").get<std::string>();
+    e.dataset_hash = id.at("dataset_hash").get<std::string>();
+    e.dataset_path = id.at("dataset_path").get<std::string>();
+    e.server_version = id.at("server_version").get<std::string>();
+    e.split_episodes = r.at("split_episodes").get<size_t>();
+    e.complete = r.at("complete").get<bool>();
+  } catch (const json::exception& x) {
+    throw Error(results.string() + ": not an onav results file (" + x.what() + ")");
+  }
+  e.date = utc_date(results);
+
+  // the per-episode scores from the journal, read only (no Journal: it would create claims/)
+  const fs::path journal = run_dir / "episodes.jsonl";
+  std::ifstream lines(journal);
+  if (!lines) throw Error(journal.string() + ": cannot read the run's journal");
+  std::vector<EpisodeRecord> records;
+  int n = 0;
+  for (std::string line; std::getline(lines, line);) {
+    ++n;
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    EpisodeRecord rec;
+    try {
+      rec = record_from_json(line);
+    } catch (const Error& x) {
+      throw Error(journal.string() + ":" + std::to_string(n) + ": " + x.what());
+    }
+    const std::string key = episode_key(rec.scene_id, rec.episode_id);
+    if (e.scores.count(key)) continue;  // a duplicate keeps its first record, as the journal does
+    e.scores[key] = {rec.failed ? 0.0 : rec.metrics.success, rec.failed ? 0.0 : rec.metrics.spl};
+    records.push_back(std::move(rec));
+  }
+  const Summary s = summarise(records);
+  e.episodes = s.episodes;
+  e.success = s.success;
+  e.spl = s.spl;
+  e.softspl = s.softspl;
+  return e;
+}
+
+std::vector<LeaderboardEntry> rank(std::vector<LeaderboardEntry> entries) {
+  if (entries.empty()) throw Error("no run directory to rank");
+  const LeaderboardEntry& first = entries.front();
+  for (const LeaderboardEntry& e : entries) {
+    const std::string pair = e.run_dir.string() + " and " + first.run_dir.string();
+    if (e.dataset_hash != first.dataset_hash)
+      throw Error(pair + " evaluated different splits (dataset hashes " + e.dataset_hash.substr(0, 12) + "... and " +
+                  first.dataset_hash.substr(0, 12) + "...): a leaderboard ranks one split");
+    if (e.mode != first.mode)
+      throw Error(pair + " ran in different modes (" + e.mode + " and " + first.mode + "): a leaderboard ranks one mode");
+    std::set<std::string> a, b;
+    for (const auto& [k, v] : e.scores) a.insert(k);
+    for (const auto& [k, v] : first.scores) b.insert(k);
+    if (a != b)
+      throw Error(pair + " scored different episodes (" + std::to_string(a.size()) + " and " + std::to_string(b.size()) +
+                  " recorded): rank finished runs of the same episodes");
+  }
+  std::stable_sort(entries.begin(), entries.end(), [](const LeaderboardEntry& x, const LeaderboardEntry& y) {
+    if (x.spl.mean != y.spl.mean) return x.spl.mean > y.spl.mean;
+    return x.success.mean > y.success.mean;
+  });
+  const LeaderboardEntry& leader = entries.front();
+  for (LeaderboardEntry& e : entries) {
+    std::vector<double> a, b;
+    int only_leader = 0, only_this = 0;
+    for (const auto& [key, score] : leader.scores) {
+      const auto& mine = e.scores.at(key);
+      a.push_back(score.second);
+      b.push_back(mine.second);
+      only_leader += score.first > 0.5 && mine.first <= 0.5;
+      only_this += mine.first > 0.5 && score.first <= 0.5;
+    }
+    e.spl_test = paired_t_test(a, b);
+    e.success_p = mcnemar_exact_p(only_leader, only_this);
+    e.differs = &e != &leader && (e.spl_test.p < 0.05 || e.success_p < 0.05);
+  }
+  return entries;
+}
+
+std::string leaderboard_markdown(const std::vector<LeaderboardEntry>& ranked) {
+  ONAV_CHECK(!ranked.empty());
+  const LeaderboardEntry& l = ranked.front();
+  std::string out = "# Leaderboard: " + md_escape(l.dataset_path) + " (" + l.mode + " mode, dataset sha256 " +
+                    l.dataset_hash.substr(0, 16) + "..., " + std::to_string(l.episodes) + " episodes)\n\n";
+  out += "Ranked by SPL; mean ± 95 % interval. p: against the leader on the same episodes (SPL: paired "
+         "t-test; success: McNemar's exact test); **bold**: not significantly different from the leader "
+         "(both p >= 0.05).\n\n";
+  out += "| rank | agent | success | SPL | SoftSPL | p (SPL) | p (success) | episodes | date | onav | run |\n";
+  out += "| ---: | --- | --- | --- | --- | ---: | ---: | ---: | --- | --- | --- |\n";
+  int rank = 0;
+  for (const LeaderboardEntry& e : ranked) {
+    const std::string b = e.differs ? "" : "**";
+    const bool leader = &e == &ranked.front();
+    out += "| " + std::to_string(++rank) + " | " + b + md_escape(e.agent) + b + " | " + b + stat_cell(e.success) + b +
+           " | " + b + stat_cell(e.spl) + b + " | " + stat_cell(e.softspl) + " | " +
+           (leader ? "-" : p_text(e.spl_test.p)) + " | " + (leader ? "-" : p_text(e.success_p)) + " | " +
+           std::to_string(e.episodes) + (e.complete ? "" : " (incomplete)") + " | " + e.date + " | " +
+           md_escape(e.server_version) + " | " + md_escape(e.run_dir.string()) + " |\n";
+  }
+  return out;
+}
+
+std::string leaderboard_html(const std::vector<LeaderboardEntry>& ranked) {
+  ONAV_CHECK(!ranked.empty());
+  const LeaderboardEntry& l = ranked.front();
+  std::string out = R"(<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>onav leaderboard</title>
+<style>
+body { font-family: sans-serif; margin: 2em; }
+table { border-collapse: collapse; }
+th, td { padding: 0.3em 0.8em; border-bottom: 1px solid #ccc; text-align: left; }
+th { cursor: pointer; background: #f4f4f4; }
+td.num { text-align: right; font-variant-numeric: tabular-nums; }
+tr.same td.best { font-weight: bold; }
+</style></head><body>
+)";
+  out += "<h1>onav leaderboard</h1>\n<p>" + html_escape(l.dataset_path) + ", " + html_escape(l.mode) +
+         " mode, dataset sha256 <code>" + html_escape(l.dataset_hash.substr(0, 16)) + "...</code>, " +
+         std::to_string(l.episodes) +
+         " episodes. Ranked by SPL; mean &plusmn; 95 % interval; p against the leader on the same episodes "
+         "(SPL: paired t-test, success: McNemar's exact test); bold: not significantly different from the "
+         "leader. Click a column header to sort.</p>\n";
+  out += "<table id=\"board\"><thead><tr>";
+  for (const char* h : {"rank", "agent", "success", "SPL", "SoftSPL", "p (SPL)", "p (success)", "episodes", "date",
+                        "onav", "run"})
+    out += std::string("<th>") + h + "</th>";
+  out += "</tr></thead><tbody>\n";
+  int rank = 0;
+  for (const LeaderboardEntry& e : ranked) {
+    const bool leader = &e == &ranked.front();
+    const auto num = [](double sort, const std::string& text, const char* cls = "num") {
+      return std::string("<td class=\"") + cls + "\" data-sort=\"" + fixed(sort, 6) + "\">" + text + "</td>";
+    };
+    out += std::string("<tr class=\"") + (e.differs ? "differs" : "same") + "\">";
+    out += num(++rank, std::to_string(rank));
+    out += "<td class=\"best\">" + html_escape(e.agent) + "</td>";
+    out += num(e.success.mean, html_escape(stat_cell(e.success)), "num best");
+    out += num(e.spl.mean, html_escape(stat_cell(e.spl)), "num best");
+    out += num(e.softspl.mean, html_escape(stat_cell(e.softspl)));
+    out += num(leader ? 1.0 : e.spl_test.p, leader ? "-" : p_text(e.spl_test.p));
+    out += num(leader ? 1.0 : e.success_p, leader ? "-" : p_text(e.success_p));
+    out += num(static_cast<double>(e.episodes), std::to_string(e.episodes));
+    out += "<td>" + html_escape(e.date) + "</td><td>" + html_escape(e.server_version) + "</td><td>" +
+           html_escape(e.run_dir.string()) + "</td></tr>\n";
+  }
+  out += R"(</tbody></table>
+<script>
+// sorting by a column: numbers by their data-sort value, text as text; a second click reverses
+document.querySelectorAll('#board th').forEach(function (th, col) {
+  th.addEventListener('click', function () {
+    var body = document.querySelector('#board tbody');
+    var rows = Array.prototype.slice.call(body.rows);
+    var up = th.dataset.order !== 'up';
+    th.dataset.order = up ? 'up' : 'down';
+    rows.sort(function (a, b) {
+      var x = a.cells[col], y = b.cells[col];
+      var vx = x.dataset.sort !== undefined ? parseFloat(x.dataset.sort) : x.textContent;
+      var vy = y.dataset.sort !== undefined ? parseFloat(y.dataset.sort) : y.textContent;
+      var c = vx < vy ? -1 : vx > vy ? 1 : 0;
+      return up ? c : -c;
+    });
+    rows.forEach(function (r) { body.appendChild(r); });
+  });
+});
+</script>
+</body></html>
+)";
+  return out;
+}
+
+std::string leaderboard_json(const std::vector<LeaderboardEntry>& ranked) {
+  json out = json::array();
+  const auto stat = [](const Stat& s) {
+    return json{{"mean", s.mean}, {"ci95", std::isfinite(s.ci95) ? json(s.ci95) : json(nullptr)}};
+  };
+  for (const LeaderboardEntry& e : ranked) {
+    out.push_back({{"agent", e.agent},
+                   {"run_dir", e.run_dir.string()},
+                   {"mode", e.mode},
+                   {"dataset_hash", e.dataset_hash},
+                   {"episodes", e.episodes},
+                   {"complete", e.complete},
+                   {"success", stat(e.success)},
+                   {"spl", stat(e.spl)},
+                   {"softspl", stat(e.softspl)},
+                   {"p_spl", e.spl_test.p},
+                   {"p_success", e.success_p},
+                   {"differs_from_leader", e.differs},
+                   {"date", e.date},
+                   {"server_version", e.server_version}});
+  }
+  return out.dump(2) + "\n";
+}
+
+}  // namespace onav::service

@@ -1,0 +1,59 @@
+// The leaderboard (onav-leaderboard): finished run directories of one split ranked by SPL, each
+// entry tested against the leader on the same episodes, as the paper bolds its tables: a paired
+// t-test on SPL and McNemar's exact test on success. Runs of different splits (dataset hash),
+// modes or episode sets are never mixed. Written as markdown, a static HTML page (sortable by
+// any column, no network) and JSON.
+#pragma once
+
+#include <filesystem>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "server/service/results.h"
+
+namespace onav::service {
+
+// Two-sided p-values (exact, no normal approximation):
+// Student's t with `df` degrees of freedom: P(|T| >= |t|).
+double student_t_p(double t, double df);
+// A paired t-test of a - b (same length, >= 2 pairs): p, and the mean difference. Identical
+// pairs throughout (zero variance) give p = 1 when the mean difference is 0, else 0.
+struct PairedTest {
+  double mean_difference = 0;
+  double p = 1;
+  size_t n = 0;
+};
+PairedTest paired_t_test(const std::vector<double>& a, const std::vector<double>& b);
+// McNemar's exact test on paired successes: b = episodes only the first succeeds on, c = only
+// the second; p = min(1, 2 P(X <= min(b, c))), X ~ Binomial(b + c, 1/2).
+double mcnemar_exact_p(int b, int c);
+
+// One run directory, read: its results.json and its journal (the per-episode scores).
+struct LeaderboardEntry {
+  std::filesystem::path run_dir;
+  std::string agent, mode, dataset_hash, dataset_path, server_version, date;  // date: results.json's mtime, UTC
+  size_t episodes = 0, split_episodes = 0;
+  bool complete = false;
+  Stat success, spl, softspl;
+  // per episode key: success and spl as the summary scores them (an episode cut short: 0)
+  std::map<std::string, std::pair<double, double>> scores;
+  // against the leader on the same episodes (the leader itself: p = 1)
+  PairedTest spl_test;
+  double success_p = 1;
+  bool differs = false;  // either p < 0.05
+};
+
+// Reads a finished run directory. Throws onav::Error naming the file and what is wrong.
+LeaderboardEntry read_entry(const std::filesystem::path& run_dir);
+
+// Ranks entries by SPL (then success) and tests each against the leader. Throws onav::Error
+// naming both runs when two differ in dataset hash, mode, or their set of episodes.
+std::vector<LeaderboardEntry> rank(std::vector<LeaderboardEntry> entries);
+
+// The ranked table: markdown, a standalone HTML page, JSON.
+std::string leaderboard_markdown(const std::vector<LeaderboardEntry>& ranked);
+std::string leaderboard_html(const std::vector<LeaderboardEntry>& ranked);
+std::string leaderboard_json(const std::vector<LeaderboardEntry>& ranked);
+
+}  // namespace onav::service
