@@ -387,6 +387,67 @@ TEST_F(ServiceTest, EveryKindOfBadRequestGetsItsStatusAndChangesNothing) {
   EXPECT_NE(log.find("5 bad, 2 unknown session"), std::string::npos) << log;
 }
 
+// What an agent receives in challenge mode, as it arrives off the wire (a raw DDS reader of its
+// own partition, not the client library): no scene id, episode id or category name in any field
+// of a reset or a step reply, the goal as its id only, an opaque handle, and no metrics before
+// the episode is over. gt mode is informative and says so.
+TEST_F(ServiceTest, NothingButObservationsReachesAChallengeAgentOnTheWire) {
+  std::set<std::string> withheld;  // every scene id, episode id and category name of the split
+  for (const task::Episode& e : task::read_dataset(split_->split()).episodes) {
+    withheld.insert(e.scene_id);
+    withheld.insert(fs::path(e.scene_id).stem().string());
+    withheld.insert(e.episode_id);
+    withheld.insert(e.object_category);
+  }
+  // every byte of the reply struct: its bounded strings are inline, so this covers each of them
+  const auto leaks = [&](const objectnav_Reply& r) {
+    const std::string bytes(reinterpret_cast<const char*>(&r), sizeof r);
+    std::string found;
+    for (const std::string& w : withheld)
+      if (w.size() >= 3 && bytes.find(w) != std::string::npos) found += "'" + w + "' ";
+    return found;
+  };
+  for (const char* mode : {"challenge", "gt"}) {
+    SCOPED_TRACE(mode);
+    fs::remove_all(run_);
+    Process* s = server(std::string("server-") + mode, {"--mode", mode});
+    RawClient c(domain_, std::string("leak-") + mode + "-" + std::to_string(::getpid()));
+    ASSERT_TRUE(c.wait_for_server(30)) << s->output();
+    const objectnav_Reply& hello = c.call(c.request(objectnav_CALL_HELLO, 1));
+    ASSERT_EQ(hello.status, objectnav_STATUS_OK) << error_of(hello);
+    c.session = std::string(msg::get(hello.session));
+    const bool challenge = std::string(mode) == "challenge";
+    const objectnav_Reply& reset = c.call(c.request(objectnav_CALL_RESET, 2));
+    ASSERT_EQ(reset.status, objectnav_STATUS_OK) << error_of(reset);
+    EXPECT_TRUE(reset.has_observation);
+    EXPECT_FALSE(reset.has_metrics);
+    EXPECT_FALSE(std::string(msg::get(reset.episode.handle)).empty());
+    EXPECT_GE(reset.observation.objectgoal, 0);
+    if (challenge) {
+      EXPECT_EQ(leaks(reset), "");
+      EXPECT_EQ(msg::get(reset.episode.scene_id), "");
+      EXPECT_EQ(msg::get(reset.episode.episode_id), "");
+      EXPECT_EQ(msg::get(reset.episode.object_category), "");
+    } else {
+      EXPECT_NE(leaks(reset), "") << "gt mode names its episode";
+    }
+    objectnav_Request act = c.request(objectnav_CALL_ACT_ON_ENVIRONMENT, 3);
+    act.action = 1;  // MOVE_FORWARD
+    const objectnav_Reply& step = c.call(act);
+    ASSERT_EQ(step.status, objectnav_STATUS_OK) << error_of(step);
+    EXPECT_FALSE(step.has_metrics);
+    EXPECT_FALSE(step.episode_over);
+    if (challenge) EXPECT_EQ(leaks(step), "");
+    const objectnav_Reply& metrics = c.call(c.request(objectnav_CALL_GET_METRICS, 4));
+    EXPECT_EQ(metrics.status, objectnav_STATUS_BAD_REQUEST);
+    EXPECT_FALSE(metrics.has_metrics);
+    EXPECT_NE(error_of(metrics).find("in flight"), std::string::npos) << error_of(metrics);
+    if (challenge) EXPECT_EQ(leaks(metrics), "");
+    s->kill(SIGTERM);
+    EXPECT_EQ(s->wait(10), 128 + SIGTERM) << s->output();
+  }
+}
+
 TEST_F(ServiceTest, TheClientsStepLoopAllocatesNothingAfterTheFirstEpisode) {
   server("server");
   client::EnvClient env;
