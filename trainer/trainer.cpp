@@ -20,6 +20,7 @@
 #include "common/file.h"
 #include "common/random.h"
 #include "trainer/auxiliary.h"
+#include "trainer/distributed.h"
 #include "trainer/evaluation.h"
 #include "trainer/events.h"
 #include "trainer/ppo.h"
@@ -184,10 +185,21 @@ class Trainer {
  public:
   Trainer(const TrainConfig& config, const RunOptions& options, const Log& log)
       : config_(config), options_(options), log_(log) {
+    workers_ = std::make_unique<Workers>(options_.rank, options_.world_size, options_.master);
+    lead_ = workers_->rank() == 0;
     heads_ = config_.policy.tethered ? 2 : 1;
     net_ = policy::make_policy_net(config_.policy, config_.seed);
     aux_ = AuxiliaryTasks(config_.policy, config_.aux);
-    generator_ = at::detail::createCPUGenerator(mix64(config_.seed ^ 0x7261696eull));
+    // workers seed from (seed, rank); rank 0 as a run of one
+    const uint64_t rank = static_cast<uint64_t>(workers_->rank());
+    generator_ = at::detail::createCPUGenerator(mix64(config_.seed ^ 0x7261696eull) ^ (rank ? mix64(rank) : 0));
+    if (!workers_->alone()) {
+      // the running statistics' batch moments averaged, their image counts summed
+      net_->running_stats->merge = [this](torch::Tensor* batch, double* images) {
+        workers_->average({*batch});
+        *images = workers_->sum(*images);
+      };
+    }
     // two groups, so that PIRLNav's schedule can hold the actor while the critic learns: the
     // critics (each head's value layer), and every other parameter of the policy and the
     // auxiliary modules
@@ -203,24 +215,39 @@ class Trainer {
     groups.emplace_back(critic, std::make_unique<torch::optim::AdamOptions>(adam));
     optimizer_ = std::make_unique<torch::optim::Adam>(std::move(groups), adam);
     previous_label_.assign(static_cast<size_t>(config_.ppo.envs), -1);
-    env_ = std::make_unique<VectorEnv>(config_, config_.split, config_.seed, 0, log_);
+    env_ = std::make_unique<VectorEnv>(config_, config_.split, config_.seed,
+                                       rank * static_cast<uint64_t>(config_.ppo.envs), log_);
     rollout_ = std::make_unique<Rollout>(config_.ppo.rollout, config_.ppo.envs, config_.policy, heads_);
   }
 
   RunSummary run() {
-    fs::create_directories(fs::path(options_.out) / "checkpoints");
+    if (lead_) fs::create_directories(fs::path(options_.out) / "checkpoints");
     if (options_.resume) resume();
     else begin();
-    write_file_atomically(fs::path(options_.out) / "config.yaml", to_yaml(config_));
+    // every worker starts from rank 0's weights (a warm start or a resume read them alike; this
+    // makes sure)
+    if (!workers_->alone()) {
+      std::vector<torch::Tensor> state;
+      for (const torch::Tensor& p : net_->parameters()) state.push_back(p.detach());
+      for (const torch::Tensor& b : net_->buffers()) state.push_back(b);
+      for (const torch::Tensor& p : aux_->parameters()) state.push_back(p.detach());
+      torch::NoGradGuard no_grad;
+      workers_->broadcast(state);
+    }
+    if (lead_) write_file_atomically(fs::path(options_.out) / "config.yaml", to_yaml(config_));
 
     RunSummary summary;
     const Clock::time_point t0 = Clock::now();
     const int64_t frames0 = counters_.frames;
-    std::ofstream metrics(fs::path(options_.out) / "metrics.jsonl", std::ios::app);
-    EventWriter events(options_.out);  // a new file per process, as TensorFlow's writers do
+    std::ofstream metrics;
+    std::unique_ptr<EventWriter> events;
+    if (lead_) {
+      metrics.open(fs::path(options_.out) / "metrics.jsonl", std::ios::app);
+      events = std::make_unique<EventWriter>(options_.out);  // a new file per process, as TensorFlow's writers do
+    }
     int64_t last_saved = -1;
     // an evaluation a stopped run left unfinished is finished first (its checkpoint is the latest)
-    if (options_.resume && fs::exists(eval_dir(options_.out, counters_.frames)) &&
+    if (lead_ && options_.resume && fs::exists(eval_dir(options_.out, counters_.frames)) &&
         !evaluated(options_.out, counters_.frames))
       evaluate_now(latest_checkpoint(options_.out), nullptr);
     while (counters_.frames < config_.frames) {
@@ -231,19 +258,22 @@ class Trainer {
       if (every > 0 && counters_.frames / every > frames_before / every) {
         summary.last_checkpoint = save();
         last_saved = counters_.update;
-        evaluate_now(summary.last_checkpoint, &line);
+        if (lead_) evaluate_now(summary.last_checkpoint, &line);
       }
       const double elapsed = seconds_since(t0);
       const double fps = static_cast<double>(counters_.frames - frames0) / std::max(elapsed, 1e-9);
       line["frames_per_s"] = fps;
-      metrics << line.dump() << "\n" << std::flush;
-      write_scalars(line, &events);
-      if (options_.progress) progress(fps);
+      if (lead_) {
+        metrics << line.dump() << "\n" << std::flush;
+        write_scalars(line, events.get());
+        if (options_.progress) progress(fps);
+      }
       if (counters_.update % config_.checkpoint_every == 0 && last_saved != counters_.update) {
         summary.last_checkpoint = save();
         last_saved = counters_.update;
       }
-      if (options_.stop && options_.stop->load()) {
+      // a signal to any worker stops them all after the same update
+      if (workers_->any(options_.stop && options_.stop->load())) {
         summary.stopped = true;
         break;
       }
@@ -321,14 +351,25 @@ class Trainer {
       if (optimizer_->state().count(c10::guts::to_string(p.unsafeGetTensorImpl())))
         p.mutable_grad() = torch::zeros_like(p);
     }
-    env_->restore(env_state);
+    if (lead_) {
+      env_->restore(env_state);
+    } else {
+      // the checkpoint holds rank 0's environments and generators: this worker's start afresh
+      env_->start();
+      hidden_ = net_->initial_hidden(config_.ppo.envs);
+      generator_ = at::detail::createCPUGenerator(mix64(config_.seed ^ 0x7261696eull) ^
+                                                  mix64(static_cast<uint64_t>(workers_->rank()) + counters_.update));
+      previous_label_.assign(static_cast<size_t>(config_.ppo.envs), -1);
+    }
     for (int i = 0; i < env_->size(); ++i) rollout_->write(0, i, env_->observe(i), *env_);
     log_.info("resumed " + path + " at update " + std::to_string(counters_.update) + ", " +
               std::to_string(counters_.frames) + " frames");
   }
 
+  // rank 0 writes the checkpoint; every worker returns its path
   std::string save() {
     const std::string path = checkpoint_path(options_.out, counters_.update);
+    if (!lead_) return path;
     policy::save_checkpoint(path, net_, to_json(config_), counters_.frames, optimizer_.get(),
                             [&](torch::serialize::OutputArchive* a) {
                               torch::serialize::OutputArchive nested(a->compilation_unit());
@@ -395,7 +436,9 @@ class Trainer {
   // one rollout and one PPO update; the metrics line
   json update() {
     Rollout& ro = *rollout_;
-    const int64_t t = ro.steps, n = ro.envs;
+    ro.steps = config_.ppo.rollout;  // a pre-empted rollout (below) was shorter
+    int64_t t = ro.steps;
+    const int64_t n = ro.envs;
     const int b = config_.policy.tethered && counters_.frames >= config_.tether.switch_frames ? 1 : 0;
     const double env_s0 = env_->step_seconds(), render_s0 = env_->render_seconds();
     json m;
@@ -471,7 +514,16 @@ class Trainer {
         success_reward += st.reward.success;
       }
       for (int i = 0; i < n; ++i) ro.write(s + 1, i, env_->observe(i), *env_);
+      // DD-PPO's straggler pre-emption: with at least a quarter of the rollout, stop once more
+      // than 60 % of the workers have finished theirs
+      if (!workers_->alone() && s + 1 < t && 4 * (s + 1) >= t &&
+          workers_->finished_count(counters_.update) > 0.6 * workers_->size()) {
+        t = s + 1;
+        ro.steps = t;
+        break;
+      }
     }
+    workers_->finished(counters_.update);
     // the bootstrap values of slot T (a terminal step's m_{s+1} = 0 drops them)
     {
       const Clock::time_point t_act = Clock::now();
@@ -486,7 +538,8 @@ class Trainer {
     const Clock::time_point t_learn = Clock::now();
     const Returns returns =
         bc ? Returns{}
-           : head_returns(ro.rewards, ro.values, ro.masks, ro.log_probs, b, config_.ppo.gamma, config_.ppo.lambda);
+           : head_returns(ro.rewards.slice(0, 0, t), ro.values.slice(0, 0, t + 1), ro.masks.slice(0, 0, t + 1),
+                          ro.log_probs.slice(0, 0, t), b, config_.ppo.gamma, config_.ppo.lambda);
     set_learning_rates();
 
     // ---- PPO epochs over minibatches of whole trajectories, in train mode
@@ -537,6 +590,16 @@ class Trainer {
                      config_.ppo.attention_entropy_coef * attention_entropy;
         optimizer_->zero_grad();
         total.backward();
+        // DD-PPO: every worker steps with the workers' mean gradient (policy and auxiliary
+        // modules alike); a parameter without one this minibatch counts as zero
+        if (!workers_->alone()) {
+          std::vector<torch::Tensor> grads;
+          for (torch::Tensor& p : params_) {
+            if (!p.grad().defined()) p.mutable_grad() = torch::zeros_like(p);
+            grads.push_back(p.mutable_grad());
+          }
+          workers_->average(grads);
+        }
         const double grad_norm = torch::nn::utils::clip_grad_norm_(params_, config_.ppo.max_grad_norm);
         optimizer_->step();
 
@@ -555,7 +618,7 @@ class Trainer {
 
     // ---- counters and the metrics line
     ++counters_.update;
-    counters_.frames += t * n;
+    counters_.frames += workers_->sum(t * n);  // every worker's frames
     std::vector<EpisodeRecord> done = env_->take_finished();
     double ep_success = 0, ep_spl = 0;
     for (const EpisodeRecord& e : done) {
@@ -576,6 +639,8 @@ class Trainer {
     m["reward_exploration"] = exploration / steps;
     m["reward_success"] = success_reward / steps;
     m["episodes"] = done.size();
+    m["rollout_steps"] = t;  // this worker's (DD-PPO pre-empts stragglers)
+    m["workers"] = workers_->size();
     m["episode_success"] = done.empty() ? json(nullptr) : json(ep_success / static_cast<double>(done.size()));
     m["episode_spl"] = done.empty() ? json(nullptr) : json(ep_spl / static_cast<double>(done.size()));
     if (bc) {
@@ -605,6 +670,8 @@ class Trainer {
   torch::Tensor hidden_;
   Counters counters_;
   std::vector<int64_t> previous_label_;  // per environment: the oracle's last label
+  std::unique_ptr<Workers> workers_;      // DD-PPO's group (alone: a run of one)
+  bool lead_ = true;                      // rank 0: writes the run directory
 };
 
 }  // namespace

@@ -31,6 +31,12 @@ struct RunOptions {
   bool resume = false;           // continue from the run directory's latest checkpoint
   bool progress = true;          // the progress line on stderr
   const std::atomic<bool>* stop = nullptr;  // set (by a signal handler) to end after this update
+  // DD-PPO (trainer/distributed.h): this process is worker `rank` of `world_size`, joined at
+  // `master` (HOST:PORT, rank 0 listens). Every worker names the same configuration and run
+  // directory; rank 0 alone writes it (checkpoints, metrics, evaluations); a resumed run
+  // continues exactly on rank 0, the other workers' environments start afresh.
+  int rank = 0, world_size = 1;
+  std::string master = "127.0.0.1:29500";
 };
 
 // What a run did.

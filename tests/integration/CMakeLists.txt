@@ -26,3 +26,16 @@ if(TARGET policy_agent_integration_test AND TARGET onav-server AND TARGET onav-a
     ONAV_TEST_CACHE_DIR="${CMAKE_CURRENT_BINARY_DIR}/policy_agent_test-data")
   add_dependencies(policy_agent_integration_test onav-server onav-agent)
 endif()
+
+# DD-PPO: two onav-train processes training one run over c10d's Gloo on loopback.
+if(TARGET onav_trainer)
+  onav_test(train_distributed_test SOURCE train_distributed_test.cpp
+    DEPS onav_task_episodes onav_sim_render nlohmann_json::nlohmann_json
+    LABELS integration TIMEOUT 600)
+endif()
+if(TARGET train_distributed_test AND TARGET onav-train)
+  target_compile_definitions(train_distributed_test PRIVATE
+    ONAV_TRAIN_BIN="$<TARGET_FILE:onav-train>"
+    ONAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  add_dependencies(train_distributed_test onav-train)
+endif()

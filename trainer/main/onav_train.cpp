@@ -1,5 +1,6 @@
 // onav-train: the paper's trainer (spec/METHOD.md).
 //   onav-train run --config FILE --out RUN_DIR [--split DIR] [--frames N] [--resume] [--threads N]
+//                  [--world-size N --rank R --master HOST:PORT]   (DD-PPO: one process per rank)
 //   onav-train export CKPT --out FILE
 //   onav-train plot RUN_DIR [--out FILE.png]
 #include <unistd.h>
@@ -100,6 +101,14 @@ int main(int argc, char** argv) {
   run->add_flag("--resume", resume, "continue from the run directory's latest checkpoint");
   run->add_option("--threads", threads, "libtorch CPU threads (overrides run.threads)");
   run->add_flag("--quiet", quiet, "no progress line");
+  int rank = 0, world_size = 1;
+  std::string master = "127.0.0.1:29500";
+  run->add_option("--world-size", world_size, "DD-PPO: how many worker processes train together")
+      ->check(CLI::Range(1, 4096))
+      ->capture_default_str();
+  run->add_option("--rank", rank, "DD-PPO: this worker's rank, 0 .. world size - 1 (rank 0 writes the run)")
+      ->capture_default_str();
+  run->add_option("--master", master, "DD-PPO: HOST:PORT where rank 0 listens")->capture_default_str();
 
   std::string checkpoint, export_out;
   CLI::App* exp = app.add_subcommand("export", "write a checkpoint's policy alone (what onav-agent needs)");
@@ -133,8 +142,12 @@ int main(int argc, char** argv) {
       options.resume = resume;
       options.progress = !quiet;
       options.stop = &g_stop;
+      options.rank = rank;
+      options.world_size = world_size;
+      options.master = master;
       const onav::trainer::RunSummary s = onav::trainer::train(config, options, onav::Log::standard());
-      std::printf("updates %lld frames %lld frames_per_s %.2f checkpoint %s weights_sha256 %s%s\n",
+      std::printf("%supdates %lld frames %lld frames_per_s %.2f checkpoint %s weights_sha256 %s%s\n",
+                  world_size > 1 ? ("rank " + std::to_string(rank) + " ").c_str() : "",
                   static_cast<long long>(s.updates), static_cast<long long>(s.frames), s.frames_per_second,
                   s.last_checkpoint.c_str(), s.weights_sha256.c_str(), s.stopped ? " (stopped by a signal)" : "");
       return 0;
