@@ -33,4 +33,4 @@ if(TARGET onav_trainer)
   set_source_files_properties(distributed.cpp PROPERTIES COMPILE_DEFINITIONS "USE_C10D_GLOO;USE_DISTRIBUTED"
                                                          SKIP_PRECOMPILE_HEADERS ON)
 endif()
-onav_executable(onav-train SOURCES main/onav_train.cpp DEPS onav_trainer CLI11::CLI11)
+onav_executable(onav-train SOURCES main/onav_train.cpp DEPS onav_trainer onav_trainer_core CLI11::CLI11)

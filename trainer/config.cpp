@@ -251,6 +251,7 @@ const std::vector<Field>& fields() {
     ONAV_FIELD(bool, "bc.enabled", bc.enabled, "boolean");
     ONAV_FIELD(double, "bc.teacher_forcing", bc.teacher_forcing, "number");
     ONAV_FIELD(double, "bc.inflection_weight", bc.inflection_weight, "number");
+    ONAV_FIELD(std::string, "bc.demos", bc.demos, "path");
 
     ONAV_FIELD(int64_t, "eval.every_frames", eval.every_frames, "integer");
     ONAV_FIELD(int, "eval.max_episodes", eval.max_episodes, "integer");
@@ -318,6 +319,9 @@ void validate(const TrainConfig& c, const std::function<void(const std::string&,
                            "checkpoint): name it");
   if (c.bc.teacher_forcing < 0 || c.bc.teacher_forcing > 1) fail("bc.teacher_forcing", "must be in [0, 1]");
   if (c.bc.inflection_weight < 1) fail("bc.inflection_weight", "must be at least 1");
+  if (!c.bc.demos.empty() && c.bc.teacher_forcing != 1)
+    fail("bc.demos", "recorded demonstrations are replayed as they were: bc.teacher_forcing must be 1 (DAgger "
+                     "needs the live oracle: leave bc.demos empty)");
   if (c.bc.enabled && (p.critic_warmup_frames > 0 || p.actor_ramp_frames > 0))
     fail("bc.enabled", "behaviour cloning trains no critic: the critic warm-up belongs to the RL run after it");
   if (c.tether.switch_frames < 0) fail("tether.switch_frames", "must not be negative");

@@ -94,6 +94,10 @@ struct BcConfig {
   bool enabled = false;
   double teacher_forcing = 1.0;   // in [0, 1]
   double inflection_weight = 1.0; // >= 1 (1: every step alike)
+  // a file written by `onav-train demos`: the environments replay its episodes (drawn from it)
+  // and the label is the recorded action, each step checked against the recorded pose; needs
+  // teacher_forcing 1. Empty: the live oracle labels.
+  std::string demos;
 };
 
 // The paper's evaluation protocol during training (spec/METHOD.md): the current weights play

@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
 #include <nlohmann/json.hpp>
 
 #include "common/categories.h"
@@ -23,7 +26,18 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
-task::TaskConfig task_config(const TrainConfig& c) {
+// the 3-D episode-frame gps of the body now (what the next observation will read)
+std::array<float, 3> gps_now(const task::Environment& env) {
+  return task::gps(env.episode().start, env.pose().position, /*three_d=*/true);
+}
+
+std::array<float, 7> pose_of(const sim::AgentPose& p) {
+  return {p.position.x(), p.position.y(), p.position.z(), p.rotation.w(), p.rotation.x(), p.rotation.y(), p.rotation.z()};
+}
+
+// the trainer's environments' task: train mode with the configuration's action space, step
+// limit and frame size
+task::TaskConfig training_task(const TrainConfig& c) {
   task::TaskConfig t = task::config_for(Mode::kTrain);
   t.rules.num_actions = c.policy.num_actions;
   t.rules.max_steps = c.max_episode_steps;
@@ -33,18 +47,102 @@ task::TaskConfig task_config(const TrainConfig& c) {
   return t;
 }
 
-// the 3-D episode-frame gps of the body now (what the next observation will read)
-std::array<float, 3> gps_now(const task::Environment& env) {
-  return task::gps(env.episode().start, env.pose().position, /*three_d=*/true);
+}  // namespace
+
+std::vector<Demo> read_demos(const fs::path& path) {
+  std::ifstream in(path);
+  if (!in) throw Error(path.string() + ": cannot read the demonstrations (write them with onav-train demos)");
+  std::vector<Demo> out;
+  int n = 0;
+  for (std::string line; std::getline(in, line);) {
+    ++n;
+    if (line.empty()) continue;
+    try {
+      const nlohmann::json j = nlohmann::json::parse(line);
+      Demo d;
+      d.episode = j.at("episode").get<size_t>();
+      d.episode_id = j.at("episode_id").get<std::string>();
+      d.scene_id = j.at("scene_id").get<std::string>();
+      d.actions = j.at("actions").get<std::vector<int>>();
+      d.poses = j.at("poses").get<std::vector<std::array<float, 7>>>();
+      d.success = j.at("success").get<float>();
+      d.spl = j.at("spl").get<float>();
+      if (d.poses.size() != d.actions.size() + 1)
+        throw Error(std::to_string(d.poses.size()) + " poses for " + std::to_string(d.actions.size()) +
+                    " actions (one more pose than actions: the start)");
+      if (d.actions.empty()) throw Error("no action");
+      out.push_back(std::move(d));
+    } catch (const nlohmann::json::exception& e) {
+      throw Error(path.string() + ":" + std::to_string(n) + ": " + e.what());
+    } catch (const Error& e) {
+      throw Error(path.string() + ":" + std::to_string(n) + ": " + e.what());
+    }
+  }
+  if (out.empty()) throw Error(path.string() + ": no demonstrations in it");
+  return out;
 }
 
-}  // namespace
+std::vector<Demo> record_demos(const TrainConfig& config, const fs::path& split, const fs::path& out, int episodes,
+                               const Log& log, const std::function<void(const std::string&)>& progress) {
+  const fs::path train = split / "objectnav" / "train" / "train.json.gz";
+  if (!fs::is_regular_file(train))
+    throw Error(split.string() + ": no train episodes (" + train.string() + " is missing; make a split with onav-dataset split)");
+  const task::Dataset dataset = task::read_dataset(train);
+  const size_t n = episodes < 0 ? dataset.episodes.size() : std::min(dataset.episodes.size(), static_cast<size_t>(episodes));
+  sim::Renderer renderer(sim::RendererOptions{}, log);
+  sim::SceneCache cache;
+  task::Environment env(training_task(config), &renderer);
+  const std::unique_ptr<Agent> oracle = task::make_oracle(&env);
+  const fs::path tmp = out.string() + ".tmp";
+  std::ofstream file(tmp, std::ios::trunc);
+  if (!file) throw Error(tmp.string() + ": cannot write");
+  std::vector<Demo> demos;
+  for (size_t i = 0; i < n; ++i) {
+    const task::Episode& e = dataset.episodes[i];
+    Demo d;
+    d.episode = i;
+    d.episode_id = e.episode_id;
+    d.scene_id = e.scene_id;
+    try {
+      env.reset(cache.get(task::scene_path(split / "scenes", e)), task::resolve(dataset, e));
+    } catch (const Error& x) {
+      log.warning("demonstration of episode " + e.episode_id + " skipped: " + x.what());
+      continue;
+    }
+    oracle->reset(SessionInfo{}, EpisodeInfo{}, Observation{});
+    d.poses.push_back(pose_of(env.pose()));
+    for (bool done = false; !done;) {
+      const int a = static_cast<int>(oracle->act(Observation{}));
+      done = env.step(static_cast<Action>(a)).done;
+      d.actions.push_back(a);
+      d.poses.push_back(pose_of(env.pose()));
+    }
+    d.success = env.metrics().success;
+    d.spl = env.metrics().spl;
+    nlohmann::json j = {{"episode", d.episode}, {"episode_id", d.episode_id}, {"scene_id", d.scene_id},
+                        {"success", d.success}, {"spl", d.spl}, {"steps", d.actions.size()},
+                        {"actions", d.actions}, {"poses", d.poses}};
+    file << j.dump() << "\n";
+    if (progress) {
+      char line[256];
+      std::snprintf(line, sizeof line, "demonstration %zu/%zu: %s, %zu steps, success %.0f, spl %.3f", i + 1, n,
+                    e.episode_id.c_str(), d.actions.size(), d.success, d.spl);
+      progress(line);
+    }
+    demos.push_back(std::move(d));
+  }
+  file.close();
+  if (!file) throw Error(tmp.string() + ": cannot write");
+  fs::rename(tmp, out);
+  return demos;
+}
 
 struct VectorEnv::Impl {
   struct Slot {
     std::unique_ptr<task::Environment> env;
     EpisodeCoverage coverage;
     std::unique_ptr<Agent> oracle;  // the teacher of behaviour cloning
+    int demo = -1;                  // the demonstration replayed (bc.demos), or -1
     uint64_t stream = 0;        // the episode stream's splitmix64 state
     size_t episode = 0;         // index into the dataset's episodes
     std::vector<int> actions;   // of the current episode
@@ -62,6 +160,7 @@ struct VectorEnv::Impl {
   sim::SceneCache cache;
   std::vector<Slot> slots;
   std::vector<EpisodeRecord> finished;
+  std::vector<Demo> demos;  // bc.demos: replayed instead of the live oracle
   const Log* log = nullptr;
   double step_s = 0, render_s = 0, teacher_s = 0;
   int skipped = 0;
@@ -69,6 +168,13 @@ struct VectorEnv::Impl {
   // draws the next episode of slot s from its stream and starts it (an episode that cannot be
   // played is skipped with a warning, a few hundred at most in a row)
   void begin_episode(Slot& s) {
+    if (!demos.empty()) {
+      // a recorded episode, drawn from the demonstrations
+      s.demo = static_cast<int>(splitmix64(&s.stream) % demos.size());
+      s.episode = demos[static_cast<size_t>(s.demo)].episode;
+      start(s);
+      return;
+    }
     for (int tries = 0;; ++tries) {
       s.episode = static_cast<size_t>(splitmix64(&s.stream) % dataset.episodes.size());
       try {
@@ -103,7 +209,7 @@ VectorEnv::VectorEnv(const TrainConfig& config, const fs::path& split, uint64_t 
     : impl_(std::make_unique<Impl>()) {
   Impl& m = *impl_;
   m.config = config;
-  m.task = task_config(config);
+  m.task = training_task(config);
   m.split = split;
   m.scenes = split / "scenes";
   m.log = &log;
@@ -112,6 +218,16 @@ VectorEnv::VectorEnv(const TrainConfig& config, const fs::path& split, uint64_t 
     throw Error(split.string() + ": no train episodes (" + train.string() + " is missing; make a split with onav-dataset split)");
   m.dataset = task::read_dataset(train);
   if (m.dataset.episodes.empty()) throw Error(train.string() + ": no episodes");
+  if (!config.bc.demos.empty()) {
+    m.demos = read_demos(config.bc.demos);
+    for (const Demo& d : m.demos) {
+      if (d.episode >= m.dataset.episodes.size() || m.dataset.episodes[d.episode].episode_id != d.episode_id ||
+          m.dataset.episodes[d.episode].scene_id != d.scene_id)
+        throw Error(config.bc.demos + ": episode " + d.episode_id + " (" + d.scene_id + ", index " +
+                    std::to_string(d.episode) + ") is not that of " + train.string() +
+                    ": the demonstrations were recorded on another split");
+    }
+  }
   m.renderer = std::make_unique<sim::Renderer>(sim::RendererOptions{}, log);
   for (int i = 0; i < config.ppo.envs; ++i) {
     Impl::Slot s{std::make_unique<task::Environment>(m.task, m.renderer.get()), EpisodeCoverage(config.reward)};
@@ -141,6 +257,18 @@ EnvStep VectorEnv::step(int i, int action) {
   const task::StepResult r = s.env->step(static_cast<Action>(action));
   s.actions.push_back(action);
   const int t = static_cast<int>(s.actions.size());
+  if (s.demo >= 0) {
+    // a replayed demonstration goes where it went when recorded, or the file is not this world's
+    const Demo& d = m.demos[static_cast<size_t>(s.demo)];
+    const std::array<float, 7> want = d.poses.at(static_cast<size_t>(t)), got = pose_of(s.env->pose());
+    float off = 0;
+    for (size_t k = 0; k < 3; ++k) off = std::max(off, std::abs(want[k] - got[k]));
+    if (off > 1e-4f || d.actions[static_cast<size_t>(t - 1)] != action)
+      throw Error(m.config.bc.demos + ": episode " + d.episode_id + " step " + std::to_string(t) +
+                  ": the replay is " + std::to_string(off) + " m from the recorded pose (action " +
+                  std::to_string(action) + ", recorded " + std::to_string(d.actions[static_cast<size_t>(t - 1)]) +
+                  "): recorded with other rules or scenes");
+  }
   EnvStep out;
   out.success = r.reward_success > 0;
   out.done = r.done;
@@ -177,6 +305,13 @@ const Observation& VectorEnv::observe(int i) {
 int VectorEnv::teacher_action(int i) {
   Impl& m = *impl_;
   Impl::Slot& s = m.slots.at(static_cast<size_t>(i));
+  if (s.demo >= 0) {
+    const Demo& d = m.demos[static_cast<size_t>(s.demo)];
+    if (s.actions.size() >= d.actions.size())
+      throw Error(m.config.bc.demos + ": episode " + d.episode_id + " ran past its " +
+                  std::to_string(d.actions.size()) + " recorded actions");
+    return d.actions[s.actions.size()];
+  }
   const Clock::time_point t0 = Clock::now();
   const int a = static_cast<int>(s.oracle->act(Observation{}));
   m.teacher_s += seconds_since(t0);
@@ -197,7 +332,7 @@ std::vector<EpisodeRecord> VectorEnv::take_finished() {
 std::string VectorEnv::state() const {
   nlohmann::json j = nlohmann::json::array();
   for (const Impl::Slot& s : impl_->slots)
-    j.push_back({{"stream", s.stream}, {"episode", s.episode}, {"actions", s.actions}, {"reward", s.reward}});
+    j.push_back({{"stream", s.stream}, {"episode", s.episode}, {"demo", s.demo}, {"actions", s.actions}, {"reward", s.reward}});
   return j.dump();
 }
 
@@ -211,6 +346,10 @@ void VectorEnv::restore(const std::string& state) {
     Impl::Slot& s = m.slots[i];
     s.stream = j[i].at("stream").get<uint64_t>();
     s.episode = j[i].at("episode").get<size_t>();
+    s.demo = j[i].value("demo", -1);
+    if (s.demo >= static_cast<int>(m.demos.size()))
+      throw Error("the checkpoint's environment " + std::to_string(i) + " replays demonstration " +
+                  std::to_string(s.demo) + " but bc.demos has " + std::to_string(m.demos.size()));
     if (s.episode >= m.dataset.episodes.size())
       throw Error("the checkpoint's environment " + std::to_string(i) + " plays episode " + std::to_string(s.episode) +
                   " but the split has " + std::to_string(m.dataset.episodes.size()));

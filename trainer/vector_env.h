@@ -5,8 +5,10 @@
 // renders those whose observation is wanted. Plain C++ (no libtorch).
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -32,6 +34,25 @@ struct EnvStep {
                          // starts a new one
   bool success = false;
 };
+
+// One recorded episode of the oracle (`onav-train demos`, docs/FORMATS.md): the split's episode
+// (its index in train.json.gz), the actions, and the body's pose before the first and after
+// each action (x, y, z, qw, qx, qy, qz).
+struct Demo {
+  size_t episode = 0;
+  std::string episode_id, scene_id;
+  std::vector<int> actions;
+  std::vector<std::array<float, 7>> poses;
+  float success = 0, spl = 0;
+};
+// Reads a demos file; throws onav::Error naming the file and line.
+std::vector<Demo> read_demos(const std::filesystem::path& path);
+// Plays the oracle on the first `episodes` episodes of SPLIT/objectnav/train (all when < 0) with
+// the trainer's task (train mode, the configuration's actions and step limit) and writes them to `out` as JSON lines; `progress` gets
+// one line per episode. Returns the demos written.
+std::vector<Demo> record_demos(const TrainConfig& config, const std::filesystem::path& split,
+                               const std::filesystem::path& out, int episodes, const Log& log,
+                               const std::function<void(const std::string&)>& progress = {});
 
 class VectorEnv {
  public:

@@ -1,6 +1,7 @@
 // onav-train: the paper's trainer (spec/METHOD.md).
 //   onav-train run --config FILE --out RUN_DIR [--split DIR] [--frames N] [--resume] [--threads N]
 //                  [--world-size N --rank R --master HOST:PORT]   (DD-PPO: one process per rank)
+//   onav-train demos --config FILE --split DIR --out FILE [--episodes N]   (the oracle's episodes)
 //   onav-train export CKPT --out FILE
 //   onav-train plot RUN_DIR [--out FILE.png]
 #include <unistd.h>
@@ -21,6 +22,7 @@
 #include "common/log.h"
 #include "trainer/config.h"
 #include "trainer/trainer.h"
+#include "trainer/vector_env.h"
 
 namespace {
 
@@ -110,6 +112,14 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   run->add_option("--master", master, "DD-PPO: HOST:PORT where rank 0 listens")->capture_default_str();
 
+  std::string demos_config, demos_split, demos_out;
+  int demos_episodes = -1;
+  CLI::App* dem = app.add_subcommand("demos", "record the A* oracle's episodes of a split's train episodes (poses and actions)");
+  dem->add_option("--config", demos_config, "the training configuration (its actions, step limit)")->required();
+  dem->add_option("--split", demos_split, "a directory written by onav-dataset split")->required();
+  dem->add_option("--out", demos_out, "the demonstrations file to write (JSON lines)")->required();
+  dem->add_option("--episodes", demos_episodes, "the first N train episodes (all when < 0)")->capture_default_str();
+
   std::string checkpoint, export_out;
   CLI::App* exp = app.add_subcommand("export", "write a checkpoint's policy alone (what onav-agent needs)");
   exp->add_option("checkpoint", checkpoint, "a trainer checkpoint")->required();
@@ -122,6 +132,17 @@ int main(int argc, char** argv) {
 
   CLI11_PARSE(app, argc, argv);
   try {
+    if (app.got_subcommand(dem)) {
+      const onav::trainer::TrainConfig config = onav::trainer::load_config(demos_config);
+      const std::vector<onav::trainer::Demo> demos = onav::trainer::record_demos(
+          config, demos_split, demos_out, demos_episodes, onav::Log::standard(),
+          [](const std::string& line) { std::fprintf(stderr, "onav-train: %s\n", line.c_str()); });
+      double success = 0, steps = 0;
+      for (const onav::trainer::Demo& d : demos) success += d.success, steps += static_cast<double>(d.actions.size());
+      std::printf("demonstrations %zu frames %.0f success %.3f file %s\n", demos.size(), steps,
+                  demos.empty() ? 0.0 : success / static_cast<double>(demos.size()), demos_out.c_str());
+      return 0;
+    }
     if (app.got_subcommand(run)) {
       onav::trainer::TrainConfig config = onav::trainer::load_config(config_path);
       const int n = threads > 0 ? threads : config.threads;

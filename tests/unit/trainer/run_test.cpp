@@ -211,6 +211,59 @@ TEST_F(RunTest, BehaviourCloningLearnsTheTeachersLabelsAndResumesExactly) {
   EXPECT_LT(loss[1], loss[0]);
 }
 
+TEST_F(RunTest, RecordedDemonstrationsReplayExactlyAndTeach) {
+  TrainConfig c = tiny();
+  c.max_episode_steps = 500;
+  const fs::path file = *dir_ / "demos.jsonl";
+  const std::vector<Demo> demos = record_demos(c, c.split, file, 3, Log::silent());
+  ASSERT_EQ(demos.size(), 3u);
+  for (const Demo& d : demos) {
+    EXPECT_EQ(d.success, 1.0f) << d.episode_id;  // the oracle's
+    EXPECT_EQ(d.poses.size(), d.actions.size() + 1);
+    EXPECT_EQ(d.actions.back(), static_cast<int>(Action::kStop));
+  }
+  EXPECT_EQ(read_demos(file).size(), 3u);
+
+  // replayed: the label is the recorded action, each step lands on the recorded pose
+  c.bc.enabled = true;
+  c.bc.demos = file.string();
+  c.ppo.epochs = 1;
+  c.ppo.rollout = 32;
+  const RunSummary s = train(c, options("bc-demos", 128), Log::silent());
+  EXPECT_EQ(s.frames, 128);
+  std::ifstream metrics(*dir_ / "bc-demos" / "metrics.jsonl");
+  int episodes = 0;
+  for (std::string line; std::getline(metrics, line);) {
+    const nlohmann::json m = nlohmann::json::parse(line);
+    EXPECT_EQ(m.at("teacher_share").get<double>(), 1.0);
+    episodes += m.at("episodes").get<int>();
+    if (!m.at("episode_success").is_null()) EXPECT_EQ(m.at("episode_success").get<double>(), 1.0);
+  }
+  EXPECT_GT(episodes, 0);
+
+  // a demonstration that is not this world's is refused, naming the file, episode and step
+  {
+    std::ifstream in(file);
+    std::string first;
+    std::getline(in, first);
+    nlohmann::json j = nlohmann::json::parse(first);
+    j["poses"][2][0] = j["poses"][2][0].get<float>() + 0.5f;  // where the second step never went
+    std::ofstream(*dir_ / "bad-demos.jsonl") << j.dump() << "\n";
+  }
+  c.bc.demos = (*dir_ / "bad-demos.jsonl").string();
+  try {
+    train(c, options("bc-bad-demos", 128), Log::silent());
+    ADD_FAILURE() << "a demonstration off its recorded poses was replayed";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("bad-demos.jsonl: episode"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("step 2"), std::string::npos) << e.what();
+  }
+  // DAgger needs the live oracle
+  TrainConfig dagger = c;
+  dagger.bc.teacher_forcing = 0.5;
+  EXPECT_THROW(config_from_yaml(to_yaml(dagger), "dagger.yaml"), Error);
+}
+
 TEST_F(RunTest, TheCriticWarmsUpAloneAfterAWarmStart) {
   TrainConfig bc = tiny();
   bc.bc.enabled = true;
