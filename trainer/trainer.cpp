@@ -681,6 +681,7 @@ RunSummary train(const TrainConfig& config_in, const RunOptions& options, const 
   if (!options.split.empty()) config.split = options.split;
   if (options.frames >= 0) config.frames = options.frames;
   if (options.threads > 0) config.threads = options.threads;
+  if (!options.warm_start.empty()) config.warm_start = options.warm_start;
   if (config.split.empty()) throw Error(config.source + ": no split (run.split is empty and no --split given)");
   if (options.out.empty()) throw Error("no run directory (--out)");
   if (config.eval.every_frames > 0) val_episodes(config.split);  // refused before any work

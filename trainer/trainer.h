@@ -28,6 +28,7 @@ struct RunOptions {
   std::string split;             // overrides the configuration's run.split when not empty
   int64_t frames = -1;           // overrides run.frames when >= 0
   int threads = -1;              // overrides run.threads when > 0
+  std::string warm_start;        // overrides run.warm_start when not empty
   bool resume = false;           // continue from the run directory's latest checkpoint
   bool progress = true;          // the progress line on stderr
   const std::atomic<bool>* stop = nullptr;  // set (by a signal handler) to end after this update

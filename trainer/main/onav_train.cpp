@@ -1,5 +1,6 @@
 // onav-train: the paper's trainer (spec/METHOD.md).
 //   onav-train run --config FILE --out RUN_DIR [--split DIR] [--frames N] [--resume] [--threads N]
+//                  [--warm-start CKPT]
 //                  [--world-size N --rank R --master HOST:PORT]   (DD-PPO: one process per rank)
 //   onav-train demos --config FILE --split DIR --out FILE [--episodes N]   (the oracle's episodes)
 //   onav-train export CKPT --out FILE
@@ -102,6 +103,8 @@ int main(int argc, char** argv) {
   run->add_option("--frames", frames, "environment frames to train for (overrides run.frames)");
   run->add_flag("--resume", resume, "continue from the run directory's latest checkpoint");
   run->add_option("--threads", threads, "libtorch CPU threads (overrides run.threads)");
+  std::string warm_start;
+  run->add_option("--warm-start", warm_start, "a checkpoint to start from (overrides run.warm_start)");
   run->add_flag("--quiet", quiet, "no progress line");
   int rank = 0, world_size = 1;
   std::string master = "127.0.0.1:29500";
@@ -160,6 +163,7 @@ int main(int argc, char** argv) {
       options.split = split;
       options.frames = frames;
       options.threads = threads;
+      options.warm_start = warm_start;
       options.resume = resume;
       options.progress = !quiet;
       options.stop = &g_stop;
