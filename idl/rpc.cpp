@@ -171,14 +171,23 @@ struct RpcServer::Impl {
   dds::WaitSet waitset;
 
   mutable std::mutex mutex;  // guards what follows
-  std::map<std::string, std::shared_ptr<Client>> clients;
+  std::map<std::string, std::shared_ptr<Client>, std::less<>> clients;  // by key (string_view lookups)
   std::unordered_map<intptr_t, std::string> token_keys;
   std::unordered_map<uint64_t, std::string> instance_keys;  // request instance -> client key
   std::vector<LostClient> lost;
   ServerStats stats;
 
-  // next()'s own
-  std::deque<Incoming> ready;
+  // next()'s own: the requests to hand on, in order (a vector drained from `ready_head`, so the
+  // steady state allocates nothing: the client's key is not copied until next() assigns it
+  // into the caller's Incoming, whose string keeps its capacity)
+  struct Ready {
+    std::shared_ptr<Client> client;
+    bool retry = false;
+    objectnav_Request request;
+    Clock::time_point received;
+  };
+  std::vector<Ready> ready;
+  size_t ready_head = 0;
   std::vector<Deferred> deferred;
   intptr_t next_token = 1;
   objectnav_Request sample;
@@ -207,10 +216,11 @@ struct RpcServer::Impl {
     std::erase_if(deferred, [&](const Deferred& d) { return d.key == key; });
   }
 
-  std::shared_ptr<Client> find_or_add(const std::string& key) {
-    auto it = clients.find(key);
+  std::shared_ptr<Client> find_or_add(std::string_view key_view) {
+    auto it = clients.find(key_view);
     if (it != clients.end()) return it->second;
     if (clients.size() >= options.max_clients) return nullptr;
+    const std::string key(key_view);
     auto client = std::make_shared<Client>(participant, reply_topic, reply_partition(options.service, key));
     client->key = key;
     client->token = next_token++;
@@ -258,7 +268,7 @@ struct RpcServer::Impl {
       }
       return;
     }
-    const std::string key(msg::get(request.client));
+    const std::string_view key = msg::get(request.client);
     if (!valid_key(key)) {
       ++stats.malformed;
       return;
@@ -279,7 +289,7 @@ struct RpcServer::Impl {
       ++stats.impersonations;
       return;
     }
-    instance_keys[info.instance_handle] = key;
+    if (std::string& k = instance_keys[info.instance_handle]; k != key) k.assign(key);
     std::shared_ptr<Client> client = find_or_add(key);
     if (!client) {
       ++stats.dropped_full;
@@ -300,7 +310,7 @@ struct RpcServer::Impl {
       if (lost_reply) {
         client->answer_unmatched = false;
         client->last_reply = Clock::now();  // one flagged repeat per retry interval
-        ready.push_back(Incoming{key, true, request, Clock::now()});
+        ready.push_back(Ready{client, true, request, Clock::now()});
         ++stats.retries;
         ++stats.requests;
       } else {
@@ -317,13 +327,13 @@ struct RpcServer::Impl {
                  ": use an onav client of the same protocol version");
     } else {
       client->last_seq = seq;
-      ready.push_back(Incoming{key, false, request, Clock::now()});
+      ready.push_back(Ready{client, false, request, Clock::now()});
       ++stats.requests;
     }
     // the last samples of a client that closed or died carry its instance's state
     if (!alive) {
       instance_keys.erase(info.instance_handle);
-      lose(key, info.instance_state == dds::InstanceState::kDisposed ? LostClient::Reason::kClosed
+      lose(std::string(key), info.instance_state == dds::InstanceState::kDisposed ? LostClient::Reason::kClosed
                                                                     : LostClient::Reason::kLiveliness);
     }
   }
@@ -393,9 +403,17 @@ bool RpcServer::next(Incoming* incoming, double timeout_s) {
   std::vector<intptr_t>& triggered = impl_->triggered;
   for (;;) {
     impl_->process(triggered);
-    if (!impl_->ready.empty()) {
-      *incoming = std::move(impl_->ready.front());
-      impl_->ready.pop_front();
+    if (impl_->ready_head < impl_->ready.size()) {
+      Impl::Ready& r = impl_->ready[impl_->ready_head++];
+      incoming->client.assign(r.client->key);
+      incoming->retry = r.retry;
+      incoming->request = r.request;
+      incoming->received = r.received;
+      r.client.reset();
+      if (impl_->ready_head == impl_->ready.size()) {
+        impl_->ready.clear();  // keeps its capacity
+        impl_->ready_head = 0;
+      }
       return true;
     }
     const Clock::time_point now = Clock::now();

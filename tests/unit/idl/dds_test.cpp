@@ -23,6 +23,7 @@
 #include "idl/dds.h"
 #include "idl/messages.h"
 #include "idl/rpc.h"
+#include "tests/support/allocation_counter.h"
 
 namespace onav {
 namespace {
@@ -748,6 +749,40 @@ TEST(Rpc, KeysWithoutAReaderDoNotBlockTheServer) {
   while (server.server().stats().unmatched_replies < 3 && since(t0) < 8)
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   EXPECT_EQ(server.server().stats().unmatched_replies, 3u);
+}
+
+// The server's request path (next, reply) allocates nothing per request once a client is
+// known: the key is not copied into a fresh string per request (it was, once per request).
+TEST(Rpc, TheServersRequestLoopAllocatesNothing) {
+  const rpc::Options options = test_options("alloc");
+  rpc::RpcServer server(test_domain(), options);
+  std::atomic<bool> done{false};
+  std::thread client_thread([&] {
+    rpc::RpcClient client(test_domain(), options);
+    msg::OwnedReply reply;
+    for (int i = 0; i < 60; ++i) {
+      objectnav_Request r = msg::make_request(i == 0 ? objectnav_CALL_HELLO : objectnav_CALL_NUM_EPISODES);
+      client.call(&r, &reply, 10);
+    }
+    done = true;
+  });
+  rpc::Incoming in;
+  objectnav_Reply reply = msg::make_reply(objectnav_STATUS_OK);
+  const auto serve = [&] {
+    while (!server.next(&in, 0.05)) {
+    }
+    server.reply(in, &reply);
+  };
+  for (int i = 0; i < 10; ++i) serve();  // the client's first requests: its writer, its key
+  long allocations = 0;
+  {
+    testing::AllocationWindow window;
+    for (int i = 0; i < 50; ++i) serve();
+    allocations = window.allocations();
+  }
+  client_thread.join();
+  EXPECT_TRUE(done);
+  EXPECT_EQ(allocations, 0) << "over 50 requests";
 }
 
 }  // namespace
