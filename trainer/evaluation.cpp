@@ -63,7 +63,7 @@ bool evaluated(const fs::path& run_dir, int64_t frames) {
 }
 
 EvalResult evaluate(const std::string& checkpoint, const fs::path& split, const fs::path& run_dir, int64_t frames,
-                    const TrainConfig& config, const Log& log) {
+                    const TrainConfig& config, const Log& log, const std::atomic<bool>* stop) {
   const auto t0 = std::chrono::steady_clock::now();
   GlobalGeneratorGuard keep_generator;
 
@@ -91,7 +91,15 @@ EvalResult evaluate(const std::string& checkpoint, const fs::path& split, const 
   // its own renderer: the training environments' one stays as it is
   sim::Renderer renderer({}, Log::silent());
   task::Environment env(options.config, &renderer);
-  service::play(&run, &agent, &env);
+  service::play(&run, &agent, &env, {}, stop);
+  if (stop && stop->load() && !run.complete()) {
+    EvalResult r;
+    r.run_dir = options.run_dir;
+    r.frames = frames;
+    r.complete = false;
+    r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return r;
+  }
   if (!run.complete())
     throw Error(options.run_dir.string() + ": the evaluation is not complete: " +
                 std::to_string(run.size() - run.available()) + " episodes are claimed by another process");

@@ -6,6 +6,7 @@
 // of the best SPL so far is kept as RUN_DIR/checkpoints/best.ckpt. Plain C++ (no libtorch).
 #pragma once
 
+#include <atomic>
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
@@ -32,6 +33,7 @@ struct EvalResult {
   size_t episodes = 0, failed = 0;
   double success = 0, spl = 0, softspl = 0;  // means over the episodes, in [0, 1]
   double seconds = 0;             // wall time of this call
+  bool complete = true;           // false: stopped by `stop` before every episode was played
 };
 
 // Plays `checkpoint` (a policy or trainer checkpoint) on `split`'s val episodes (the first
@@ -40,10 +42,12 @@ struct EvalResult {
 // eval_dir(run_dir, frames), resuming what a run stopped there left, then writes results.json.
 // Leaves libtorch's global generator as it found it (loading a checkpoint reseeds it), so a
 // training run continues exactly whether or not it evaluated. Throws onav::Error (no val
-// episodes, a checkpoint that does not load, a journal that cannot be written).
+// episodes, a checkpoint that does not load, a journal that cannot be written). `stop`, when
+// set (SIGINT, SIGTERM), ends it after the episode in flight: complete is false, results.json
+// is not written, and a later call resumes the directory.
 EvalResult evaluate(const std::string& checkpoint, const std::filesystem::path& split,
                     const std::filesystem::path& run_dir, int64_t frames, const TrainConfig& config,
-                    const Log& log);
+                    const Log& log, const std::atomic<bool>* stop = nullptr);
 
 // Keeps RUN_DIR/checkpoints/best.ckpt: when `result` is the first evaluation or its SPL beats
 // the best so far (RUN_DIR/eval/best.json: frames, spl, success, checkpoint), copies

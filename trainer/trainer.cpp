@@ -391,7 +391,12 @@ class Trainer {
   // plays `checkpoint` (the weights at counters_.frames) on val, keeps best.ckpt, adds the
   // scores to the update's metrics line when given
   void evaluate_now(const std::string& checkpoint, json* line) {
-    const EvalResult r = evaluate(checkpoint, config_.split, options_.out, counters_.frames, config_, log_);
+    const EvalResult r = evaluate(checkpoint, config_.split, options_.out, counters_.frames, config_, log_, options_.stop);
+    if (!r.complete) {
+      // stopped by a signal: the resumed run finishes this evaluation first
+      log_.info("eval at " + std::to_string(r.frames) + " frames stopped by a signal; --resume finishes it");
+      return;
+    }
     const bool best = keep_best(r, checkpoint, options_.out);
     char text[256];
     std::snprintf(text, sizeof text, "eval at %lld frames: %zu val episodes, success %.3f, spl %.3f%s (%.0f s)",

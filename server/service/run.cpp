@@ -218,7 +218,8 @@ EpisodeInfo Run::episode_info(size_t index, int index_in_session) const {
   return info;
 }
 
-std::vector<EpisodeRecord> play(Run* run, Agent* agent, task::Environment* env, const EpisodeCallback& progress) {
+std::vector<EpisodeRecord> play(Run* run, Agent* agent, task::Environment* env, const EpisodeCallback& progress,
+                                const std::atomic<bool>* stop) {
   ONAV_CHECK(run != nullptr && agent != nullptr && env != nullptr);
   using Clock = std::chrono::steady_clock;
   SessionInfo session = task::session_info(env->config());
@@ -233,6 +234,7 @@ std::vector<EpisodeRecord> play(Run* run, Agent* agent, task::Environment* env, 
   size_t done = run->records().size();  // recorded before this call, by anyone
   int index_in_session = 0;
   for (;;) {
+    if (stop && stop->load()) break;
     std::vector<EpisodeRecord> unplayable;
     const std::optional<size_t> index = run->start_next(env, player, &unplayable);
     for (EpisodeRecord& r : unplayable) {

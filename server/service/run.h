@@ -13,6 +13,7 @@
 #pragma once
 
 #include <cstdint>
+#include <atomic>
 #include <filesystem>
 #include <functional>
 #include <memory>
@@ -141,8 +142,10 @@ using EpisodeCallback = std::function<void(const EpisodeRecord& record, size_t d
 // agent.reset with the first observation, act / step / observe until done, record. The agent
 // sees exactly what a remote agent of the mode would (task::session_info; in challenge mode no
 // semantics). Returns the records it made (unplayable ones included). Throws onav::Error when
-// the agent refuses the session (Agent::begin) or the journal cannot be written.
+// the agent refuses the session (Agent::begin) or the journal cannot be written. `stop`, when
+// set, ends the loop before the next episode (the one in flight is finished and recorded):
+// the run directory resumes from there.
 std::vector<EpisodeRecord> play(Run* run, Agent* agent, task::Environment* env,
-                                const EpisodeCallback& progress = {});
+                                const EpisodeCallback& progress = {}, const std::atomic<bool>* stop = nullptr);
 
 }  // namespace onav::service

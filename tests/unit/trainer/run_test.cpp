@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -369,6 +370,23 @@ TEST_F(RunTest, EvaluationsOnValKeepTheBestCheckpoint) {
   TrainConfig plain = c;
   plain.eval.every_frames = 0;
   EXPECT_EQ(train(plain, options("no-eval", 16), Log::silent()).weights_sha256, s.weights_sha256);
+}
+
+TEST_F(RunTest, ASignalStopsAnEvaluationAndItResumes) {
+  TrainConfig c = tiny();
+  c.eval.max_episodes = 2;
+  c.eval.max_steps = 8;
+  const RunSummary s = train(c, options("eval-stop", 8), Log::silent());
+  const fs::path run = *dir_ / "eval-stop";
+  std::atomic<bool> stop{true};
+  const EvalResult stopped = evaluate(s.last_checkpoint, c.split, run, 8, c, Log::silent(), &stop);
+  EXPECT_FALSE(stopped.complete);
+  EXPECT_FALSE(evaluated(run, 8));
+  stop = false;
+  const EvalResult resumed = evaluate(s.last_checkpoint, c.split, run, 8, c, Log::silent(), &stop);
+  EXPECT_TRUE(resumed.complete);
+  EXPECT_EQ(resumed.episodes, 2u);
+  EXPECT_TRUE(evaluated(run, 8));
 }
 
 TEST_F(RunTest, EvaluationWithoutValEpisodesIsRefusedBeforeAnyWork) {
