@@ -39,11 +39,17 @@ class Oracle : public Agent {
     const Rules& rules = env.config().rules;
     if (env.metrics().distance_to_goal < rules.success_distance) return Action::kStop;
     // follow the plan while the body is where the plan expects it, facing the same way (a
-    // caller may have executed another action: the trainer's DAgger does)
-    if (next_ < plan_.size() && next_ > 0 &&
-        ((env.pose().position - expected_[next_ - 1].position).norm() > 1e-4f ||
-         env.pose().rotation.angularDistance(expected_[next_ - 1].rotation) > 1e-3f)) {
-      plan_.clear();
+    // caller may have executed another action: the trainer's DAgger does). Turned away on the
+    // plan's spot: turn back, and the plan goes on from there. Moved off it: plan anew.
+    if (next_ < plan_.size()) {
+      const sim::AgentPose& want = next_ > 0 ? expected_[next_ - 1] : start_;
+      if ((env.pose().position - want.position).norm() > 1e-4f) {
+        plan_.clear();
+      } else if (env.pose().rotation.angularDistance(want.rotation) > 1e-3f) {
+        float turn = sim::yaw_of(want.rotation) - sim::yaw_of(env.pose().rotation);
+        turn = std::remainder(turn, 2 * std::numbers::pi_v<float>);
+        return turn > 0 ? Action::kTurnLeft : Action::kTurnRight;
+      }
     }
     if (next_ >= plan_.size()) {
       plan(env);
@@ -64,6 +70,7 @@ class Oracle : public Agent {
   };
 
   void plan(const Environment& env) {
+    start_ = env.pose();
     const Rules& rules = env.config().rules;
     const int turns = static_cast<int>(std::lround(2 * std::numbers::pi_v<float> / rules.turn_angle));
     // a turn costs 1 cm: among paths of equal length, the one with fewer turns
@@ -170,6 +177,7 @@ class Oracle : public Agent {
   bool goals_ready_ = false;
   std::unordered_map<uint64_t, float> distance_cache_;  // heuristic cell -> geodesic distance, this episode's
   std::vector<sim::AgentPose> expected_;  // the body's pose after each planned action
+  sim::AgentPose start_;                  // where the plan starts
   size_t next_ = 0;
 };
 
