@@ -1,5 +1,9 @@
 #include "agent/client/env_client.h"
 
+#include <algorithm>
+#include <chrono>
+#include <thread>
+
 #include "common/check.h"
 #include "idl/rpc.h"
 
@@ -66,9 +70,17 @@ const SessionInfo& EnvClient::connect(uint32_t domain, const std::string& agent,
   m.session = SessionInfo{};
   m.has_metrics = false;
 
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(std::max(0.0, timeout_s));
+  const auto left = [&] {
+    return std::max(0.0, std::chrono::duration<double>(deadline - std::chrono::steady_clock::now()).count());
+  };
   objectnav_Request request = msg::make_request(objectnav_CALL_HELLO);
   msg::set(request.agent, agent);
   m.rpc->call(&request, &m.reply, timeout_s);
+  while (m.options.wait_when_full && m.reply->status == objectnav_STATUS_SERVER_FULL && left() > 0.5) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    m.rpc->call(&request, &m.reply, left());
+  }
   const objectnav_Reply& r = m.reply.get();
   if (r.status != objectnav_STATUS_OK) {
     throw Error("server " + std::string(msg::get(r.server)) + ": hello: " + msg::status_name(r.status) + ": " +

@@ -28,6 +28,8 @@ struct ClientOptions {
   double call_timeout_s = 60;       // per call (a first reset in a scene loads it)
   double retry_interval_s = 1.0;    // re-send an unanswered request this often
   double liveliness_lease_s = 2.0;  // the server notices a dead agent about this long after
+  bool wait_when_full = false;      // connect: on STATUS_SERVER_FULL say hello again every 0.5 s
+                                    // until its timeout (the server's sessions free up)
 };
 
 class EnvClient {

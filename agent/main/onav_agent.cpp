@@ -101,6 +101,7 @@ int play(PlayArgs args, char** argv) {
   // the session
   client::ClientOptions options;
   options.call_timeout_s = args.timeout;
+  options.wait_when_full = true;  // a full server frees sessions as agents finish or are lost
   client::EnvClient env(options);
   const client::SessionInfo& s = env.connect(args.domain, name, args.connect_timeout);
   std::fprintf(stderr, "onav-agent %s: session %s on server %s, %s mode, %d actions, %dx%d, %zu episodes available\n",
@@ -247,7 +248,8 @@ int main(int argc, char** argv) {
   play->add_option("--timeout", pa.timeout, "seconds to wait for each reply")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
-  play->add_option("--connect-timeout", pa.connect_timeout, "seconds to wait for a server")
+  play->add_option("--connect-timeout", pa.connect_timeout,
+                   "seconds to wait for a server (and for a free session while it is full)")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   play->add_flag("--quiet", pa.quiet, "no per-episode lines");

@@ -448,6 +448,41 @@ TEST_F(ServiceTest, NothingButObservationsReachesAChallengeAgentOnTheWire) {
   }
 }
 
+// Issue 13's lock-out: a burst of 100 hellos from distinct keys of one participant that then
+// vanishes (a crashed or hostile peer) must not keep an honest agent out: their sessions close
+// when the participant's liveliness goes, and the honest agent is served within 5 s of that.
+TEST_F(ServiceTest, ABurstOfVanishingHellosLocksNobodyOut) {
+  Process* s = server();
+  {
+    dds::Participant raw(domain_);
+    dds::Topic topic(raw, "onav_objectnav_request", objectnav_Request_desc);
+    dds::Qos q;
+    q.history = dds::Qos::History::kKeepAll;
+    q.liveliness_lease_s = 1;
+    q.autodispose = false;
+    dds::Writer writer(raw, topic, q);
+    ASSERT_TRUE(testing::eventually([&] { return writer.matched() > 0; }, 30)) << s->output();
+    for (int k = 0; k < 100; ++k) {
+      objectnav_Request r = msg::make_request(objectnav_CALL_HELLO);
+      msg::set(r.client, "burst-" + std::to_string(::getpid()) + "-" + std::to_string(k));
+      r.seq = 1;
+      r.protocol_version = msg::kProtocolVersion;
+      writer.write(&r);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  }  // the participant vanishes without a goodbye
+  const auto t0 = std::chrono::steady_clock::now();
+  Process* a = agent("honest", {"--max-episodes", "1"});
+  EXPECT_EQ(a->wait(60), 0) << a->output() << s->output();
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_LT(seconds, 5 + 10.0) << "an episode of ~10 steps and the server's liveliness window";
+  std::vector<EpisodeRecord> rs = records();
+  ASSERT_EQ(rs.size(), 1u);
+  EXPECT_EQ(rs[0].agent, "honest");
+  s->kill(SIGTERM);
+  s->wait(10);
+}
+
 TEST_F(ServiceTest, TheClientsStepLoopAllocatesNothingAfterTheFirstEpisode) {
   server("server");
   client::EnvClient env;
