@@ -11,6 +11,11 @@ endif()
 if(TARGET onav-agent AND TARGET onav_policy)
   add_test(NAME onav_agent.describe COMMAND onav-agent describe --actions 4)
   set_tests_properties(onav_agent.describe PROPERTIES PASS_REGULAR_EXPRESSION "trainable parameters: 5071749")
+  # the shipped starter checkpoint loads whole, with the weights its README names
+  add_test(NAME onav_agent.describe_starter
+    COMMAND onav-agent describe --checkpoint ${PROJECT_SOURCE_DIR}/agent/checkpoints/onav-starter.ckpt)
+  set_tests_properties(onav_agent.describe_starter PROPERTIES PASS_REGULAR_EXPRESSION
+    "trainable parameters: 4772466.*weights_sha256: dc7c359cca50064e90cbf448f27d8576995b7c834b12e41fd50de840cb148578")
   add_test(NAME onav_agent.describe_tether COMMAND onav-agent describe --tether)
   set_tests_properties(onav_agent.describe_tether PROPERTIES PASS_REGULAR_EXPRESSION "trainable parameters: 5073522")
   add_test(NAME onav_agent.init_checkpoint
