@@ -236,12 +236,32 @@ void RequestHandler::fail(const rpc::Incoming& in, int32_t status, const std::st
                            std::to_string(in.request.seq) + " " + msg::call_name(in.request.call) + ": " +
                            msg::status_name(status) + ": " + error;
   // running out of episodes is the normal end of an agent's loop
-  if (status == objectnav_STATUS_NO_MORE_EPISODES)
+  if (status == objectnav_STATUS_NO_MORE_EPISODES) {
     log_->info(line);
-  else if (status == objectnav_STATUS_ERROR)
-    log_->error(line);
-  else
-    log_->warning(line);
+    return;
+  }
+  if (status == objectnav_STATUS_ERROR) {
+    log_->error(line);  // the server's own failures are never summarised
+    return;
+  }
+  // a client's refusals: 5 lines a window, then a count, summarised when the window ends
+  constexpr int kLinesPerWindow = 5;
+  const Clock::time_point now = Clock::now();
+  Quiet& q = quiet_[in.client];
+  if (q.lines == 0 || seconds_between(q.since, now) > options_.log_window_s) {
+    if (q.suppressed > 0)
+      log_->warning("client " + printable(in.client) + ": " + std::to_string(q.suppressed) +
+                    " more refused requests not logged in the last " + format_seconds(options_.log_window_s) + " s");
+    q = Quiet{now, 0, 0};
+  }
+  if (q.lines < kLinesPerWindow) {
+    ++q.lines;
+    log_->warning(line + (q.lines == kLinesPerWindow ? " (further refusals of this client are counted, not logged, for " +
+                                                             format_seconds(options_.log_window_s) + " s)"
+                                                       : ""));
+  } else {
+    ++q.suppressed;
+  }
 }
 
 std::shared_ptr<RequestHandler::Session> RequestHandler::find_session(const rpc::Incoming& in, std::string* why) {
@@ -434,6 +454,7 @@ void RequestHandler::client_lost(const std::string& client, const std::string& r
   }
   for (const std::string& id : ids) close(id, "agent_lost", reason, reason);
   replies_.erase(client);
+  quiet_.erase(client);
 }
 
 int RequestHandler::check_deadlines(Clock::time_point now) {

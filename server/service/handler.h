@@ -46,7 +46,9 @@ struct ServiceOptions {
                                              // a reset) closes after it
   size_t max_sessions = 64;                  // hello beyond this: STATUS_SERVER_FULL
   bool repair_journal = false;               // move the journal's lines that are not records aside
-  size_t max_sessions_per_client = 2;        // sessions one client key may hold open at once:
+  size_t max_sessions_per_client = 2;
+  double log_window_s = 10;                  // per client key, at most 5 refusal lines in a window
+                                             // of this long; the rest are counted and summarised        // sessions one client key may hold open at once:
                                              // a hello beyond it is refused (STATUS_SERVER_FULL)
   std::string server_id;                     // the transport's id (RpcServer::id()), for messages
 };
@@ -164,6 +166,13 @@ class RequestHandler {
   uint64_t next_session_ = 1;
   std::string session_prefix_;  // random, per handler
   HandlerCounters counters_;
+  // the refusal lines of one client key in the current window (a flood is summarised)
+  struct Quiet {
+    Clock::time_point since;
+    int lines = 0;
+    uint64_t suppressed = 0;
+  };
+  std::map<std::string, Quiet> quiet_;  // by client key
 };
 
 }  // namespace onav::service

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <fstream>
 #include <map>
+#include <thread>
 #include <random>
 
 #include "common/check.h"
@@ -420,6 +421,30 @@ TEST_F(HandlerTest, RefusesSessionsBeyondItsLimit) {
   // a goodbye makes room
   EXPECT_EQ(send(&h, &a, objectnav_CALL_GOODBYE).status, objectnav_STATUS_OK);
   EXPECT_EQ(send(&h, &c, objectnav_CALL_HELLO).status, objectnav_STATUS_OK);
+}
+
+TEST_F(HandlerTest, AFloodOfBadRequestsIsSummarisedNotLoggedLineByLine) {
+  std::vector<std::string> warnings;
+  const Log log([&](LogLevel level, const std::string& m) {
+    if (level == LogLevel::kWarning) warnings.push_back(m);
+  });
+  ServiceOptions o = options();
+  o.log_window_s = 0.2;
+  RequestHandler h(o, renderer_, log);
+  FakeClient c = hello(&h, "flood");
+  for (int i = 0; i < 50; ++i) EXPECT_EQ(send(&h, &c, objectnav_CALL_ACT_ON_ENVIRONMENT, 1).status, objectnav_STATUS_BAD_REQUEST);
+  EXPECT_EQ(h.counters().bad_request, 50u);  // every one counted
+  ASSERT_EQ(warnings.size(), 5u);            // five logged
+  EXPECT_NE(warnings[4].find("further refusals of this client are counted"), std::string::npos) << warnings[4];
+  // the next window opens with the count of what was not logged
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  send(&h, &c, objectnav_CALL_ACT_ON_ENVIRONMENT, 1);
+  ASSERT_EQ(warnings.size(), 7u);
+  EXPECT_NE(warnings[5].find("client flood: 45 more refused requests not logged"), std::string::npos) << warnings[5];
+  // another client's refusals are its own
+  FakeClient d = hello(&h, "other");
+  send(&h, &d, objectnav_CALL_ACT_ON_ENVIRONMENT, 1);
+  EXPECT_EQ(warnings.size(), 8u);
 }
 
 TEST_F(HandlerTest, AClientHoldsAtMostItsShareOfSessions) {
