@@ -562,8 +562,9 @@ class Trainer {
         const torch::Tensor actions = Rollout::rows(ro.actions, idx, t);
         HeadLosses heads;
         if (bc) {
-          heads = cloning_losses(out.logits, Rollout::rows(ro.labels, idx, t), Rollout::rows(ro.label_weights, idx, t));
-          sums["bc_accuracy"] += (out.logits[static_cast<size_t>(b)].argmax(-1) == Rollout::rows(ro.labels, idx, t))
+          const torch::Tensor labels = Rollout::rows(ro.labels, idx, t);
+          heads = cloning_losses(out.logits, labels, Rollout::rows(ro.label_weights, idx, t));
+          sums["bc_accuracy"] += (out.logits[static_cast<size_t>(b)].argmax(-1) == labels)
                                      .to(torch::kFloat64).mean().item<double>();
         } else {
           heads = head_losses(out.logits, out.values, actions, Rollout::rows(ro.log_probs, idx, t),
