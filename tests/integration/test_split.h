@@ -29,6 +29,22 @@ struct TestSplit {
   fs::path scenes() const { return root / "scenes"; }
 };
 
+// A split sized for tests: `train` and `val` generated houses (no test ones) of `episodes`
+// episodes each, view points on a 0.25 m grid checked at 64x48 (the defaults' 0.1 m at 160x120
+// cost minutes).
+inline task::SplitOptions small_split_options(int train, int val, int episodes, uint64_t seed) {
+  task::SplitOptions options;
+  options.train_scenes = train;
+  options.val_scenes = val;
+  options.test_scenes = 0;
+  options.episodes_per_scene = episodes;
+  options.seed = seed;
+  options.view_points.grid = 0.25f;
+  options.view_points.render_width = 64;
+  options.view_points.render_height = 48;
+  return options;
+}
+
 // Generates the split under `cache_dir` unless it is there already and newer than this test
 // binary (so that a rebuilt binary regenerates it); concurrent test processes wait on a lock
 // while one of them generates.
@@ -45,16 +61,7 @@ inline TestSplit cached_split(const fs::path& cache_dir, int episodes = 20, uint
     const fs::path tmp = cache_dir / ("tmp-" + std::to_string(::getpid()));
     fs::remove_all(tmp);
     sim::Renderer renderer({}, Log::silent());
-    task::SplitOptions options;
-    options.train_scenes = 0;
-    options.val_scenes = 1;
-    options.test_scenes = 0;
-    options.episodes_per_scene = episodes;
-    options.seed = seed;
-    options.view_points.grid = 0.25f;
-    options.view_points.render_width = 64;
-    options.view_points.render_height = 48;
-    task::generate_split(tmp, options, &renderer);
+    task::generate_split(tmp, small_split_options(0, 1, episodes, seed), &renderer);
     fs::remove_all(root);
     fs::rename(tmp, root);
     ::close(::open(stamp.c_str(), O_WRONLY | O_CREAT | O_CLOEXEC, 0644));

@@ -13,6 +13,7 @@
 #include "server/sim/renderer.h"
 #include "server/task/episode_generator.h"
 #include "tests/integration/process.h"
+#include "tests/integration/test_split.h"
 #include "tests/support/temp_dir.h"
 
 namespace onav {
@@ -39,16 +40,7 @@ class DistributedTrainTest : public ::testing::Test {
   void SetUp() override {
     tmp_ = std::make_unique<onav::testing::TempDir>("ddppo");
     sim::Renderer renderer({}, Log::silent());
-    task::SplitOptions options;
-    options.train_scenes = 1;
-    options.val_scenes = 0;
-    options.test_scenes = 0;
-    options.episodes_per_scene = 6;
-    options.seed = 3;
-    options.view_points.grid = 0.25f;
-    options.view_points.render_width = 64;
-    options.view_points.render_height = 48;
-    task::generate_split(dir() / "split", options, &renderer);
+    task::generate_split(dir() / "split", testing::small_split_options(1, 0, 6, 3), &renderer);
     // the default configuration, small: 2 environments x 32 steps of 64x96 frames a worker
     std::ofstream(dir() / "tiny.yaml") << "extends: " ONAV_SOURCE_DIR "/trainer/configs/tether-6.yaml\n"
                                           "run: {checkpoint_every: 1, threads: 1, max_episode_steps: 20}\n"

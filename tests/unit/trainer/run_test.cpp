@@ -19,6 +19,7 @@
 #include "server/service/results.h"
 #include "server/sim/renderer.h"
 #include "server/task/episode_generator.h"
+#include "tests/integration/test_split.h"
 #include "trainer/evaluation.h"
 #include "trainer/events.h"
 #include "trainer/vector_env.h"
@@ -37,16 +38,7 @@ class RunTest : public ::testing::Test {
     fs::create_directories(*dir_);
     // one generated house for training, one for val, a handful of episodes each
     sim::Renderer renderer({}, Log::silent());
-    task::SplitOptions options;
-    options.train_scenes = 1;
-    options.val_scenes = 1;
-    options.test_scenes = 0;
-    options.episodes_per_scene = 6;
-    options.seed = 3;
-    options.view_points.grid = 0.25f;
-    options.view_points.render_width = 64;
-    options.view_points.render_height = 48;
-    task::generate_split(*dir_ / "split", options, &renderer);
+    task::generate_split(*dir_ / "split", testing::small_split_options(1, 1, 6, 3), &renderer);
   }
   static void TearDownTestSuite() {
     fs::remove_all(*dir_);
