@@ -20,7 +20,5 @@ target_compile_definitions(onav_idl PRIVATE
   ONAV_DDS_CONFIG_INSTALLED="${CMAKE_INSTALL_FULL_DATADIR}/onav/cyclonedds.xml"
   ONAV_DDS_CONFIG_SOURCE="${PROJECT_SOURCE_DIR}/docker/dds/cyclonedds.xml")
 
-# the default configuration travels with the binaries (dds::default_config_path())
-install(FILES ${PROJECT_SOURCE_DIR}/docker/dds/cyclonedds.xml
-              ${PROJECT_SOURCE_DIR}/docker/dds/cyclonedds-multihost.xml
-        DESTINATION ${CMAKE_INSTALL_DATADIR}/onav)
+# the default configuration travels with the binaries (dds::default_config_path()):
+# cmake/install.cmake installs it with each component

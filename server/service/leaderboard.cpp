@@ -290,7 +290,8 @@ tr.same td.best { font-weight: bold; }
       return std::string("<td class=\"") + cls + "\" data-sort=\"" + fixed(sort, 6) + "\">" + text + "</td>";
     };
     out += std::string("<tr class=\"") + (e.differs ? "differs" : "same") + "\">";
-    out += num(++rank, std::to_string(rank));
+    ++rank;
+    out += num(rank, std::to_string(rank));
     out += "<td class=\"best\">" + html_escape(e.agent) + "</td>";
     out += num(e.success.mean, html_escape(stat_cell(e.success)), "num best");
     out += num(e.spl.mean, html_escape(stat_cell(e.spl)), "num best");

@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# Fixture: the server and agent images, built from this build tree (ONAV_BINARIES=prebuilt),
+# and the two participant images the tests play: the starter checkpoint's
+# (docker/participant/) and the random baseline's (the agent image as it is). Then checks each:
+# every binary's libraries resolve, no compiler in the final stage, an unprivileged user.
+source "$(dirname "$0")/lib.sh"
+trap - EXIT
+"$src/docker/stage" server agent
+base=(--build-arg BASE=onav-base:bookworm --build-arg ONAV_BINARIES=prebuilt)
+for image in server agent; do
+  start=$SECONDS
+  docker build -q -f "$src/docker/$image.Dockerfile" "${base[@]}" -t "onav-$image" "$src" >/dev/null
+  log "onav-$image built in $((SECONDS - start)) s ($(docker image inspect -f '{{.Size}}' "onav-$image" | awk '{printf "%.0f MB", $1 / 1e6}'))"
+done
+start=$SECONDS
+docker build -q -f "$src/docker/participant/Dockerfile" --build-arg AGENT_IMAGE=onav-agent \
+  -t onav-participant-starter "$src" >/dev/null
+log "onav-participant-starter built in $((SECONDS - start)) s"
+
+for image in onav-server onav-agent; do
+  docker run --rm --entrypoint /bin/sh "$image" -c '
+    set -e
+    for b in /usr/local/bin/onav-*; do
+      case "$b" in *-entrypoint) continue ;; esac
+      if ldd "$b" | grep "not found"; then echo "$b: a library is missing"; exit 1; fi
+      "$b" --help >/dev/null || { echo "$b --help failed"; exit 1; }
+    done
+    for c in cc gcc g++ c++ clang cmake; do
+      if command -v "$c" >/dev/null; then echo "a compiler in the final stage: $c"; exit 1; fi
+    done
+    [ "$(id -u)" -ne 0 ] || { echo "runs as root"; exit 1; }' || fail "$image"
+done
+docker run --rm --entrypoint /bin/sh onav-participant-starter -c 'onav-agent describe --checkpoint /agent/onav-starter.ckpt' \
+  | grep -q "weights_sha256" || fail "the participant image's checkpoint does not load"
+log "images checked"
