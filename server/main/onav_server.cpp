@@ -3,11 +3,15 @@
 //   onav-server --split FILE --scenes DIR --mode challenge|gt --out RUN_DIR [--domain N]
 //               [--actions 4|6] [--trace] [--step-deadline S] [--serve-forever]
 //               [--max-sessions N] [--max-sessions-per-client N]
+//               [--shard i/N]                 serve the i-th of N contiguous blocks of the split
+//   onav-server --merge OUT_DIR SHARD_DIR...  join the N finished shards' run directories
 //   onav-server --print-results RUN_DIR      the results table of a finished run
 // Exit status: 0 when every episode is recorded (results.json written), 1 on an error at start,
 // 128 + the signal on SIGINT / SIGTERM (the episodes in flight are given back).
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <string>
+#include <vector>
 
 #include "common/check.h"
 #include "server/service/results.h"
@@ -51,6 +55,11 @@ int main(int argc, char** argv) {
   app.add_option("--progress-interval", options.progress_interval_s, "seconds between progress lines")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
+  std::string shard;
+  app.add_option("--shard", shard, "serve one shard of the split: i/N, the i-th (from 0) of N contiguous blocks");
+  std::vector<fs::path> merge;
+  app.add_option("--merge", merge, "OUT_DIR SHARD_DIR...: merge a sharded run's directories into OUT_DIR and exit")
+      ->expected(2, -1);
   app.add_flag_callback("--version", [] {
     std::printf("onav-server %s\n", onav::service::version());
     throw CLI::Success();
@@ -61,6 +70,21 @@ int main(int argc, char** argv) {
     if (!print.empty()) {
       std::fputs(onav::service::results_table(print).c_str(), stdout);
       return 0;
+    }
+    if (!merge.empty()) {
+      const fs::path out_dir = merge.front();
+      const size_t n = onav::service::merge_shards({merge.begin() + 1, merge.end()}, out_dir);
+      std::printf("merged %zu shards (%zu episodes) into %s\n", merge.size() - 1, n, out_dir.c_str());
+      std::fputs(onav::service::results_table(out_dir).c_str(), stdout);
+      return 0;
+    }
+    if (!shard.empty()) {
+      size_t index = 0, count = 0;
+      char tail = 0;
+      if (std::sscanf(shard.c_str(), "%zu/%zu%c", &index, &count, &tail) != 2 || count < 1 || index >= count)
+        throw onav::Error("--shard " + shard + ": expected i/N with 0 <= i < N (e.g. 0/4)");
+      options.service.shard_index = index;
+      options.service.shard_count = count;
     }
     for (const CLI::Option* o : {split, scenes, out}) {
       if (o->count() == 0) throw onav::Error(o->get_name() + " is required (see --help)");

@@ -95,6 +95,8 @@ RequestHandler::RequestHandler(const ServiceOptions& options, sim::Renderer* ren
   run.config = config_;
   run.trace = options_.trace;
   run.repair_journal = options_.repair_journal;
+  run.shard_index = options_.shard_index;
+  run.shard_count = options_.shard_count;
   run_ = std::make_unique<Run>(run, *log_);
   session_prefix_ = random_hex(8);
 }

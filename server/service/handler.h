@@ -46,10 +46,11 @@ struct ServiceOptions {
                                              // a reset) closes after it
   size_t max_sessions = 64;                  // hello beyond this: STATUS_SERVER_FULL
   bool repair_journal = false;               // move the journal's lines that are not records aside
-  size_t max_sessions_per_client = 2;
-  double log_window_s = 10;                  // per client key, at most 5 refusal lines in a window
-                                             // of this long; the rest are counted and summarised        // sessions one client key may hold open at once:
+  size_t max_sessions_per_client = 2;        // sessions one client key may hold open at once:
                                              // a hello beyond it is refused (STATUS_SERVER_FULL)
+  double log_window_s = 10;                  // per client key, at most 5 refusal lines in a window
+                                             // of this long; the rest are counted and summarised
+  size_t shard_index = 0, shard_count = 1;   // serve one shard of the split (RunOptions)
   std::string server_id;                     // the transport's id (RpcServer::id()), for messages
 };
 

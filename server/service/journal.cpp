@@ -9,7 +9,9 @@
 #include <cerrno>
 #include <chrono>
 #include <cstdio>
+#include <fstream>
 #include <mutex>
+#include <set>
 #include <system_error>
 
 #include "common/check.h"
@@ -583,6 +585,27 @@ void Journal::append(const EpisodeRecord& record) {
 std::vector<EpisodeRecord> Journal::records() {
   refresh();
   return records_;
+}
+
+std::vector<EpisodeRecord> read_journal_records(const fs::path& run_dir) {
+  const fs::path journal = run_dir / "episodes.jsonl";
+  std::ifstream lines(journal);
+  if (!lines) throw Error(journal.string() + ": cannot read the run's journal");
+  std::vector<EpisodeRecord> records;
+  std::set<std::string> seen;
+  int n = 0;
+  for (std::string line; std::getline(lines, line);) {
+    ++n;
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    EpisodeRecord rec;
+    try {
+      rec = record_from_json(line);
+    } catch (const Error& x) {
+      throw Error(journal.string() + ":" + std::to_string(n) + ": " + x.what());
+    }
+    if (seen.insert(episode_key(rec.scene_id, rec.episode_id)).second) records.push_back(std::move(rec));
+  }
+  return records;
 }
 
 }  // namespace onav::service

@@ -131,4 +131,10 @@ class Journal {
 std::string record_to_json(const EpisodeRecord& record);
 EpisodeRecord record_from_json(const std::string& line);
 
+// The records of a finished run directory's journal, read only (no Journal: it would take
+// locks and create claims/ in a directory it may not own), in journal order, the first record
+// of each episode kept as the Journal keeps it; blank lines skipped. Throws onav::Error naming
+// the file (and the line) when it cannot be read or a line is not a record.
+std::vector<EpisodeRecord> read_journal_records(const std::filesystem::path& run_dir);
+
 }  // namespace onav::service

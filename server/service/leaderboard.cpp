@@ -168,26 +168,11 @@ LeaderboardEntry read_entry(const fs::path& run_dir) {
   }
   e.date = utc_date(results);
 
-  // the per-episode scores from the journal, read only (no Journal: it would create claims/)
-  const fs::path journal = run_dir / "episodes.jsonl";
-  std::ifstream lines(journal);
-  if (!lines) throw Error(journal.string() + ": cannot read the run's journal");
-  std::vector<EpisodeRecord> records;
-  int n = 0;
-  for (std::string line; std::getline(lines, line);) {
-    ++n;
-    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
-    EpisodeRecord rec;
-    try {
-      rec = record_from_json(line);
-    } catch (const Error& x) {
-      throw Error(journal.string() + ":" + std::to_string(n) + ": " + x.what());
-    }
-    const std::string key = episode_key(rec.scene_id, rec.episode_id);
-    if (e.scores.count(key)) continue;  // a duplicate keeps its first record, as the journal does
-    e.scores[key] = {rec.failed ? 0.0 : rec.metrics.success, rec.failed ? 0.0 : rec.metrics.spl};
-    records.push_back(std::move(rec));
-  }
+  // the per-episode scores from the journal, read only
+  const std::vector<EpisodeRecord> records = read_journal_records(run_dir);
+  for (const EpisodeRecord& rec : records)
+    e.scores[episode_key(rec.scene_id, rec.episode_id)] = {rec.failed ? 0.0 : rec.metrics.success,
+                                                          rec.failed ? 0.0 : rec.metrics.spl};
   const Summary s = summarise(records);
   e.episodes = s.episodes;
   e.success = s.success;
@@ -196,43 +181,70 @@ LeaderboardEntry read_entry(const fs::path& run_dir) {
   return e;
 }
 
+namespace {
+
+// Throws onav::Error naming both runs when they are not of one split, one mode and one set of
+// episodes (a paired test needs the same episodes).
+void require_comparable(const LeaderboardEntry& e, const LeaderboardEntry& first) {
+  const std::string pair = e.run_dir.string() + " and " + first.run_dir.string();
+  if (e.dataset_hash != first.dataset_hash)
+    throw Error(pair + " evaluated different splits (dataset hashes " + e.dataset_hash.substr(0, 12) + "... and " +
+                first.dataset_hash.substr(0, 12) + "...): a leaderboard ranks one split");
+  if (e.mode != first.mode)
+    throw Error(pair + " ran in different modes (" + e.mode + " and " + first.mode + "): a leaderboard ranks one mode");
+  std::set<std::string> a, b;
+  for (const auto& [k, v] : e.scores) a.insert(k);
+  for (const auto& [k, v] : first.scores) b.insert(k);
+  if (a != b)
+    throw Error(pair + " scored different episodes (" + std::to_string(a.size()) + " and " + std::to_string(b.size()) +
+                " recorded): rank finished runs of the same episodes");
+}
+
+// `e` against `reference` on the same episodes: the paired t-test of SPL (e - reference) and
+// McNemar's exact p of success.
+void test_against(const LeaderboardEntry& reference, LeaderboardEntry* e) {
+  std::vector<double> a, b;
+  int only_reference = 0, only_this = 0;
+  for (const auto& [key, score] : reference.scores) {
+    const auto& mine = e->scores.at(key);
+    a.push_back(score.second);
+    b.push_back(mine.second);
+    only_reference += score.first > 0.5 && mine.first <= 0.5;
+    only_this += mine.first > 0.5 && score.first <= 0.5;
+  }
+  e->spl_test = paired_t_test(a, b);
+  e->success_p = mcnemar_exact_p(only_reference, only_this);
+}
+
+}  // namespace
+
 std::vector<LeaderboardEntry> rank(std::vector<LeaderboardEntry> entries) {
   if (entries.empty()) throw Error("no run directory to rank");
-  const LeaderboardEntry& first = entries.front();
-  for (const LeaderboardEntry& e : entries) {
-    const std::string pair = e.run_dir.string() + " and " + first.run_dir.string();
-    if (e.dataset_hash != first.dataset_hash)
-      throw Error(pair + " evaluated different splits (dataset hashes " + e.dataset_hash.substr(0, 12) + "... and " +
-                  first.dataset_hash.substr(0, 12) + "...): a leaderboard ranks one split");
-    if (e.mode != first.mode)
-      throw Error(pair + " ran in different modes (" + e.mode + " and " + first.mode + "): a leaderboard ranks one mode");
-    std::set<std::string> a, b;
-    for (const auto& [k, v] : e.scores) a.insert(k);
-    for (const auto& [k, v] : first.scores) b.insert(k);
-    if (a != b)
-      throw Error(pair + " scored different episodes (" + std::to_string(a.size()) + " and " + std::to_string(b.size()) +
-                  " recorded): rank finished runs of the same episodes");
-  }
+  for (const LeaderboardEntry& e : entries) require_comparable(e, entries.front());
   std::stable_sort(entries.begin(), entries.end(), [](const LeaderboardEntry& x, const LeaderboardEntry& y) {
     if (x.spl.mean != y.spl.mean) return x.spl.mean > y.spl.mean;
     return x.success.mean > y.success.mean;
   });
   const LeaderboardEntry& leader = entries.front();
   for (LeaderboardEntry& e : entries) {
-    std::vector<double> a, b;
-    int only_leader = 0, only_this = 0;
-    for (const auto& [key, score] : leader.scores) {
-      const auto& mine = e.scores.at(key);
-      a.push_back(score.second);
-      b.push_back(mine.second);
-      only_leader += score.first > 0.5 && mine.first <= 0.5;
-      only_this += mine.first > 0.5 && score.first <= 0.5;
-    }
-    e.spl_test = paired_t_test(a, b);
-    e.success_p = mcnemar_exact_p(only_leader, only_this);
+    test_against(leader, &e);
     e.differs = &e != &leader && (e.spl_test.p < 0.05 || e.success_p < 0.05);
   }
   return entries;
+}
+
+BaselineComparison compare_to_baseline(const LeaderboardEntry& baseline, LeaderboardEntry candidate, double alpha) {
+  if (!(alpha > 0 && alpha < 1)) throw Error("the significance level " + std::to_string(alpha) + " is not in (0, 1)");
+  require_comparable(candidate, baseline);
+  test_against(baseline, &candidate);
+  BaselineComparison c;
+  c.spl = candidate.spl_test;
+  c.success_p = candidate.success_p;
+  c.spl_difference = candidate.spl.mean - baseline.spl.mean;
+  c.success_difference = candidate.success.mean - baseline.success.mean;
+  c.spl_worse = c.spl_difference < 0 && c.spl.p < alpha;
+  c.success_worse = c.success_difference < 0 && c.success_p < alpha;
+  return c;
 }
 
 std::string leaderboard_markdown(const std::vector<LeaderboardEntry>& ranked) {

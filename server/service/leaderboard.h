@@ -51,6 +51,20 @@ LeaderboardEntry read_entry(const std::filesystem::path& run_dir);
 // naming both runs when two differ in dataset hash, mode, or their set of episodes.
 std::vector<LeaderboardEntry> rank(std::vector<LeaderboardEntry> entries);
 
+// A candidate run against a stored baseline of the same episodes (leaderboard-style CI,
+// docker/ci/evaluate): worse on SPL when its mean is lower and the paired t-test's p < alpha,
+// worse on success when its mean is lower and McNemar's exact p < alpha. Throws as rank() does
+// when the two are not of one split, mode and set of episodes.
+struct BaselineComparison {
+  PairedTest spl;                   // baseline - candidate, per episode
+  double success_p = 1;
+  double spl_difference = 0;        // candidate's mean - baseline's
+  double success_difference = 0;
+  bool spl_worse = false, success_worse = false;
+  bool worse() const { return spl_worse || success_worse; }
+};
+BaselineComparison compare_to_baseline(const LeaderboardEntry& baseline, LeaderboardEntry candidate, double alpha = 0.05);
+
 // The ranked table: markdown, a standalone HTML page, JSON.
 std::string leaderboard_markdown(const std::vector<LeaderboardEntry>& ranked);
 std::string leaderboard_html(const std::vector<LeaderboardEntry>& ranked);

@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <fstream>
 #include <map>
+#include <set>
 #include <system_error>
 
 #include "common/check.h"
@@ -214,23 +215,23 @@ Summary summarise(const std::vector<EpisodeRecord>& records) {
   return sum;
 }
 
-void write_results(const fs::path& path, const RunIdentity& identity, const std::vector<EpisodeRecord>& records) {
+namespace {
+
+// results.json from its identity object and the records (write_results, merge_shards)
+void write_results_json(const fs::path& path, json identity_json, size_t split_episodes, int journal_skipped_lines,
+                        const std::vector<EpisodeRecord>& records, const json& extra) {
   const Summary sum = summarise(records);
   json j;
   j["format"] = "onav-results";
   j["format_version"] = kResultsVersion;
-  j["identity"] = {{"dataset_path", identity.dataset_path},
-                   {"dataset_hash", identity.dataset_hash},
-                   {"server_version", identity.server_version},
-                   {"mode", identity.mode},
-                   {"agent", identity.agent},
-                   {"config", config_json(identity.config)}};
+  j["identity"] = std::move(identity_json);
+  for (const auto& [k, v] : extra.items()) j[k] = v;
   j["episodes"] = sum.episodes;
-  j["split_episodes"] = identity.split_episodes;
-  j["complete"] = sum.episodes == identity.split_episodes;
+  j["split_episodes"] = split_episodes;
+  j["complete"] = sum.episodes == split_episodes;
   j["failed_episodes"] = sum.failed;
   j["unplayable_episodes"] = sum.unplayable;
-  j["journal_skipped_lines"] = identity.journal_skipped_lines;
+  j["journal_skipped_lines"] = journal_skipped_lines;
   j["success"] = stat_json(sum.success);
   j["spl"] = stat_json(sum.spl);
   j["softspl"] = stat_json(sum.softspl);
@@ -250,6 +251,129 @@ void write_results(const fs::path& path, const RunIdentity& identity, const std:
       {"mean", json_io::number(records.empty() ? 0.0 : sum.wall_total / static_cast<double>(records.size()))},
       {"max", json_io::number(sum.wall_max)}};
   write_file_atomically(path, j.dump(1, ' ', false, json::error_handler_t::replace) + "\n", true);
+}
+
+}  // namespace
+
+void write_results(const fs::path& path, const RunIdentity& identity, const std::vector<EpisodeRecord>& records) {
+  json id = {{"dataset_path", identity.dataset_path},
+             {"dataset_hash", identity.dataset_hash},
+             {"server_version", identity.server_version},
+             {"mode", identity.mode},
+             {"agent", identity.agent},
+             {"config", config_json(identity.config)}};
+  json extra = json::object();
+  if (identity.shard) {
+    extra["shard"] = {{"index", identity.shard->index},
+                      {"count", identity.shard->count},
+                      {"first_episode", identity.shard->first_episode},
+                      {"split_episodes", identity.shard->split_episodes}};
+  }
+  write_results_json(path, std::move(id), identity.split_episodes, identity.journal_skipped_lines, records, extra);
+}
+
+size_t merge_shards(const std::vector<fs::path>& shard_dirs, const fs::path& out_dir) {
+  if (shard_dirs.empty()) throw Error("no shard run directory to merge");
+  struct ShardRun {
+    fs::path dir;
+    json results;
+    size_t index = 0, count = 0, first = 0, episodes = 0, split_episodes = 0;
+  };
+  std::vector<ShardRun> shards;
+  for (const fs::path& dir : shard_dirs) {
+    const fs::path file = dir / "results.json";
+    std::ifstream in(file);
+    if (!in) throw Error(file.string() + ": cannot read (not a finished run directory?)");
+    ShardRun s;
+    s.dir = dir;
+    try {
+      s.results = json::parse(in);
+      if (s.results.value("format", "") != "onav-results") throw Error(file.string() + ": not an onav results file");
+      if (!s.results.contains("shard"))
+        throw Error(file.string() + ": not a shard's run (onav-server --shard i/N writes one)");
+      const json& sh = s.results.at("shard");
+      s.index = sh.at("index").get<size_t>();
+      s.count = sh.at("count").get<size_t>();
+      s.first = sh.at("first_episode").get<size_t>();
+      s.split_episodes = sh.at("split_episodes").get<size_t>();
+      s.episodes = s.results.at("split_episodes").get<size_t>();
+      if (!s.results.at("complete").get<bool>())
+        throw Error(dir.string() + ": shard " + std::to_string(s.index) + "/" + std::to_string(s.count) +
+                    " is not finished (" + std::to_string(s.results.at("episodes").get<size_t>()) + " of " +
+                    std::to_string(s.episodes) + " episodes recorded)");
+    } catch (const json::exception& x) {
+      throw Error(file.string() + ": not an onav results file (" + x.what() + ")");
+    }
+    shards.push_back(std::move(s));
+  }
+  std::sort(shards.begin(), shards.end(), [](const ShardRun& a, const ShardRun& b) { return a.index < b.index; });
+  const ShardRun& first = shards.front();
+  json identity = first.results.at("identity");
+  const auto same_run = [](json a, json b) {
+    a.erase("agent");
+    b.erase("agent");
+    return a == b;
+  };
+  std::set<std::string> agents;
+  for (size_t i = 0; i < shards.size(); ++i) {
+    const ShardRun& s = shards[i];
+    const std::string name = s.dir.string() + " (shard " + std::to_string(s.index) + "/" + std::to_string(s.count) + ")";
+    if (s.count != first.count || s.split_episodes != first.split_episodes)
+      throw Error(name + " and " + first.dir.string() + " are shards of different splittings (" +
+                  std::to_string(s.count) + " and " + std::to_string(first.count) + " shards)");
+    if (!same_run(s.results.at("identity"), identity))
+      throw Error(name + " and " + first.dir.string() +
+                  " are not of one run: their split, mode, configuration or server version differ");
+    if (i > 0 && s.index == shards[i - 1].index)
+      throw Error(name + " and " + shards[i - 1].dir.string() + " are the same shard: an overlap");
+    const std::string agent = s.results.at("identity").at("agent").get<std::string>();
+    for (size_t a = 0, b; a < agent.size(); a = b + 1) {
+      b = agent.find(',', a);
+      if (b == std::string::npos) b = agent.size();
+      if (b > a) agents.insert(agent.substr(a, b - a));
+    }
+  }
+  for (size_t i = 0; i < first.count; ++i) {
+    if (i >= shards.size() || shards[i].index != i)
+      throw Error("shard " + std::to_string(i) + "/" + std::to_string(first.count) +
+                  " is missing among the " + std::to_string(shards.size()) + " run directories: a gap");
+  }
+  if (shards.size() != first.count)
+    throw Error(std::to_string(shards.size()) + " run directories for " + std::to_string(first.count) + " shards");
+
+  std::vector<EpisodeRecord> records;
+  std::map<std::string, std::string> owner;  // episode key -> its shard's directory
+  size_t expected = 0;
+  for (const ShardRun& s : shards) {
+    expected += s.episodes;
+    for (EpisodeRecord& r : read_journal_records(s.dir)) {
+      const std::string key = episode_key(r.scene_id, r.episode_id);
+      const auto [it, fresh] = owner.emplace(key, s.dir.string());
+      if (!fresh) throw Error("episode " + r.episode_id + " of " + r.scene_id + " is in both " + it->second + " and " +
+                              s.dir.string() + ": an overlap");
+      records.push_back(std::move(r));
+    }
+  }
+  if (expected != first.split_episodes)
+    throw Error("the shards hold " + std::to_string(expected) + " episodes of a split of " +
+                std::to_string(first.split_episodes) + ": a gap");
+
+  fs::create_directories(out_dir);
+  if (fs::exists(out_dir / "episodes.jsonl"))
+    throw Error((out_dir / "episodes.jsonl").string() + " exists: merge into a new directory");
+  std::string journal;
+  for (const EpisodeRecord& r : records) journal += record_to_json(r) + "\n";
+  write_file_atomically(out_dir / "episodes.jsonl", journal, true);
+  std::string agent;
+  for (const std::string& a : agents) agent += (agent.empty() ? "" : ",") + a;
+  identity["agent"] = agent;
+  json extra = json::object();
+  extra["merged_from"] = json::array();
+  for (const ShardRun& s : shards) extra["merged_from"].push_back(fs::absolute(s.dir).lexically_normal().string());
+  int skipped = 0;
+  for (const ShardRun& s : shards) skipped += s.results.value("journal_skipped_lines", 0);
+  write_results_json(out_dir / "results.json", identity, first.split_episodes, skipped, records, extra);
+  return records.size();
 }
 
 namespace {

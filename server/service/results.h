@@ -5,6 +5,7 @@
 #pragma once
 
 #include <filesystem>
+#include <optional>
 #include <limits>
 #include <map>
 #include <string>
@@ -16,6 +17,13 @@
 
 namespace onav::service {
 
+// Which block of the split a sharded run holds (onav-server --shard i/N, RunOptions).
+struct Shard {
+  size_t index = 0, count = 1;
+  size_t first_episode = 0;    // the block's first episode, in split order
+  size_t split_episodes = 0;   // the whole split's episodes, all shards
+};
+
 struct RunIdentity {
   std::string dataset_path;
   std::string dataset_hash;      // task::dataset_hash
@@ -25,6 +33,7 @@ struct RunIdentity {
   std::string agent;             // the agent names seen, comma-separated
   size_t split_episodes = 0;     // episodes in the split
   int journal_skipped_lines = 0; // journal lines skipped as not records (Journal::skipped_lines)
+  std::optional<Shard> shard;    // a shard's run: split_episodes counts the shard's episodes
 };
 
 // Mean and 95 % confidence half-width (normal approximation, 1.96 * s / sqrt(n)). With fewer
@@ -69,6 +78,15 @@ inline constexpr const char* kUnplayable = "unplayable";
 // Writes results.json atomically (temp + rename). Throws onav::Error when it cannot.
 void write_results(const std::filesystem::path& path, const RunIdentity& identity,
                    const std::vector<EpisodeRecord>& records);
+
+// Joins the run directories of a sharded evaluation, one per shard index, each finished, into
+// `out_dir`: an episodes.jsonl of every shard's records (in shard order) and a results.json as
+// one server running the whole split would write it (no "shard"; "merged_from" lists the
+// shards). Throws onav::Error naming the directory and the problem, writing nothing: a run that
+// is not a shard, shards of different splits, modes, configurations or shard counts, a shard
+// index twice (an overlap) or missing (a gap), a shard not finished, an episode in two shards,
+// or an out_dir that already holds a journal. Returns the episodes merged.
+size_t merge_shards(const std::vector<std::filesystem::path>& shard_dirs, const std::filesystem::path& out_dir);
 
 // The results table of a results.json (a run directory or the file): the run's identity, one
 // row per category and "all" with 95 % intervals, distances, failed episodes, failure modes.

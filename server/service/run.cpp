@@ -36,8 +36,14 @@ Run::Run(const RunOptions& options, const Log& log) : options_(options), log_(&l
   const size_t n = options_.max_episodes >= 0
                        ? std::min(dataset_.episodes.size(), static_cast<size_t>(options_.max_episodes))
                        : dataset_.episodes.size();
+  if (options_.shard_count < 1 || options_.shard_index >= options_.shard_count)
+    throw Error("shard " + std::to_string(options_.shard_index) + "/" + std::to_string(options_.shard_count) +
+                ": the index must be below the count, the count at least 1");
+  first_episode_ = n * options_.shard_index / options_.shard_count;
+  const size_t end = n * (options_.shard_index + 1) / options_.shard_count;
+  dataset_episodes_ = n;
   std::set<std::string> checked_scenes;
-  for (size_t i = 0; i < n; ++i) {
+  for (size_t i = first_episode_; i < end; ++i) {
     const task::Episode& e = dataset_.episodes[i];
     if (checked_scenes.insert(e.scene_id).second) (void)task::scene_path(options_.scenes, e);
     keys_.push_back(episode_key(e.scene_id, e.episode_id));
@@ -71,7 +77,7 @@ std::optional<size_t> Run::start_next(task::Environment* env, const Player& play
     const std::string& key = keys_[i];
     if (in_flight_.count(i) > 0 || journal_->recorded(key) || !journal_->claim(key)) continue;
     in_flight_.insert(i);
-    const task::Episode& episode = dataset_.episodes[i];
+    const task::Episode& episode = dataset_.episodes[first_episode_ + i];
     try {
       const task::EpisodeSpec spec = task::resolve(dataset_, episode);
       env->reset(scenes_.get(task::scene_path(options_.scenes, episode)), spec);
@@ -87,7 +93,7 @@ std::optional<size_t> Run::start_next(task::Environment* env, const Player& play
 }
 
 EpisodeRecord Run::base_record(size_t index, const Player& player) const {
-  const task::Episode& episode = dataset_.episodes.at(index);
+  const task::Episode& episode = this->episode(index);
   EpisodeRecord r;
   r.episode_id = episode.episode_id;
   r.scene_id = episode.scene_id;
@@ -190,6 +196,9 @@ void Run::write_results() {
   id.config = options_.config;
   for (const std::string& a : agents) id.agent += (id.agent.empty() ? "" : ",") + a;
   id.split_episodes = keys_.size();
+  if (options_.shard_count > 1) {
+    id.shard = Shard{options_.shard_index, options_.shard_count, first_episode_, dataset_episodes_};
+  }
   id.journal_skipped_lines = journal_->skipped_lines();
   service::write_results(journal_->run_dir() / "results.json", id, recs);
 }

@@ -40,6 +40,10 @@ struct RunOptions {
   task::TaskConfig config;        // the mode's configuration (task::config_for, then options)
   bool trace = false;             // write RUN_DIR/traces/<key>.jsonl per episode
   int max_episodes = -1;          // the first N episodes of the split are the run (all when < 0)
+  // Sharded evaluation (onav-server --shard i/N): the run is the shard_index-th of shard_count
+  // contiguous blocks of those episodes, in split order (block i: [n i / N, n (i + 1) / N)), so
+  // that a shard loads few scenes; merge_shards() joins the N run directories.
+  size_t shard_index = 0, shard_count = 1;
   bool repair_journal = false;    // move the journal's lines that are not records aside first
 };
 
@@ -67,8 +71,8 @@ class Run {
   // `env` to it (the scene from this run's cache; no observation rendered). An episode that
   // cannot be played is recorded failed (kUnplayable, with the reason) for `player` and the next
   // is tried (each such record is appended to *unplayable when given). Returns the episode's
-  // split index, or nullopt when none is left to start. Throws onav::Error when the journal
-  // cannot be written.
+  // index in this run (split order, within the shard when sharded: episode(index)), or nullopt
+  // when none is left to start. Throws onav::Error when the journal cannot be written.
   std::optional<size_t> start_next(task::Environment* env, const Player& player,
                                    std::vector<EpisodeRecord>* unplayable = nullptr);
 
@@ -96,7 +100,8 @@ class Run {
   std::string progress(double elapsed_seconds);
 
   const task::Dataset& dataset() const { return dataset_; }
-  const task::Episode& episode(size_t index) const { return dataset_.episodes.at(index); }
+  // The run's episode `index` (start_next's index: split order within this run's shard).
+  const task::Episode& episode(size_t index) const { return dataset_.episodes.at(first_episode_ + index); }
   // Episode `index`'s opaque handle: FNV-1a 64 of the dataset's hash and the episode's key,
   // through splitmix64's finaliser, in hex, so the same whenever this split is run and telling nothing to an agent that does not
   // hold the split file (one that does could tell episodes apart by their order anyway).
@@ -132,6 +137,8 @@ class Run {
   std::string server_identity_;
   sim::SceneCache scenes_;
   size_t first_open_ = 0;           // every episode before it is recorded
+  size_t first_episode_ = 0;        // the shard's first episode in the split
+  size_t dataset_episodes_ = 0;     // the split's episodes (after max_episodes), all shards
   std::set<size_t> in_flight_;      // started here, not yet recorded
 };
 

@@ -30,6 +30,6 @@ for image in onav-server onav-agent; do
     done
     [ "$(id -u)" -ne 0 ] || { echo "runs as root"; exit 1; }' || fail "$image"
 done
-docker run --rm --entrypoint /bin/sh onav-participant-starter -c 'onav-agent describe --checkpoint /agent/onav-starter.ckpt' \
+docker run --rm --entrypoint /bin/sh onav-participant-starter -c 'onav-agent describe --checkpoint /agent/policy.ckpt' \
   | grep -q "weights_sha256" || fail "the participant image's checkpoint does not load"
 log "images checked"

@@ -131,5 +131,46 @@ TEST(Leaderboard, NeverMixesSplitsModesOrEpisodes) {
   }
 }
 
+TEST(Leaderboard, ABaselineComparisonFailsOnlyWhatIsSignificantlyWorse) {
+  onav::testing::TempDir tmp("leaderboard");
+  std::vector<int> baseline(40, 0), worse(40, 0), better(40, 0), noise(40, 0);
+  for (size_t i = 0; i < 20; ++i) baseline[i] = 1;
+  for (size_t i = 0; i < 3; ++i) worse[i] = 1;    // 17 fewer successes
+  for (size_t i = 0; i < 35; ++i) better[i] = 1;  // 15 more
+  noise = baseline;
+  noise[0] = 0;  // one fewer: lower, not significantly
+  write_run(tmp.path() / "baseline", "starter", baseline);
+  write_run(tmp.path() / "worse", "random", worse);
+  write_run(tmp.path() / "better", "next", better);
+  write_run(tmp.path() / "noise", "retrain", noise);
+  write_run(tmp.path() / "fewer", "short", {1, 0});
+  const LeaderboardEntry base = read_entry(tmp.path() / "baseline");
+
+  const BaselineComparison w = compare_to_baseline(base, read_entry(tmp.path() / "worse"));
+  EXPECT_TRUE(w.worse());
+  EXPECT_TRUE(w.spl_worse);
+  EXPECT_TRUE(w.success_worse);
+  EXPECT_NEAR(w.success_difference, -17.0 / 40, 1e-9);
+  EXPECT_NEAR(w.success_p, mcnemar_exact_p(17, 0), 1e-12);
+  EXPECT_EQ(w.spl.n, 40u);
+
+  const BaselineComparison b = compare_to_baseline(base, read_entry(tmp.path() / "better"));
+  EXPECT_FALSE(b.worse());  // significant, but better
+  EXPECT_LT(b.success_p, 0.05);
+
+  const BaselineComparison n = compare_to_baseline(base, read_entry(tmp.path() / "noise"));
+  EXPECT_FALSE(n.worse());
+  EXPECT_LT(n.spl_difference, 0);
+  EXPECT_NEAR(n.success_p, 1.0, 1e-12);
+
+  const BaselineComparison same = compare_to_baseline(base, base);
+  EXPECT_FALSE(same.worse());
+  EXPECT_EQ(same.spl.p, 1.0);
+  // a stricter alpha lets the 17-episode drop fail still, and refuses what is not comparable
+  EXPECT_TRUE(compare_to_baseline(base, read_entry(tmp.path() / "worse"), 1e-4).worse());
+  EXPECT_THROW(compare_to_baseline(base, read_entry(tmp.path() / "fewer")), Error);
+  EXPECT_THROW(compare_to_baseline(base, base, 0.0), Error);
+}
+
 }  // namespace
 }  // namespace onav::service

@@ -10,6 +10,7 @@
 
 #include <fstream>
 #include <map>
+#include <set>
 
 #include <nlohmann/json.hpp>
 
@@ -245,6 +246,85 @@ TEST_F(RunTest, InProcessAgentsAreToldWhatRemoteOnesAre) {
   first.run_dir = dir_ / "run-challenge";
   service::Run before(first, Log::silent());
   for (size_t i = 0; i < again.size(); ++i) EXPECT_EQ(again.handle(i), before.handle(i));
+}
+
+// Sharded evaluation: three servers' runs of shards 0/3, 1/3 and 2/3 (here in process) cover
+// the split in contiguous blocks, each episode in one shard; merge_shards joins them into the
+// results one run of the whole split gives, and refuses overlaps, gaps, unfinished shards, runs
+// that are not shards and a directory that already holds a journal.
+TEST_F(RunTest, ShardsCoverTheSplitOnceAndMergeIntoOneRun) {
+  const auto run_shard = [&](size_t index, size_t count, const fs::path& dir, int max_episodes = -1) {
+    RunOptions o = options();
+    o.run_dir = dir;
+    o.shard_index = index;
+    o.shard_count = count;
+    service::Run run(o, Log::silent());
+    task::Environment env(o.config, renderer_);
+    if (max_episodes >= 0) {
+      // an unfinished shard: start and record only some of its episodes
+      for (int i = 0; i < max_episodes; ++i) {
+        const std::optional<size_t> next = run.start_next(&env, Player{"forward", "in-process"});
+        ASSERT_TRUE(next.has_value());
+        while (!env.done()) env.step(Action::kStop);
+        run.record(*next, env, Player{"forward", "in-process"}, "", "", 0.0);
+      }
+      run.write_results();
+      return;
+    }
+    std::unique_ptr<Agent> agent = agent::make_baseline("forward", 1, 0.05f);
+    play(&run, agent.get(), &env);
+    run.write_results();
+  };
+  std::vector<fs::path> dirs;
+  std::set<std::string> seen;
+  for (size_t i = 0; i < 3; ++i) {
+    dirs.push_back(dir_ / ("shard-" + std::to_string(i)));
+    run_shard(i, 3, dirs.back());
+    const json r = results(dirs.back());
+    EXPECT_EQ(r["split_episodes"], i == 0 ? 2u : 3u) << "8 episodes in blocks [0, 2), [2, 5), [5, 8)";
+    EXPECT_TRUE(r["complete"].get<bool>());
+    EXPECT_EQ(r["shard"]["index"], i);
+    EXPECT_EQ(r["shard"]["split_episodes"], 8u);
+    for (const EpisodeRecord& rec : read_journal_records(dirs.back()))
+      EXPECT_TRUE(seen.insert(episode_key(rec.scene_id, rec.episode_id)).second) << "an episode in two shards";
+  }
+  EXPECT_EQ(seen.size(), 8u);
+
+  EXPECT_EQ(merge_shards({dirs[2], dirs[0], dirs[1]}, dir_ / "merged"), 8u);
+  const json merged = results(dir_ / "merged");
+  EXPECT_TRUE(merged["complete"].get<bool>());
+  EXPECT_EQ(merged["episodes"], 8u);
+  EXPECT_EQ(merged["split_episodes"], 8u);
+  EXPECT_FALSE(merged.contains("shard"));
+  EXPECT_EQ(merged["merged_from"].size(), 3u);
+  EXPECT_EQ(merged["identity"]["agent"], "forward");
+  EXPECT_EQ(merged["identity"]["dataset_hash"], results(dirs[0])["identity"]["dataset_hash"]);
+  EXPECT_EQ(read_journal_records(dir_ / "merged").size(), 8u);
+
+  const auto error_of = [&](const std::vector<fs::path>& shards, const fs::path& out) {
+    try {
+      merge_shards(shards, out);
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(error_of({dirs[0], dirs[1], dirs[1]}, dir_ / "m1").find("an overlap"), std::string::npos);
+  EXPECT_NE(error_of({dirs[0], dirs[2]}, dir_ / "m2").find("shard 1/3 is missing"), std::string::npos)
+      << error_of({dirs[0], dirs[2]}, dir_ / "m2");
+  EXPECT_NE(error_of(dirs, dir_ / "merged").find("exists: merge into a new directory"), std::string::npos);
+  run_shard(1, 3, dir_ / "unfinished", 1);
+  EXPECT_NE(error_of({dirs[0], dir_ / "unfinished", dirs[2]}, dir_ / "m3").find("is not finished (1 of 3"),
+            std::string::npos)
+      << error_of({dirs[0], dir_ / "unfinished", dirs[2]}, dir_ / "m3");
+  EXPECT_NE(error_of({dir_ / "merged"}, dir_ / "m4").find("not a shard's run"), std::string::npos);
+  EXPECT_FALSE(fs::exists(dir_ / "m1" / "results.json"));
+  // a shard index beyond its count is refused when the run opens
+  RunOptions bad = options();
+  bad.run_dir = dir_ / "bad";
+  bad.shard_index = 3;
+  bad.shard_count = 3;
+  EXPECT_THROW(service::Run(bad, Log::silent()), Error);
 }
 
 }  // namespace
