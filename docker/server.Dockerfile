@@ -17,7 +17,7 @@ ARG ONAV_BINARIES=source
 FROM ${BASE} AS source
 ENV DEBIAN_FRONTEND=noninteractive CCACHE_DIR=/ccache
 COPY scripts/setup /src/scripts/setup
-RUN /src/scripts/setup --no-build --no-docker && rm -rf /var/lib/apt/lists/*
+RUN /src/scripts/setup --no-build --no-test-tools && rm -rf /var/lib/apt/lists/*
 COPY . /src
 RUN --mount=type=cache,target=/ccache \
     cmake -S /src -B /build -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER_LAUNCHER=ccache \

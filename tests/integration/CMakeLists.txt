@@ -39,3 +39,9 @@ if(TARGET train_distributed_test AND TARGET onav-train)
     ONAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_dependencies(train_distributed_test onav-train)
 endif()
+
+# the leaderboard's HTML page in headless Chromium (chromedriver over WebDriver): loads without
+# console errors, shows every entry, sorts by a clicked column; saves a screenshot
+add_test(NAME leaderboard_browser
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/leaderboard_browser.sh ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+set_tests_properties(leaderboard_browser PROPERTIES TIMEOUT 120 LABELS browser)
