@@ -3,7 +3,7 @@
 #   agent    onav-agent, and the client library a team links its own C++ agent with:
 #            static libraries in lib/onav, headers in include/onav (included as
 #            "agent/client/env_client.h"), find_package(onav-client) -> onav::client
-#   trainer  onav-train
+#   trainer  onav-train, onav-dataset (to make its split) and the configurations
 # Each component also carries Cyclone's configurations (share/onav), whose installed path is
 # compiled into the binaries (idl/CMakeLists.txt).
 include(GNUInstallDirs)
@@ -11,7 +11,7 @@ include(GNUInstallDirs)
 install(TARGETS onav-server onav-dataset onav-eval onav-replay onav-leaderboard
         RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT server)
 install(TARGETS onav-agent RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT agent)
-install(TARGETS onav-train RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT trainer)
+install(TARGETS onav-train onav-dataset RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT trainer)
 
 foreach(_component server agent trainer)
   install(FILES ${PROJECT_SOURCE_DIR}/docker/dds/cyclonedds.xml

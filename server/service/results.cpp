@@ -326,6 +326,10 @@ size_t merge_shards(const std::vector<fs::path>& shard_dirs, const fs::path& out
                   " are not of one run: their split, mode, configuration or server version differ");
     if (i > 0 && s.index == shards[i - 1].index)
       throw Error(name + " and " + shards[i - 1].dir.string() + " are the same shard: an overlap");
+    if (i > 0 && s.index == shards[i - 1].index + 1 && s.first != shards[i - 1].first + shards[i - 1].episodes)
+      throw Error(name + " starts at episode " + std::to_string(s.first) + ", not where shard " +
+                  std::to_string(shards[i - 1].index) + " ends (" +
+                  std::to_string(shards[i - 1].first + shards[i - 1].episodes) + ")");
     const std::string agent = s.results.at("identity").at("agent").get<std::string>();
     for (size_t a = 0, b; a < agent.size(); a = b + 1) {
       b = agent.find(',', a);

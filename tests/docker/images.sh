@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
-# Fixture: the server and agent images, built from this build tree (ONAV_BINARIES=prebuilt),
-# and the two participant images the tests play: the starter checkpoint's
-# (docker/participant/) and the random baseline's (the agent image as it is). Then checks each:
-# every binary's libraries resolve, no compiler in the final stage, an unprivileged user.
+# Fixture: the server, agent and trainer images, built from this build tree (ONAV_BINARIES=prebuilt),
+# and the participant images the tests play (docker/participant/): the starter checkpoint's and
+# the curriculum checkpoint's; the random baseline's is the agent image as it is. Then checks each:
+# every binary's libraries resolve and it runs, no compiler in the final stage, an unprivileged
+# user (not in the trainer's image: it is run by hand, with the user's own -u).
 source "$(dirname "$0")/lib.sh"
 trap - EXIT
-"$src/docker/stage" server agent
+"$src/docker/stage" server agent trainer
 base=(--build-arg BASE=onav-base:bookworm --build-arg ONAV_BINARIES=prebuilt)
-for image in server agent; do
+for image in server agent trainer; do
   start=$SECONDS
   docker build -q -f "$src/docker/$image.Dockerfile" "${base[@]}" -t "onav-$image" "$src" >/dev/null
   log "onav-$image built in $((SECONDS - start)) s ($(docker image inspect -f '{{.Size}}' "onav-$image" | awk '{printf "%.0f MB", $1 / 1e6}'))"
@@ -16,8 +17,11 @@ start=$SECONDS
 docker build -q -f "$src/docker/participant/Dockerfile" --build-arg AGENT_IMAGE=onav-agent \
   -t onav-participant-starter "$src" >/dev/null
 log "onav-participant-starter built in $((SECONDS - start)) s"
+docker build -q -f "$src/docker/participant/Dockerfile" --build-arg AGENT_IMAGE=onav-agent \
+  --build-arg CHECKPOINT=agent/checkpoints/onav-curriculum.ckpt --build-arg NAME=onav-curriculum \
+  -t onav-participant-curriculum "$src" >/dev/null
 
-for image in onav-server onav-agent; do
+for image in onav-server onav-agent onav-trainer; do
   docker run --rm --entrypoint /bin/sh "$image" -c '
     set -e
     for b in /usr/local/bin/onav-*; do
@@ -28,8 +32,10 @@ for image in onav-server onav-agent; do
     for c in cc gcc g++ c++ clang cmake; do
       if command -v "$c" >/dev/null; then echo "a compiler in the final stage: $c"; exit 1; fi
     done
-    [ "$(id -u)" -ne 0 ] || { echo "runs as root"; exit 1; }' || fail "$image"
+    [ "$(id -u)" -ne 0 ] || [ "$0" = trainer ] || { echo "runs as root"; exit 1; }' "${image#onav-}" || fail "$image"
 done
+docker run --rm --entrypoint /bin/sh onav-trainer -c '[ -f /usr/local/share/onav/configs/tether-6.yaml ]' ||
+  fail "the trainer image has no configurations"
 docker run --rm --entrypoint /bin/sh onav-participant-starter -c 'onav-agent describe --checkpoint /agent/policy.ckpt' \
   | grep -q "weights_sha256" || fail "the participant image's checkpoint does not load"
 log "images checked"
