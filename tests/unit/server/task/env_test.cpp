@@ -405,6 +405,77 @@ TEST_F(EnvTest, AStartTheBodyOverlapsStillMoves) {
   }
 }
 
+// A floor (y = 0, x < 1), a ramp rising 0.5 m over x = 1 .. 3 (14 degrees), a landing at 0.5 m
+// (x = 3 .. 4.5) and a 0.15 m step up to a second landing (x = 4.5 .. 6), all 4 m wide in z.
+std::shared_ptr<const sim::Scene> ramp_scene() {
+  sim::SceneData d;
+  d.name = "ramp";
+  d.closed_geometry = false;
+  d.levels.push_back({0, 2.5f, {}});
+  sim::Mesh floor, ramp, landing, step;
+  sim::add_horizontal_quad(-3, -2, 1, 2, 0, true, sim::Color3(180, 180, 180), &floor);
+  // the ramp's quad, counter-clockwise seen from above (as add_horizontal_quad's "up")
+  const Eigen::Vector3f a(1, 0, 2), b(3, 0.5f, 2), c(3, 0.5f, -2), e(1, 0, -2);
+  const Eigen::Vector3f n = (b - a).cross(c - a).normalized();
+  for (const Eigen::Vector3f& v : {a, b, c, e}) {
+    ramp.positions.push_back(v);
+    ramp.normals.push_back(n);
+    ramp.colors.push_back(sim::Color3(150, 150, 150));
+  }
+  ramp.indices = {0, 1, 2, 0, 2, 3};
+  sim::add_box({Eigen::Vector3f(3, 0, -2), Eigen::Vector3f(4.5f, 0.5f, 2)}, sim::Color3(170, 170, 170), &landing);
+  sim::add_box({Eigen::Vector3f(4.5f, 0, -2), Eigen::Vector3f(6, 0.65f, 2)}, sim::Color3(160, 160, 160), &step);
+  d.instances.push_back({0, onav::mpcat40::kFloor, -1, "floor", "", {}, 0, -1});
+  d.instances.push_back({1, onav::mpcat40::kStairs, -1, "ramp", "", {}, 0, -1});
+  d.instances.push_back({2, onav::mpcat40::kFloor, -1, "landing", "", {}, 0, -1});
+  d.instances.push_back({3, onav::mpcat40::kStairs, -1, "step", "", {}, 0, -1});
+  d.meshes = {std::move(floor), std::move(ramp), std::move(landing), std::move(step)};
+  return sim::Scene::build(std::move(d));
+}
+
+// Habitat motion over a floor, a ramp and a step: after the reset and after every move the
+// agent stands at Detour's polygon height there (the navmesh point under it), climbing the ramp
+// and the step with the navmesh, and the camera rides 0.88 m above that height.
+TEST_F(EnvTest, OnAFloorARampAndAStepTheAgentStandsAtTheNavmeshHeight) {
+  const auto scene = ramp_scene();
+  sim::NavQuery nav(scene->navmesh());
+  Environment env(config_for(Mode::kChallenge), renderer_);
+  EpisodeSpec e = episode({Eigen::Vector3f(5.5f, 0.65f, 0)});
+  e.scene_id = "ramp";
+  e.start.position = Eigen::Vector3f(-1, 0, 0);
+  e.start.rotation = sim::yaw_rotation(-kPi / 2);  // facing +x
+  env.reset(scene, e);
+  const auto expect_on_navmesh = [&](const std::string& where) {
+    const Eigen::Vector3f p = env.pose().position;
+    const std::optional<Eigen::Vector3f> q = nav.navmesh_point(p);
+    ASSERT_TRUE(q.has_value()) << where;
+    EXPECT_NEAR(p.y(), q->y(), 1e-5f) << where << " at x = " << p.x();
+    EXPECT_NEAR(sim::camera_pose(env.pose(), 0).translation().y(), p.y() + 0.88f, 1e-5f) << where;
+  };
+  expect_on_navmesh("after the reset");
+  const float floor_height = env.pose().position.y();
+  float last = floor_height, x_on_ramp = 0, y_on_ramp = 0;
+  int rising_steps = 0;
+  for (int i = 0; i < 26 && env.pose().position.x() < 5.4f; ++i) {
+    env.step(Action::kMoveForward);
+    const Eigen::Vector3f p = env.pose().position;
+    expect_on_navmesh("after move " + std::to_string(i + 1));
+    EXPECT_GE(p.y(), last - 1e-4f) << "the agent went down at x = " << p.x();
+    rising_steps += p.y() > last + 0.01f;
+    if (p.x() > 1.9f && p.x() < 2.1f) x_on_ramp = p.x(), y_on_ramp = p.y();
+    last = p.y();
+  }
+  EXPECT_GT(env.pose().position.x(), 5.2f) << "the agent did not reach the upper landing";
+  // up the ramp in several steps and over the step: the geometry's 0.65 m within Recast's
+  // vertical voxel (cell height 0.2 m). Detour's polygon height is not the surface's: here one
+  // polygon spans the floor and the ramp's foot (0.29 -> 0.39 m over the floor) and one the
+  // landing and the step (0.8 m); habitat's agent stands on the polygon height too
+  EXPECT_GE(rising_steps, 5);
+  EXPECT_NEAR(last - floor_height, 0.65f, 0.2f);
+  ASSERT_GT(x_on_ramp, 0);
+  EXPECT_NEAR(y_on_ramp - floor_height, 0.25f * (x_on_ramp - 1), 0.2f) << "mid-ramp";
+}
+
 TEST(EnvOnAHouse, RandomWalkKeepsItsBooks) {
   const auto scene = sim::Scene::build(sim::generate_house(2));
   sim::Renderer renderer({}, Log::silent());
