@@ -46,6 +46,10 @@ int main(int argc, char** argv) {
   app.add_option("--max-sessions", options.service.max_sessions, "sessions served at once")
       ->capture_default_str()
       ->check(CLI::Range(1, 4096));
+  app.add_option("--max-request-rate", options.service.max_request_rate,
+                 "requests a second per client key (bursts of a second of it); beyond, dropped unanswered (0: no limit)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   app.add_option("--max-sessions-per-client", options.service.max_sessions_per_client,
                  "sessions one client key may hold open at once")
       ->capture_default_str()

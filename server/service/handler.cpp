@@ -111,6 +111,33 @@ RequestHandler::~RequestHandler() {
 
 // ---------------------------------------------------------------------------------- dispatch
 
+bool RequestHandler::admit(const rpc::Incoming& in, Clock::time_point now) {
+  if (options_.max_request_rate <= 0) return true;
+  const double burst = options_.max_request_rate;  // a second's worth
+  // forget keys idle long enough to have refilled, now and then (keys come and go)
+  if (++admitted_since_sweep_ >= 4096) {
+    admitted_since_sweep_ = 0;
+    for (auto it = buckets_.begin(); it != buckets_.end();) {
+      it = seconds_between(it->second.last, now) > 2.0 ? buckets_.erase(it) : std::next(it);
+    }
+  }
+  auto [it, fresh] = buckets_.try_emplace(in.client, Bucket{burst, now});
+  Bucket& b = it->second;
+  if (!fresh) {
+    b.tokens = std::min(burst, b.tokens + std::max(0.0, seconds_between(b.last, now)) * options_.max_request_rate);
+    b.last = now;
+  }
+  if (b.tokens >= 1) {
+    b.tokens -= 1;
+    return true;
+  }
+  ++counters_.rate_limited;
+  log_refusal(in.client, "client " + printable(in.client) + " seq " + std::to_string(in.request.seq) + " " +
+                             msg::call_name(in.request.call) + ": dropped unanswered: over " +
+                             format_seconds(options_.max_request_rate) + " requests a second");
+  return false;
+}
+
 void RequestHandler::handle(const rpc::Incoming& in, objectnav_Reply* reply) {
   ++counters_.requests;
   const objectnav_Request& rq = in.request;
@@ -246,13 +273,17 @@ void RequestHandler::fail(const rpc::Incoming& in, int32_t status, const std::st
     log_->error(line);  // the server's own failures are never summarised
     return;
   }
+  log_refusal(in.client, line);
+}
+
+void RequestHandler::log_refusal(const std::string& client, const std::string& line) {
   // a client's refusals: 5 lines a window, then a count, summarised when the window ends
   constexpr int kLinesPerWindow = 5;
   const Clock::time_point now = Clock::now();
-  Quiet& q = quiet_[in.client];
+  Quiet& q = quiet_[client];
   if (q.lines == 0 || seconds_between(q.since, now) > options_.log_window_s) {
     if (q.suppressed > 0)
-      log_->warning("client " + printable(in.client) + ": " + std::to_string(q.suppressed) +
+      log_->warning("client " + printable(client) + ": " + std::to_string(q.suppressed) +
                     " more refused requests not logged in the last " + format_seconds(options_.log_window_s) + " s");
     q = Quiet{now, 0, 0};
   }

@@ -51,6 +51,10 @@ struct ServiceOptions {
   double log_window_s = 10;                  // per client key, at most 5 refusal lines in a window
                                              // of this long; the rest are counted and summarised
   size_t shard_index = 0, shard_count = 1;   // serve one shard of the split (RunOptions)
+  double max_request_rate = 2000;            // requests a second per client key, in bursts of up
+                                             // to a second of it; beyond, a request is dropped
+                                             // unanswered and counted (its client re-sends it
+                                             // after its retry interval); 0: no limit
   std::string server_id;                     // the transport's id (RpcServer::id()), for messages
 };
 
@@ -65,6 +69,7 @@ struct HandlerCounters {
   uint64_t server_full = 0;
   uint64_t no_more_episodes = 0;
   uint64_t errors = 0;  // STATUS_ERROR: the server failed (journal write, ...)
+  uint64_t rate_limited = 0;  // dropped unanswered: their client was over max_request_rate
   uint64_t sessions_opened = 0;
   uint64_t episodes_started = 0;
   uint64_t episodes_recorded = 0;  // by this handler, failed ones included
@@ -84,6 +89,11 @@ class RequestHandler {
   ~RequestHandler();
   RequestHandler(const RequestHandler&) = delete;
   RequestHandler& operator=(const RequestHandler&) = delete;
+
+  // Whether `request` may be handled: false (counted, logged as refusals are) when its client
+  // key is over max_request_rate at `now` (a token bucket per key); the caller then drops it
+  // without an answer. Call before handle() for every request taken from the transport.
+  bool admit(const rpc::Incoming& request, Clock::time_point now);
 
   // Answers `request` into *reply (a reply from msg::make_reply(): this fills status, error,
   // session and the payload; the transport fills the header). The reply's sequences are views
@@ -174,6 +184,14 @@ class RequestHandler {
     uint64_t suppressed = 0;
   };
   std::map<std::string, Quiet> quiet_;  // by client key
+  // a client's refusal or drop, logged: 5 lines a log window per client, then counted
+  void log_refusal(const std::string& client, const std::string& line);
+  struct Bucket {
+    double tokens = 0;
+    Clock::time_point last;
+  };
+  std::map<std::string, Bucket> buckets_;  // by client key (admit)
+  uint64_t admitted_since_sweep_ = 0;
 };
 
 }  // namespace onav::service

@@ -47,7 +47,8 @@ std::string counters_line(const HandlerCounters& c, const rpc::ServerStats& t) {
   return std::to_string(c.requests) + " requests (" + std::to_string(c.ok) + " ok, " + std::to_string(c.bad_request) +
          " bad, " + std::to_string(c.unknown_session) + " unknown session, " +
          std::to_string(c.version_mismatch + t.refused) + " refused, " + std::to_string(c.server_full) + " full, " +
-         std::to_string(c.errors) + " errors, " + std::to_string(c.replayed) + " replayed), " +
+         std::to_string(c.errors) + " errors, " + std::to_string(c.replayed) + " replayed, " +
+         std::to_string(c.rate_limited) + " over the rate), " +
          std::to_string(c.sessions_opened) + " sessions, " + std::to_string(c.episodes_recorded) +
          " episodes recorded (" + std::to_string(c.episodes_failed) +
          " failed); transport: " + std::to_string(t.duplicates) + " duplicates, " + std::to_string(t.stale) +
@@ -90,12 +91,15 @@ int run_server(const ServerOptions& options, const Log& log) {
     Clock::time_point seen;
     if (server.next(&incoming, 0.05)) {
       seen = incoming.received;
-      objectnav_Reply reply = msg::make_reply(objectnav_STATUS_OK);
-      handler.handle(incoming, &reply);
-      try {
-        server.reply(incoming, &reply);
-      } catch (const Error& e) {
-        log.error("reply to client " + incoming.client + " not sent: " + e.what());
+      // a client over its request rate is dropped unanswered (it re-sends after its interval)
+      if (handler.admit(incoming, seen)) {
+        objectnav_Reply reply = msg::make_reply(objectnav_STATUS_OK);
+        handler.handle(incoming, &reply);
+        try {
+          server.reply(incoming, &reply);
+        } catch (const Error& e) {
+          log.error("reply to client " + incoming.client + " not sent: " + e.what());
+        }
       }
     } else {
       seen = Clock::now();  // nothing is waiting

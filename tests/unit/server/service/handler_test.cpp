@@ -447,6 +447,37 @@ TEST_F(HandlerTest, AFloodOfBadRequestsIsSummarisedNotLoggedLineByLine) {
   EXPECT_EQ(warnings.size(), 8u);
 }
 
+// A client key over max_request_rate is dropped unanswered (counted, the log summarised), by a
+// token bucket a second deep: a burst within it passes, the key refills with time, and another
+// key is not touched.
+TEST_F(HandlerTest, AClientOverItsRequestRateIsDroppedAndOthersAreNot) {
+  std::vector<std::string> warnings;
+  const Log log([&](LogLevel level, const std::string& m) {
+    if (level == LogLevel::kWarning) warnings.push_back(m);
+  });
+  ServiceOptions o = options();
+  o.max_request_rate = 100;  // a burst of 100, then 100 a second
+  RequestHandler h(o, renderer_, log);
+  const FakeClient flood{"flood", 0, ""}, honest{"honest", 0, ""};
+  const Clock::time_point t0 = Clock::now();
+  int admitted = 0;
+  for (int i = 0; i < 300; ++i) admitted += h.admit(incoming(flood, objectnav_CALL_NUM_EPISODES, i + 1), t0);
+  EXPECT_EQ(admitted, 100);
+  EXPECT_EQ(h.counters().rate_limited, 200u);
+  EXPECT_TRUE(h.admit(incoming(honest, objectnav_CALL_NUM_EPISODES, 1), t0)) << "another key has its own bucket";
+  // 0.5 s later, half a second's worth again
+  admitted = 0;
+  for (int i = 0; i < 100; ++i)
+    admitted += h.admit(incoming(flood, objectnav_CALL_NUM_EPISODES, 400 + i), t0 + std::chrono::milliseconds(500));
+  EXPECT_EQ(admitted, 50);
+  ASSERT_EQ(warnings.size(), 5u) << "the drops are logged as refusals are: 5 a window, then counted";
+  EXPECT_NE(warnings[0].find("dropped unanswered: over 100 requests a second"), std::string::npos) << warnings[0];
+  // no limit
+  o.max_request_rate = 0;
+  RequestHandler unlimited(o, renderer_, Log::silent());
+  for (int i = 0; i < 5000; ++i) ASSERT_TRUE(unlimited.admit(incoming(flood, objectnav_CALL_NUM_EPISODES, i + 1), t0));
+}
+
 TEST_F(HandlerTest, AClientHoldsAtMostItsShareOfSessions) {
   ServiceOptions o = options();
   o.max_sessions_per_client = 2;
