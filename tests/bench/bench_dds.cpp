@@ -18,6 +18,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <memory>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -193,8 +194,12 @@ struct DdsRun {
 };
 
 // Round trips through RpcClient against a server child, both with `config` on a domain of
-// their own; `clients` clients step at once, each from its own thread and participant.
-DdsRun measure_dds(const std::string& config, Size size, int warmup, int rounds, int clients = 1) {
+// their own; `clients` clients step at once, each from its own thread and participant. With
+// `readerless` > 0, that many hellos from keys that have no reply reader (a client that died at
+// once, or a hostile one: a raw writer on the request topic) are written spread over the first
+// client's measured rounds.
+DdsRun measure_dds(const std::string& config, Size size, int warmup, int rounds, int clients = 1,
+                   int readerless = 0) {
   static int counter = 0;
   const uint32_t domain = 100 + uint32_t(::getpid()) % 100 + uint32_t(counter++);
   const std::string service = "bench" + std::to_string(::getpid());
@@ -205,6 +210,17 @@ DdsRun measure_dds(const std::string& config, Size size, int warmup, int rounds,
   rpc::Options options;
   options.service = service;
   DdsRun run;
+  std::unique_ptr<dds::Participant> raw;
+  std::unique_ptr<dds::Topic> raw_topic;
+  std::unique_ptr<dds::Writer> raw_writer;
+  if (readerless > 0) {
+    raw = std::make_unique<dds::Participant>(domain);
+    raw_topic = std::make_unique<dds::Topic>(*raw, "onav_" + service + "_request", objectnav_Request_desc);
+    dds::Qos qos;
+    qos.history = dds::Qos::History::kKeepAll;
+    raw_writer = std::make_unique<dds::Writer>(*raw, *raw_topic, qos);
+  }
+  int readerless_sent = 0;
   std::vector<std::vector<double>> per_client(static_cast<size_t>(clients));
   std::vector<std::string> errors(static_cast<size_t>(clients));
   std::mutex mutex;
@@ -217,6 +233,15 @@ DdsRun measure_dds(const std::string& config, Size size, int warmup, int rounds,
       client.call(&hello, &reply, 20);
       if (k == 0) run.first_call_ms = 1e3 * seconds_since(t0);
       for (int i = 0; i < warmup + rounds; ++i) {
+        if (k == 0 && readerless > 0 && i >= warmup && readerless_sent < readerless &&
+            (i - warmup) % std::max(1, rounds / readerless) == 0) {
+          objectnav_Request r = msg::make_request(objectnav_CALL_HELLO);
+          const std::string key = "readerless-" + std::to_string(readerless_sent++);
+          msg::set(r.client, key);
+          r.seq = 1;
+          r.protocol_version = msg::kProtocolVersion;
+          raw_writer->write(&r);
+        }
         objectnav_Request req = msg::make_request(objectnav_CALL_ACT_ON_ENVIRONMENT);
         req.action = 1;
         const Clock::time_point t = Clock::now();
@@ -368,6 +393,19 @@ int run_dds(const Options& options) {
 #endif
   emit(kSuite, "rtt_vs_memcpy", dds_full.p50 / memcpy_ms, "ratio",
        "480x640 step_rtt_p50 over copying the observation twice");
+
+  // 8 hellos from keys without a reply reader during an honest agent's steps, against a quiet
+  // run of the same length beside it (issue 13: the server thread never waits for a match)
+  {
+    const DdsRun quiet = measure_dds(tuned, full, warmup, rounds / kRuns);
+    const DdsRun noisy = measure_dds(tuned, full, warmup, rounds / kRuns, 1, 8);
+    const Percentiles q = percentiles(quiet.rtt_ms), n = percentiles(noisy.rtt_ms);
+    report("readerless_step_rtt", "", n, "480x640, 8 hellos from readerless keys among the steps",
+           int64_t(noisy.resent));
+    emit(kSuite, "readerless_p99_vs_quiet", n.p99 / q.p99, "ratio",
+         "480x640 step_rtt p99 with 8 readerless hellos over a quiet run's (" + std::to_string(q.p99) +
+             " ms), one pair of processes each; goal <= 2");
+  }
 
   if (!options.quick) {
     // each large-sample setting taken back out of the shipped configuration

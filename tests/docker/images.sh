@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Fixture: the server, agent and trainer images, built from this build tree (ONAV_BINARIES=prebuilt),
-# and the participant images the tests play (docker/participant/): the starter checkpoint's and
-# the curriculum checkpoint's; the random baseline's is the agent image as it is. Then checks each:
+# and the participant image the tests play (docker/participant/: the starter checkpoint's); the
+# random baseline's is the agent image as it is. Then checks each:
 # every binary's libraries resolve and it runs, no compiler in the final stage, an unprivileged
 # user (not in the trainer's image: it is run by hand, with the user's own -u).
 source "$(dirname "$0")/lib.sh"
@@ -17,9 +17,6 @@ start=$SECONDS
 docker build -q -f "$src/docker/participant/Dockerfile" --build-arg AGENT_IMAGE=onav-agent \
   -t onav-participant-starter "$src" >/dev/null
 log "onav-participant-starter built in $((SECONDS - start)) s"
-docker build -q -f "$src/docker/participant/Dockerfile" --build-arg AGENT_IMAGE=onav-agent \
-  --build-arg CHECKPOINT=agent/checkpoints/onav-curriculum.ckpt --build-arg NAME=onav-curriculum \
-  -t onav-participant-curriculum "$src" >/dev/null
 
 for image in onav-server onav-agent onav-trainer; do
   docker run --rm --entrypoint /bin/sh "$image" -c '
