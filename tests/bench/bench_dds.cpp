@@ -397,8 +397,8 @@ int run_dds(const Options& options) {
   // 8 hellos from keys without a reply reader during an honest agent's steps, against a quiet
   // run of the same length beside it (issue 13: the server thread never waits for a match)
   {
-    const DdsRun quiet = measure_dds(tuned, full, warmup, rounds / kRuns);
-    const DdsRun noisy = measure_dds(tuned, full, warmup, rounds / kRuns, 1, 8);
+    const DdsRun quiet = measure_dds(tuned, full, warmup, rounds);
+    const DdsRun noisy = measure_dds(tuned, full, warmup, rounds, 1, 8);
     const Percentiles q = percentiles(quiet.rtt_ms), n = percentiles(noisy.rtt_ms);
     report("readerless_step_rtt", "", n, "480x640, 8 hellos from readerless keys among the steps",
            int64_t(noisy.resent));
