@@ -44,6 +44,6 @@ for target in "1.1.1.1/80" "${gateway:-172.17.0.1}/80" "server/22" "server/80" "
 done
 # DDS: a challenge-mode session, which carries no semantics (the policy that wants them is refused)
 out="$(inside 'ONAV_CONNECT_TIMEOUT=60 onav-agent-entrypoint --checkpoint /agent/policy.ckpt --gt-semantics --max-episodes 1 2>&1' || true)"
-echo "$out" | grep -q "challenge mode" || { echo "$out" >&2; fail "no challenge-mode session over DDS"; }
-echo "$out" | grep -q "sends no semantics" || { echo "$out" >&2; fail "a challenge-mode session offered semantics"; }
+grep -q "challenge mode" <<<"$out" || { echo "$out" >&2; fail "no challenge-mode session over DDS"; }
+grep -q "sends no semantics" <<<"$out" || { echo "$out" >&2; fail "a challenge-mode session offered semantics"; }
 log "isolation checked: no split or run files, read-only root, no capabilities, bounded, no route out, no semantics"

@@ -33,6 +33,7 @@ for image in onav-server onav-agent onav-trainer; do
 done
 docker run --rm --entrypoint /bin/sh onav-trainer -c '[ -f /usr/local/share/onav/configs/tether-6.yaml ]' ||
   fail "the trainer image has no configurations"
-docker run --rm --entrypoint /bin/sh onav-participant-starter -c 'onav-agent describe --checkpoint /agent/policy.ckpt' \
-  | grep -q "weights_sha256" || fail "the participant image's checkpoint does not load"
+# (grep reads a variable: `cmd | grep -q` under pipefail fails when grep exits before cmd ends)
+described="$(docker run --rm --entrypoint /bin/sh onav-participant-starter -c 'onav-agent describe --checkpoint /agent/policy.ckpt')"
+grep -q "weights_sha256" <<<"$described" || fail "the participant image's checkpoint does not load"
 log "images checked"
