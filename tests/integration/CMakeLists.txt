@@ -45,3 +45,9 @@ endif()
 add_test(NAME leaderboard_browser
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/leaderboard_browser.sh ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
 set_tests_properties(leaderboard_browser PROPERTIES TIMEOUT 120 LABELS browser)
+
+# the client library as a team links it: the agent component installed, find_package(onav-client)
+# in a project of its own, the agent it builds played against a real onav-server
+add_test(NAME client_sdk
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/client_sdk.sh ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+set_tests_properties(client_sdk PROPERTIES TIMEOUT 300)
