@@ -41,20 +41,23 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "onav-leaderboard: --baseline compares one run directory, not %zu\n", runs.size());
     return 2;
   }
+  // the table as markdown (returned), and, with --out, the three files
+  const auto write_board = [&](const std::vector<onav::service::LeaderboardEntry>& ranked) {
+    const std::string md = onav::service::leaderboard_markdown(ranked);
+    if (!out.empty()) {
+      fs::create_directories(out);
+      onav::write_file_atomically(fs::path(out) / "leaderboard.md", md);
+      onav::write_file_atomically(fs::path(out) / "index.html", onav::service::leaderboard_html(ranked));
+      onav::write_file_atomically(fs::path(out) / "leaderboard.json", onav::service::leaderboard_json(ranked));
+    }
+    return md;
+  };
   try {
     if (baseline_option->count() > 0) {
       const onav::service::LeaderboardEntry base = onav::service::read_entry(baseline);
       const onav::service::LeaderboardEntry run = onav::service::read_entry(runs.front());
       const onav::service::BaselineComparison c = onav::service::compare_to_baseline(base, run, alpha);
-      const auto ranked = onav::service::rank({base, run});
-      const std::string md = onav::service::leaderboard_markdown(ranked);
-      if (!out.empty()) {
-        fs::create_directories(out);
-        onav::write_file_atomically(fs::path(out) / "leaderboard.md", md);
-        onav::write_file_atomically(fs::path(out) / "index.html", onav::service::leaderboard_html(ranked));
-        onav::write_file_atomically(fs::path(out) / "leaderboard.json", onav::service::leaderboard_json(ranked));
-      }
-      std::fputs(md.c_str(), stdout);
+      std::fputs(write_board(onav::service::rank({base, run})).c_str(), stdout);
       std::printf("\n%s against the baseline %s (%zu paired episodes, alpha %.3g):\n", runs.front().c_str(),
                   baseline.c_str(), c.spl.n, alpha);
       std::printf("  SPL     %+.4f (paired t-test p = %.4g)%s\n", c.spl_difference, c.spl.p,
@@ -66,13 +69,7 @@ int main(int argc, char** argv) {
     }
     std::vector<onav::service::LeaderboardEntry> entries;
     for (const std::string& r : runs) entries.push_back(onav::service::read_entry(r));
-    const auto ranked = onav::service::rank(std::move(entries));
-    fs::create_directories(out);
-    const std::string md = onav::service::leaderboard_markdown(ranked);
-    onav::write_file_atomically(fs::path(out) / "leaderboard.md", md);
-    onav::write_file_atomically(fs::path(out) / "index.html", onav::service::leaderboard_html(ranked));
-    onav::write_file_atomically(fs::path(out) / "leaderboard.json", onav::service::leaderboard_json(ranked));
-    std::fputs(md.c_str(), stdout);
+    std::fputs(write_board(onav::service::rank(std::move(entries))).c_str(), stdout);
   } catch (const onav::Error& e) {
     std::fprintf(stderr, "onav-leaderboard: %s\n", e.what());
     return 1;

@@ -362,9 +362,9 @@ size_t merge_shards(const std::vector<fs::path>& shard_dirs, const fs::path& out
     throw Error("the shards hold " + std::to_string(expected) + " episodes of a split of " +
                 std::to_string(first.split_episodes) + ": a gap");
 
-  fs::create_directories(out_dir);
   if (fs::exists(out_dir / "episodes.jsonl"))
     throw Error((out_dir / "episodes.jsonl").string() + " exists: merge into a new directory");
+  fs::create_directories(out_dir);
   std::string journal;
   for (const EpisodeRecord& r : records) journal += record_to_json(r) + "\n";
   write_file_atomically(out_dir / "episodes.jsonl", journal, true);

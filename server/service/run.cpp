@@ -77,7 +77,7 @@ std::optional<size_t> Run::start_next(task::Environment* env, const Player& play
     const std::string& key = keys_[i];
     if (in_flight_.count(i) > 0 || journal_->recorded(key) || !journal_->claim(key)) continue;
     in_flight_.insert(i);
-    const task::Episode& episode = dataset_.episodes[first_episode_ + i];
+    const task::Episode& episode = this->episode(i);
     try {
       const task::EpisodeSpec spec = task::resolve(dataset_, episode);
       env->reset(scenes_.get(task::scene_path(options_.scenes, episode)), spec);
