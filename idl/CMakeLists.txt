@@ -1,5 +1,6 @@
 # The protocol: objectnav.idl compiled by idlc (C types), Cyclone DDS wrappers and the RPC layer.
 find_package(CycloneDDS REQUIRED)
+find_package(OpenSSL REQUIRED)  # libcrypto: security.cpp checks identities before Cyclone does
 
 # idlc_generate makes an INTERFACE library whose sources (objectnav.c/.h, in this build folder)
 # would be compiled into every consumer; compile them once here instead, without our warnings
@@ -14,8 +15,8 @@ target_link_libraries(onav_idl_generated PUBLIC CycloneDDS::ddsc)
 set_target_properties(onav_idl_generated PROPERTIES ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 
 include(GNUInstallDirs)
-onav_library(onav_idl SOURCES dds.cpp messages.cpp rpc.cpp
-  DEPS onav_idl_generated onav_common Threads::Threads)
+onav_library(onav_idl SOURCES dds.cpp messages.cpp rpc.cpp security.cpp
+  DEPS onav_idl_generated onav_common Threads::Threads PRIVATE_DEPS OpenSSL::Crypto)
 target_compile_definitions(onav_idl PRIVATE
   ONAV_DDS_CONFIG_INSTALLED="${CMAKE_INSTALL_FULL_DATADIR}/onav/cyclonedds.xml"
   ONAV_DDS_CONFIG_SOURCE="${PROJECT_SOURCE_DIR}/docker/dds/cyclonedds.xml")

@@ -62,11 +62,21 @@ std::string exe_relative_config() {
   return (exe.parent_path().parent_path() / "share" / "onav" / "cyclonedds.xml").string();
 }
 
-int32_t create_participant(uint32_t domain) {
+int32_t create_participant(uint32_t domain, const Security* security) {
   const std::string config = ensure_config();
-  return check(dds_create_participant(domain, nullptr, nullptr),
+  QosPtr qos;
+  if (security != nullptr) {
+    for (const auto& [name, value] : security_properties(*security)) {
+      dds_qset_prop(qos.q, name.c_str(), value.c_str());
+    }
+  }
+  return check(dds_create_participant(domain, qos.q, nullptr),
                "dds_create_participant (domain " + std::to_string(domain) + ", CYCLONEDDS_URI=" +
-                   (config.empty() ? "unset" : config) + ")");
+                   (config.empty() ? "unset" : config) +
+                   (security == nullptr ? std::string()
+                                        : ", DDS Security as '" + security->name + "' from " + security->dir +
+                                              "; Cyclone's log says why") +
+                   ")");
 }
 
 int32_t create_group(const Entity& participant, const Qos& spec, bool publisher) {
@@ -164,7 +174,8 @@ Domain::Domain(uint32_t id, const std::string& config)
     : Entity(check(dds_create_domain(id, config.c_str()),
                    "dds_create_domain (domain " + std::to_string(id) + ")")) {}
 
-Participant::Participant(uint32_t domain) : Entity(create_participant(domain)), domain_(domain) {}
+Participant::Participant(uint32_t domain, const Security* security)
+    : Entity(create_participant(domain, security)), domain_(domain) {}
 
 Topic::Topic(const Participant& participant, const std::string& name,
              const struct dds_topic_descriptor& type)
@@ -216,6 +227,23 @@ bool Reader::take(void* sample, SampleInfo* info) const {
 uint32_t Reader::matched() const {
   return static_cast<uint32_t>(
       check(dds_get_matched_publications(handle(), nullptr, 0), "dds_get_matched_publications"));
+}
+
+bool Reader::matched_writer_partitions(uint64_t publication_handle, std::vector<std::string>* partitions) const {
+  partitions->clear();
+  dds_builtintopic_endpoint_t* ep = dds_get_matched_publication_data(handle(), publication_handle);
+  if (ep == nullptr) return false;
+  uint32_t n = 0;
+  char** names = nullptr;
+  if (ep->qos != nullptr && dds_qget_partition(ep->qos, &n, &names)) {
+    for (uint32_t i = 0; i < n; ++i) {
+      partitions->emplace_back(names[i]);
+      dds_free(names[i]);
+    }
+    dds_free(names);
+  }
+  dds_builtintopic_free_endpoint(ep);
+  return true;
 }
 
 ReadCondition::ReadCondition(const Reader& reader)

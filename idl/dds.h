@@ -14,6 +14,8 @@
 #include <string>
 #include <vector>
 
+#include "idl/security.h"
+
 struct dds_topic_descriptor;  // the generated types' descriptor (dds_topic_descriptor_t)
 
 namespace onav::dds {
@@ -92,8 +94,10 @@ class Domain : public Entity {
 
 class Participant : public Entity {
  public:
-  // Calls ensure_config() first.
-  explicit Participant(uint32_t domain);
+  // Calls ensure_config() first. With `security` (idl/security.h), the participant
+  // authenticates as that identity and its endpoints are subject to its permissions (a
+  // reader or writer outside them fails to be created, naming the call).
+  explicit Participant(uint32_t domain, const Security* security = nullptr);
   uint32_t domain() const { return domain_; }
 
  private:
@@ -158,6 +162,9 @@ class Reader : public Entity {
   bool take(void* sample, SampleInfo* info) const;
   // Number of matched writers now, leaving the status alone.
   uint32_t matched() const;
+  // The partitions of the matched writer `publication_handle` (a SampleInfo's) as it declared
+  // them (with DDS Security: as its permissions allowed); false when no such writer matches.
+  bool matched_writer_partitions(uint64_t publication_handle, std::vector<std::string>* partitions) const;
 };
 
 // Triggers while its reader holds any sample (of any state).

@@ -121,6 +121,10 @@ std::string reply_partition(const std::string& service, const std::string& clien
   return "onav." + service + "." + client_key;
 }
 
+std::string request_partition(const std::string& service, const std::string& client_key) {
+  return "onav." + service + ".request." + client_key;
+}
+
 std::string reason_name(LostClient::Reason reason) {
   switch (reason) {
     case LostClient::Reason::kLiveliness: return "liveliness lost";
@@ -166,9 +170,11 @@ struct RpcServer::Impl {
   dds::Participant participant;
   dds::Topic request_topic;
   dds::Topic reply_topic;
+  dds::Subscriber request_subscriber;  // every client's request partition
   dds::Reader requests;
   dds::ReadCondition request_ready;
   dds::WaitSet waitset;
+  std::vector<std::string> writer_partitions;  // scratch of handle()'s identity check
 
   mutable std::mutex mutex;  // guards what follows
   std::map<std::string, std::shared_ptr<Client>, std::less<>> clients;  // by key (string_view lookups)
@@ -194,10 +200,11 @@ struct RpcServer::Impl {
 
   Impl(uint32_t domain, Options o)
       : options(std::move(o)),
-        participant(domain),
+        participant(domain, options.security ? &*options.security : nullptr),
         request_topic(participant, request_topic_name(options.service), objectnav_Request_desc),
         reply_topic(participant, reply_topic_name(options.service), objectnav_Reply_desc),
-        requests(participant, request_topic, request_reader_qos()),
+        request_subscriber(participant, partition_qos(request_partition(options.service, "*"))),
+        requests(request_subscriber, request_topic, request_reader_qos()),
         request_ready(requests),
         waitset(participant) {
     waitset.attach(request_ready, 0);
@@ -247,6 +254,16 @@ struct RpcServer::Impl {
     ++stats.refused;
   }
 
+  // whether the writer `publication` declared exactly the request partition of `key`
+  bool writes_as(uint64_t publication, std::string_view key) {
+    if (!requests.matched_writer_partitions(publication, &writer_partitions)) return false;
+    if (writer_partitions.size() != 1) return false;
+    const std::string& p = writer_partitions[0];
+    const std::string prefix = "onav." + options.service + ".request.";
+    return p.size() == prefix.size() + key.size() && p.compare(0, prefix.size(), prefix) == 0 &&
+           std::string_view(p).substr(prefix.size()) == key;
+  }
+
   // one taken sample (caller holds the mutex)
   void handle(const objectnav_Request& request, const dds::SampleInfo& info) {
     if (!info.valid) {
@@ -287,6 +304,13 @@ struct RpcServer::Impl {
     // eavesdropper that read it off the topic) can neither act, stale its seqs nor close it
     if (const auto c = clients.find(key); c != clients.end() && c->second->owner != info.publication_handle) {
       ++stats.impersonations;
+      return;
+    }
+    // a new key only from a writer in its own request partition: with DDS Security the
+    // partitions a writer may use are its authenticated identity's, so a participant cannot
+    // open a session under another's key (without, any participant may use any partition)
+    if (clients.find(key) == clients.end() && !writes_as(info.publication_handle, key)) {
+      ++stats.identity_mismatches;
       return;
     }
     if (std::string& k = instance_keys[info.instance_handle]; k != key) k.assign(key);
@@ -507,6 +531,7 @@ struct RpcClient::Impl {
   dds::Participant participant;
   dds::Topic request_topic;
   dds::Topic reply_topic;
+  dds::Publisher publisher;  // in its request partition
   dds::Writer requests;
   dds::Subscriber subscriber;
   dds::Reader replies;
@@ -521,10 +546,11 @@ struct RpcClient::Impl {
   Impl(uint32_t domain, Options o, std::string k)
       : options(std::move(o)),
         key(std::move(k)),
-        participant(domain),
+        participant(domain, options.security ? &*options.security : nullptr),
         request_topic(participant, request_topic_name(options.service), objectnav_Request_desc),
         reply_topic(participant, reply_topic_name(options.service), objectnav_Reply_desc),
-        requests(participant, request_topic, request_writer_qos(options)),
+        publisher(participant, partition_qos(request_partition(options.service, key))),
+        requests(publisher, request_topic, request_writer_qos(options)),
         subscriber(participant, partition_qos(reply_partition(options.service, key))),
         replies(subscriber, reply_topic, reply_qos()),
         reply_ready(replies),
@@ -560,7 +586,11 @@ struct RpcClient::Impl {
 };
 
 RpcClient::RpcClient(uint32_t domain, Options options) {
-  const std::string key = host_name() + "-" + std::to_string(::getpid()) + "-" + random_hex(12);
+  // with security the key starts with the identity's name: its permissions allow it the
+  // partitions "onav.objectnav.<name>.*" and "onav.objectnav.request.<name>.*" only
+  const std::string key = options.security
+                              ? options.security->name + "." + std::to_string(::getpid()) + "-" + random_hex(8)
+                              : host_name() + "-" + std::to_string(::getpid()) + "-" + random_hex(12);
   impl_ = std::make_unique<Impl>(domain, std::move(options), key);
 }
 

@@ -4,7 +4,7 @@
 //
 //   RpcClient (one per agent process)          RpcServer (onav-server)
 //     call(request) --- onav_<service>_request -->  next(&incoming)
-//                                                    ... the session logic ...
+//         partition "onav.<service>.request.<key>"   ... the session logic ...
 //     <-- onav_<service>_reply, partition ------  reply(incoming, &reply)
 //         "onav.<service>.<client key>"
 //
@@ -30,8 +30,11 @@
 //   its key from any other writer are dropped (stats().impersonations), so a participant that
 //   read a key off the topic cannot act, push the sequence numbers ahead or close the session.
 //   A client takes replies only from the reply writer that answered its last CALL_HELLO.
-//   (Against a forged first reply, or a reader of other clients' traffic, only DDS Security
-//   helps: docs/PROTOCOL.md.)
+// - A client writes its requests in a partition named by its key, and the server takes a new
+//   key only from a writer in that key's partition (stats().identity_mismatches). With DDS
+//   Security (Options::security) a participant's permissions allow it only the partitions of
+//   its own identity, so a key is its authenticated identity's ("<name>.<pid>-<random>"): no
+//   other participant can read its replies, write as it or forge a reply (docs/SECURITY.md).
 // - A client is reported lost (take_lost()) when its request writer's liveliness lease expires
 //   (crash, SIGKILL, a cut network: 1-1.5 x liveliness_lease_s later), when it closes (its writer
 //   disposes its instance), when its reply reader unmatches, or, when idle_timeout_s is set,
@@ -41,10 +44,12 @@
 #include <chrono>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "idl/messages.h"
+#include "idl/security.h"
 
 namespace onav::rpc {
 
@@ -65,6 +70,8 @@ struct Options {
   std::string server_id;              // server: its id in Reply.server (clients can address
                                       // it); empty: "<host>-<pid>-<n>"
   size_t max_clients = 1024;          // server: requests of further clients are dropped
+  std::optional<dds::Security> security;  // DDS Security as this identity (dds::load_security);
+                                      // none: plain DDS, keys are not authenticated
 };
 
 // A request as the server's caller sees it.
@@ -102,6 +109,8 @@ struct ServerStats {
   uint64_t clients_lost = 0;
   uint64_t impersonations = 0;     // dropped: a request or dispose with a client's key from
                                    // another DDS writer than the one that opened it
+  uint64_t identity_mismatches = 0;  // dropped: a new key from a writer outside that key's
+                                     // request partition (with DDS Security: another identity)
 };
 
 class RpcServer {
@@ -151,8 +160,8 @@ struct ClientStats {
 
 class RpcClient {
  public:
-  // Joins `domain` with a fresh key "<host>-<pid>-<random>". Throws onav::Error naming the DDS
-  // call that failed.
+  // Joins `domain` with a fresh key "<host>-<pid>-<random>" (with security:
+  // "<identity name>.<pid>-<random>"). Throws onav::Error naming the DDS call that failed.
   explicit RpcClient(uint32_t domain, Options options = {});
   ~RpcClient();
   RpcClient(const RpcClient&) = delete;
@@ -180,5 +189,7 @@ class RpcClient {
 
 // The partition of a client's replies: "onav.<service>.<key>".
 std::string reply_partition(const std::string& service, const std::string& client_key);
+// The partition of a client's requests: "onav.<service>.request.<key>".
+std::string request_partition(const std::string& service, const std::string& client_key);
 
 }  // namespace onav::rpc

@@ -212,13 +212,20 @@ DdsRun measure_dds(const std::string& config, Size size, int warmup, int rounds,
   DdsRun run;
   std::unique_ptr<dds::Participant> raw;
   std::unique_ptr<dds::Topic> raw_topic;
-  std::unique_ptr<dds::Writer> raw_writer;
+  // one writer per readerless key, in its key's request partition (as a client writes)
+  std::vector<std::unique_ptr<dds::Publisher>> raw_publishers;
+  std::vector<std::unique_ptr<dds::Writer>> raw_writers;
   if (readerless > 0) {
     raw = std::make_unique<dds::Participant>(domain);
     raw_topic = std::make_unique<dds::Topic>(*raw, "onav_" + service + "_request", objectnav_Request_desc);
     dds::Qos qos;
     qos.history = dds::Qos::History::kKeepAll;
-    raw_writer = std::make_unique<dds::Writer>(*raw, *raw_topic, qos);
+    for (int k = 0; k < readerless; ++k) {
+      dds::Qos part;
+      part.partitions = {rpc::request_partition(service, "readerless-" + std::to_string(k))};
+      raw_publishers.push_back(std::make_unique<dds::Publisher>(*raw, part));
+      raw_writers.push_back(std::make_unique<dds::Writer>(*raw_publishers.back(), *raw_topic, qos));
+    }
   }
   int readerless_sent = 0;
   std::vector<std::vector<double>> per_client(static_cast<size_t>(clients));
@@ -236,11 +243,11 @@ DdsRun measure_dds(const std::string& config, Size size, int warmup, int rounds,
         if (k == 0 && readerless > 0 && i >= warmup && readerless_sent < readerless &&
             (i - warmup) % std::max(1, rounds / readerless) == 0) {
           objectnav_Request r = msg::make_request(objectnav_CALL_HELLO);
-          const std::string key = "readerless-" + std::to_string(readerless_sent++);
-          msg::set(r.client, key);
+          const int key_index = readerless_sent++;
+          msg::set(r.client, "readerless-" + std::to_string(key_index));
           r.seq = 1;
           r.protocol_version = msg::kProtocolVersion;
-          raw_writer->write(&r);
+          raw_writers[static_cast<size_t>(key_index)]->write(&r);
         }
         objectnav_Request req = msg::make_request(objectnav_CALL_ACT_ON_ENVIRONMENT);
         req.action = 1;

@@ -58,7 +58,10 @@ TEST(ProtocolCompat, OldServerRefusesNewVersionClearly) {
   dds::Topic rep_topic(participant, "onav_" + service + "_reply", objectnav_Reply_desc);
   dds::Qos keep_all;
   keep_all.history = dds::Qos::History::kKeepAll;
-  dds::Writer writer(participant, req_topic, keep_all);
+  dds::Qos req_part;
+  req_part.partitions = {"onav." + service + ".request." + key};
+  dds::Publisher publisher(participant, req_part);
+  dds::Writer writer(publisher, req_topic, keep_all);
   dds::Qos part;
   part.partitions = {"onav." + service + "." + key};
   dds::Subscriber subscriber(participant, part);

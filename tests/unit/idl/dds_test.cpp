@@ -277,8 +277,11 @@ TEST(Rpc, RepeatOfAnAnsweredRequestIsFlaggedRetry) {
   dds::Topic rep_topic(raw, "onav_" + options.service + "_reply", objectnav_Reply_desc);
   dds::Qos qos;
   qos.history = dds::Qos::History::kKeepAll;
-  dds::Writer writer(raw, topic, qos);
   const std::string key = "raw-repeat";
+  dds::Qos req_part;
+  req_part.partitions = {rpc::request_partition(options.service, key)};
+  dds::Publisher pub(raw, req_part);
+  dds::Writer writer(pub, topic, qos);
   dds::Qos part;
   part.partitions = {rpc::reply_partition(options.service, key)};
   dds::Subscriber sub(raw, part);
@@ -530,8 +533,11 @@ TEST(Rpc, MalformedRequestsAreRefusedOrDropped) {
   dds::Topic rep_topic(raw, "onav_" + options.service + "_reply", objectnav_Reply_desc);
   dds::Qos keep_all;
   keep_all.history = dds::Qos::History::kKeepAll;
-  dds::Writer writer(raw, req_topic, keep_all);
   const std::string key = "raw-peer";
+  dds::Qos req_part;
+  req_part.partitions = {rpc::request_partition(options.service, key)};
+  dds::Publisher pub(raw, req_part);
+  dds::Writer writer(pub, req_topic, keep_all);
   dds::Qos part;
   part.partitions = {rpc::reply_partition(options.service, key)};
   dds::Subscriber sub(raw, part);
@@ -628,7 +634,12 @@ TEST(Rpc, AnotherWriterCannotActAsAClient) {
   dds::Qos keep_all;
   keep_all.history = dds::Qos::History::kKeepAll;
   keep_all.autodispose = false;
-  dds::Writer writer(hostile, topic, keep_all);
+  // in the honest client's request partition (nothing stops a participant without DDS
+  // Security from declaring it)
+  dds::Qos part;
+  part.partitions = {rpc::request_partition(options.service, honest.key())};
+  dds::Publisher pub(hostile, part);
+  dds::Writer writer(pub, topic, keep_all);
   const Clock::time_point t0 = Clock::now();
   while (writer.matched() == 0 && since(t0) < 5) std::this_thread::sleep_for(std::chrono::milliseconds(5));
   ASSERT_GT(writer.matched(), 0u);
@@ -665,6 +676,41 @@ TEST(Rpc, AnotherWriterCannotActAsAClient) {
   EXPECT_EQ(seen[1].request.call, objectnav_CALL_NUM_EPISODES);
   EXPECT_TRUE(server.lost().empty());
   EXPECT_EQ(server.server().clients(), 1u);
+}
+
+// A key is taken only from a writer in that key's request partition: a participant writing in
+// its own partition cannot open a session under another key (with DDS Security a partition is
+// the authenticated identity's, docs/SECURITY.md), and one in the key's partition is served.
+TEST(Rpc, ANewKeyIsTakenOnlyFromAWriterInItsPartition) {
+  const rpc::Options options = test_options("identity");
+  ServerThread server(options, answer_hello);
+  dds::Participant raw(test_domain());
+  dds::Topic topic(raw, "onav_" + options.service + "_request", objectnav_Request_desc);
+  dds::Qos keep_all;
+  keep_all.history = dds::Qos::History::kKeepAll;
+  dds::Qos own;
+  own.partitions = {rpc::request_partition(options.service, "mallory")};
+  dds::Publisher pub(raw, own);
+  dds::Writer writer(pub, topic, keep_all);
+  const Clock::time_point t0 = Clock::now();
+  while (writer.matched() == 0 && since(t0) < 5) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  ASSERT_GT(writer.matched(), 0u);
+  objectnav_Request r = msg::make_request(objectnav_CALL_HELLO);
+  msg::set(r.client, "alice");
+  r.seq = 1;
+  r.protocol_version = msg::kProtocolVersion;
+  writer.write(&r);
+  while (server.server().stats().identity_mismatches < 1 && since(t0) < 5)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  EXPECT_EQ(server.server().stats().identity_mismatches, 1u);
+  EXPECT_EQ(server.server().clients(), 0u);
+  // its own key from the same writer is taken
+  msg::set(r.client, "mallory");
+  writer.write(&r);
+  while (server.seen().empty() && since(t0) < 5) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  ASSERT_EQ(server.seen().size(), 1u);
+  EXPECT_EQ(server.seen()[0].client, "mallory");
+  EXPECT_EQ(server.server().stats().identity_mismatches, 1u);
 }
 
 // A reply writer of the hostile participant in the honest client's partition: its reply to the
@@ -726,15 +772,25 @@ TEST(Rpc, KeysWithoutAReaderDoNotBlockTheServer) {
   dds::Topic topic(raw, "onav_" + options.service + "_request", objectnav_Request_desc);
   dds::Qos qos;
   qos.history = dds::Qos::History::kKeepAll;
-  dds::Writer writer(raw, topic, qos);
+  // one writer per key, each in its key's request partition
+  std::vector<std::unique_ptr<dds::Publisher>> pubs;
+  std::vector<std::unique_ptr<dds::Writer>> writers;
+  for (int k = 0; k < 3; ++k) {
+    dds::Qos part;
+    part.partitions = {rpc::request_partition(options.service, "readerless-" + std::to_string(k))};
+    pubs.push_back(std::make_unique<dds::Publisher>(raw, part));
+    writers.push_back(std::make_unique<dds::Writer>(*pubs.back(), topic, qos));
+  }
   const Clock::time_point t0 = Clock::now();
-  while (writer.matched() == 0 && since(t0) < 5) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  for (const auto& writer : writers) {
+    while (writer->matched() == 0 && since(t0) < 5) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
   for (int k = 0; k < 3; ++k) {
     objectnav_Request r = msg::make_request(objectnav_CALL_HELLO);
     msg::set(r.client, "readerless-" + std::to_string(k));
     r.seq = 1;
     r.protocol_version = msg::kProtocolVersion;
-    writer.write(&r);
+    writers[static_cast<size_t>(k)]->write(&r);
   }
   while (server.seen().size() < 3 && since(t0) < 5) std::this_thread::sleep_for(std::chrono::milliseconds(5));
   ASSERT_EQ(server.seen().size(), 3u);
