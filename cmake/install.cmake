@@ -1,5 +1,5 @@
 # What `cmake --install` puts where, in three components (docker/*.Dockerfile install one each):
-#   server   onav-server, onav-dataset, onav-eval, onav-replay, onav-leaderboard
+#   server   onav-server, onav-dataset, onav-eval, onav-replay, onav-leaderboard, onav-security
 #   agent    onav-agent, and the client library a team links its own C++ agent with:
 #            static libraries in lib/onav, headers in include/onav (included as
 #            "agent/client/env_client.h"), find_package(onav-client) -> onav::client
@@ -8,7 +8,7 @@
 # compiled into the binaries (idl/CMakeLists.txt).
 include(GNUInstallDirs)
 
-install(TARGETS onav-server onav-dataset onav-eval onav-replay onav-leaderboard
+install(TARGETS onav-server onav-dataset onav-eval onav-replay onav-leaderboard onav-security
         RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT server)
 install(TARGETS onav-agent RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT agent)
 install(TARGETS onav-train onav-dataset RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT trainer)

@@ -5,6 +5,7 @@
 #   target_link_libraries(my-agent PRIVATE onav::client)
 include(CMakeFindDependencyMacro)
 find_dependency(CycloneDDS)
+find_dependency(OpenSSL)  # libcrypto: the client checks its DDS Security identity (idl/security.h)
 find_dependency(Threads)
 
 # this file is in LIBDIR/cmake/onav-client; the archives in LIBDIR/onav
@@ -22,7 +23,7 @@ if(NOT TARGET onav::client)
     INTERFACE_INCLUDE_DIRECTORIES "${_onav_include}/onav"
     INTERFACE_COMPILE_FEATURES cxx_std_20
     INTERFACE_LINK_LIBRARIES
-      "${_onav_lib}/libonav_client.a;${_onav_lib}/libonav_idl.a;${_onav_lib}/libonav_idl_generated.a;${_onav_lib}/libonav_common.a;CycloneDDS::ddsc;Threads::Threads")
+      "${_onav_lib}/libonav_client.a;${_onav_lib}/libonav_idl.a;${_onav_lib}/libonav_idl_generated.a;${_onav_lib}/libonav_common.a;CycloneDDS::ddsc;OpenSSL::Crypto;Threads::Threads")
 endif()
 unset(_onav_lib)
 unset(_onav_include)

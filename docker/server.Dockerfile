@@ -34,7 +34,7 @@ FROM ${BASE}
 ENV DEBIAN_FRONTEND=noninteractive
 # the runtime libraries of the binaries (ldd), by package; Mesa's EGL and llvmpipe render
 RUN apt-get update -qq && apt-get install -y -qq --no-install-recommends \
-      libddsc0debian libode8 librecast1 libassimp5 libssl3 zlib1g \
+      libddsc0debian libode8 librecast1 libassimp5 libssl3 openssl zlib1g \
       libegl1 libgles2 libegl-mesa0 libgl1-mesa-dri \
       libopencv-core406 libopencv-imgproc406 libopencv-imgcodecs406 libopencv-videoio406 >/dev/null && \
     rm -rf /var/lib/apt/lists/* /var/cache/apt/archives/*.deb

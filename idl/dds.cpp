@@ -5,8 +5,12 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <algorithm>
+#include <chrono>
 #include <filesystem>
+#include <map>
 #include <mutex>
+#include <sstream>
 
 #include <dds/dds.h>
 
@@ -128,6 +132,67 @@ std::string ensure_config() {
     ::setenv("CYCLONEDDS_URI", in_force.c_str(), 1);
   });
   return in_force;
+}
+
+namespace {
+
+struct CycloneLog {
+  struct Seen {
+    std::chrono::steady_clock::time_point passed;  // when it was last passed on
+    uint64_t repeats = 0;                          // since then
+  };
+  std::mutex mutex;
+  CycloneLogSink sink;
+  double interval_s = 10;
+  std::map<std::string, Seen> seen;
+};
+
+CycloneLog& cyclone_log() {
+  static CycloneLog* log = new CycloneLog;  // outlives Cyclone's threads at exit
+  return *log;
+}
+
+void on_cyclone_log(void*, const dds_log_data_t* data) {
+  if (data == nullptr || data->message == nullptr) return;
+  // the message alone (data->hdrsize counts a header that only the default sink adds)
+  std::string text(data->message, data->size);
+  while (!text.empty() && (text.back() == '\n' || text.back() == ' ' || text.back() == '\r')) text.pop_back();
+  if (text.empty()) return;
+  CycloneLog& log = cyclone_log();
+  std::lock_guard<std::mutex> lock(log.mutex);
+  if (!log.sink) return;
+  const auto now = std::chrono::steady_clock::now();
+  if (log.seen.size() > 1000) log.seen.clear();  // bounded: distinct messages are few
+  auto [it, fresh] = log.seen.try_emplace(text);
+  CycloneLog::Seen& s = it->second;
+  const bool error = (data->priority & (DDS_LC_ERROR | DDS_LC_FATAL)) != 0;
+  if (fresh) {
+    s.passed = now;
+    log.sink(error, text);
+    return;
+  }
+  ++s.repeats;
+  const double since = std::chrono::duration<double>(now - s.passed).count();
+  if (since < log.interval_s) return;
+  std::ostringstream line;
+  line << text << " (" << s.repeats << (s.repeats == 1 ? " time" : " times") << " in the last "
+       << static_cast<int>(since + 0.5) << " s)";
+  s.passed = now;
+  s.repeats = 0;
+  log.sink(error, line.str());
+}
+
+}  // namespace
+
+void route_cyclone_log(CycloneLogSink sink, double interval_s) {
+  CycloneLog& log = cyclone_log();
+  {
+    std::lock_guard<std::mutex> lock(log.mutex);
+    log.sink = std::move(sink);
+    log.interval_s = interval_s;
+    log.seen.clear();
+  }
+  dds_set_log_sink(log.sink ? on_cyclone_log : nullptr, nullptr);
 }
 
 size_t socket_receive_buffer_max() {

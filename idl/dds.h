@@ -11,6 +11,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -44,6 +45,15 @@ std::string receive_buffer_warning(size_t sample_bytes);
 // literal form builds no string unless it throws (the step loop calls it on every wait and take).
 int32_t check(int32_t rc, const char* call);
 int32_t check(int32_t rc, const std::string& call);
+
+// Cyclone's own log messages (a handshake DDS Security refused: "certificate revoked; subject:
+// /CN=dave", a permission refused, a socket it could not open) go to `sink` instead of stderr,
+// each distinct message at most once per `interval_s`: the first at once, repeats counted and
+// passed on with the next one after the interval ("... (12 times in the last 10 s)"), since a
+// refused peer retries its handshake every second. `error`: Cyclone's error or fatal category.
+// Process-wide; `sink` is called from Cyclone's threads. An empty sink restores the default.
+using CycloneLogSink = std::function<void(bool error, const std::string& message)>;
+void route_cyclone_log(CycloneLogSink sink, double interval_s = 10);
 
 // ---- QoS
 

@@ -618,7 +618,12 @@ void RpcClient::call(objectnav_Request* request, msg::OwnedReply* reply, double 
     throw no_answer(
         "no server's request reader matched: is onav-server running on this domain, with the same "
         "CYCLONEDDS_URI" +
-        (dds::ensure_config().empty() ? std::string() : " (" + dds::ensure_config() + ")") + "?");
+        (dds::ensure_config().empty() ? std::string() : " (" + dds::ensure_config() + ")") + "?" +
+        (m.options.security ? " With DDS Security as '" + m.options.security->name +
+                                  "': a secure server refuses an identity its CA did not sign or has revoked, "
+                                  "and a server without --security is not seen at all; its log names a refused "
+                                  "participant"
+                            : std::string()));
   }
   m.requests.write(request);
   // re-send with backoff: 50 ms, 100 ms, ... up to retry_interval_s

@@ -66,6 +66,7 @@ const SessionInfo& EnvClient::connect(uint32_t domain, const std::string& agent,
   rpc::Options options;
   options.retry_interval_s = m.options.retry_interval_s;
   options.liveliness_lease_s = m.options.liveliness_lease_s;
+  if (!m.options.security_dir.empty()) options.security = dds::load_security(m.options.security_dir);
   m.rpc = std::make_unique<rpc::RpcClient>(domain, options);
   m.session = SessionInfo{};
   m.has_metrics = false;

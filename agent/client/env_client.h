@@ -30,6 +30,8 @@ struct ClientOptions {
   double liveliness_lease_s = 2.0;  // the server notices a dead agent about this long after
   bool wait_when_full = false;      // connect: on STATUS_SERVER_FULL say hello again every 0.5 s
                                     // until its timeout (the server's sessions free up)
+  std::string security_dir;         // DDS Security as this identity (a directory of
+                                    // onav-security add-agent, checked at connect); empty: none
 };
 
 class EnvClient {

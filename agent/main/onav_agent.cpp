@@ -62,6 +62,7 @@ struct PlayArgs {
   int max_episodes = -1;
   double timeout = 60, connect_timeout = 30;
   bool quiet = false;
+  std::string security;  // DDS Security: this agent's directory from onav-security add-agent
 };
 
 std::unique_ptr<agent::Agent> make_policy_agent(const PlayArgs& args, char** argv) {
@@ -102,6 +103,7 @@ int play(PlayArgs args, char** argv) {
   client::ClientOptions options;
   options.call_timeout_s = args.timeout;
   options.wait_when_full = true;  // a full server frees sessions as agents finish or are lost
+  options.security_dir = args.security;
   client::EnvClient env(options);
   const client::SessionInfo& s = env.connect(args.domain, name, args.connect_timeout);
   std::fprintf(stderr, "onav-agent %s: session %s on server %s, %s mode, %d actions, %dx%d, %zu episodes available\n",
@@ -253,6 +255,8 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   play->add_flag("--quiet", pa.quiet, "no per-episode lines");
+  play->add_option("--security", pa.security,
+                   "DDS Security: this agent's directory (onav-security add-agent DIR NAME: DIR/agents/NAME)");
 
   // describe
   DescribeArgs da;

@@ -13,3 +13,5 @@ endif()
 onav_executable(onav-leaderboard SOURCES onav_leaderboard.cpp DEPS onav_service_run CLI11::CLI11)
 onav_executable(onav-server SOURCES onav_server.cpp
   DEPS onav_service CLI11::CLI11 nlohmann_json::nlohmann_json)
+# onav-security: the CA, identities and permissions of a secure evaluation (openssl's command)
+onav_executable(onav-security SOURCES onav_security.cpp DEPS onav_idl CLI11::CLI11)

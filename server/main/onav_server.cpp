@@ -59,6 +59,9 @@ int main(int argc, char** argv) {
   app.add_option("--progress-interval", options.progress_interval_s, "seconds between progress lines")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
+  std::string security;
+  app.add_option("--security", security,
+                 "DDS Security: the directory of onav-security init (or its server/ directory)");
   std::string shard;
   app.add_option("--shard", shard, "serve one shard of the split: i/N, the i-th (from 0) of N contiguous blocks");
   std::vector<fs::path> merge;
@@ -94,6 +97,11 @@ int main(int argc, char** argv) {
       if (o->count() == 0) throw onav::Error(o->get_name() + " is required (see --help)");
     }
     options.service.mode = *onav::mode_from_name(mode);
+    if (!security.empty()) {
+      options.security_dir = fs::is_regular_file(fs::path(security) / "server" / "identity.pem")
+                                 ? (fs::path(security) / "server").string()
+                                 : security;
+    }
     return onav::service::run_server(options);
   } catch (const onav::Error& e) {
     std::fprintf(stderr, "onav-server: %s\n", e.what());

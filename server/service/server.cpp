@@ -52,7 +52,8 @@ std::string counters_line(const HandlerCounters& c, const rpc::ServerStats& t) {
          std::to_string(c.sessions_opened) + " sessions, " + std::to_string(c.episodes_recorded) +
          " episodes recorded (" + std::to_string(c.episodes_failed) +
          " failed); transport: " + std::to_string(t.duplicates) + " duplicates, " + std::to_string(t.stale) +
-         " stale, " + std::to_string(t.malformed) + " malformed, " + std::to_string(t.clients_lost) + " clients lost";
+         " stale, " + std::to_string(t.malformed) + " malformed, " + std::to_string(t.impersonations) + " impersonations, " + std::to_string(t.identity_mismatches) +
+         " identity mismatches, " + std::to_string(t.clients_lost) + " clients lost";
 }
 
 }  // namespace
@@ -72,6 +73,24 @@ int run_server(const ServerOptions& options, const Log& log) {
   const std::string config = dds::ensure_config();
   rpc::Options transport;
   transport.server_id = service.server_id;
+  // Cyclone's own warnings (with security: each refused handshake, retried every second) on
+  // the server's log, summarised
+  struct CycloneLogScope {  // declared before the RpcServer: outlives its participant
+    explicit CycloneLogScope(const Log& log) {
+      dds::route_cyclone_log([&log](bool error, const std::string& message) {
+        log.write(error ? LogLevel::kError : LogLevel::kWarning, "DDS: " + message);
+      });
+    }
+    ~CycloneLogScope() { dds::route_cyclone_log(nullptr); }
+    CycloneLogScope(const CycloneLogScope&) = delete;
+    CycloneLogScope& operator=(const CycloneLogScope&) = delete;
+  } cyclone_log(log);
+  if (!options.security_dir.empty()) {
+    transport.security = dds::load_security(options.security_dir);
+    log.info("DDS Security as '" + transport.security->name + "' from " + transport.security->dir +
+             ", its certificate valid until " + dds::format_utc(transport.security->not_after) +
+             (transport.security->crl.empty() ? ", no revocation list" : ", revocation list " + transport.security->crl));
+  }
   rpc::RpcServer server(options.domain, transport);
   log.info("onav-server " + std::string(version()) + " (" + server.id() +
            "): " + std::to_string(handler.split_episodes()) + " episodes of " + service.split.string() + ", mode " +
@@ -93,6 +112,12 @@ int run_server(const ServerOptions& options, const Log& log) {
       seen = incoming.received;
       // a client over its request rate is dropped unanswered (it re-sends after its interval)
       if (handler.admit(incoming, seen)) {
+        // with DDS Security a key begins with its authenticated identity's name (the
+        // permissions allow no other partition): that name, not the one claimed, is the
+        // session's agent in the results, so no team plays under another's name
+        if (transport.security && incoming.request.call == objectnav_CALL_HELLO) {
+          msg::set(incoming.request.agent, incoming.client.substr(0, incoming.client.find('.')));
+        }
         objectnav_Reply reply = msg::make_reply(objectnav_STATUS_OK);
         handler.handle(incoming, &reply);
         try {

@@ -24,6 +24,8 @@ struct ServerOptions {
                                    // sessions to say goodbye (their agents hear
                                    // STATUS_NO_MORE_EPISODES instead of a timeout)
   int cuda_device = -1;            // the renderer's (sim::RendererOptions)
+  std::string security_dir;        // DDS Security as the server's identity (onav-security
+                                   // init's DIR/server); empty: plain DDS
 };
 
 // Serves until every episode of the split is recorded and results.json is written (returns

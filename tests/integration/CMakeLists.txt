@@ -51,3 +51,12 @@ set_tests_properties(leaderboard_browser PROPERTIES TIMEOUT 120 LABELS browser)
 add_test(NAME client_sdk
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/client_sdk.sh ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
 set_tests_properties(client_sdk PROPERTIES TIMEOUT 300)
+
+# DDS Security against hostile participants: onav-security's identities, a secure onav-server and
+# onav-agent, and a probe on Cyclone's C API that eavesdrops, impersonates and forges
+add_executable(security_probe security_probe.cpp)
+target_link_libraries(security_probe PRIVATE onav_idl_generated)
+set_target_properties(security_probe PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+add_test(NAME security
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/security.sh ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
+set_tests_properties(security PROPERTIES TIMEOUT 300 LABELS integration)
