@@ -175,8 +175,8 @@ void on_cyclone_log(void*, const dds_log_data_t* data) {
   const double since = std::chrono::duration<double>(now - s.passed).count();
   if (since < log.interval_s) return;
   std::ostringstream line;
-  line << text << " (" << s.repeats << (s.repeats == 1 ? " time" : " times") << " in the last "
-       << static_cast<int>(since + 0.5) << " s)";
+  line.precision(since < 10 ? 2 : 3);
+  line << text << " (" << s.repeats << (s.repeats == 1 ? " time" : " times") << " in the last " << since << " s)";
   s.passed = now;
   s.repeats = 0;
   log.sink(error, line.str());

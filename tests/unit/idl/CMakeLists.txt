@@ -1,5 +1,11 @@
 # Real Cyclone DDS on loopback (a domain and service name per test process).
 onav_test(dds_test SOURCE dds_test.cpp DEPS onav_idl LABELS dds TIMEOUT 120)
+# identity directories minted by the real onav-security (openssl)
+onav_test(security_test SOURCE security_test.cpp DEPS onav_idl LABELS dds TIMEOUT 120)
+if(TARGET security_test AND TARGET onav-security)
+  target_compile_definitions(security_test PRIVATE ONAV_SECURITY_BIN="$<TARGET_FILE:onav-security>")
+  add_dependencies(security_test onav-security)
+endif()
 
 # Compatibility across protocol versions: a client built against v2/objectnav.idl (same C
 # names, so its own copy of the wrappers and no onav_idl) against dds_test as a v1 server.
