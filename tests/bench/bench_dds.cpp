@@ -18,6 +18,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -35,6 +36,7 @@ namespace {
 
 constexpr const char* kSuite = "dds";
 constexpr const char* kChildEnv = "ONAV_BENCH_DDS_CHILD";
+constexpr const char* kSecurityEnv = "ONAV_BENCH_DDS_SECURITY";  // the child's identity directory
 constexpr double kChildLifetime = 300;  // seconds
 
 // Cyclone's own values of the large-sample settings of cyclonedds.xml; appended to the shipped
@@ -82,6 +84,9 @@ Percentiles percentiles(std::vector<double> v) {
 int serve_dds(uint32_t domain, const std::string& service, Size size, int ready_fd) {
   rpc::Options options;
   options.service = service;
+  if (const char* dir = std::getenv(kSecurityEnv); dir != nullptr && dir[0] != '\0') {
+    options.security = dds::load_security(dir);
+  }
   rpc::RpcServer server(domain, options);
   std::vector<uint8_t> rgb(size_t(size.width) * size.height * 3, 0);
   std::vector<float> depth(size_t(size.width) * size.height, 0.5f);
@@ -141,7 +146,7 @@ int run_child(const std::string& role) {
 // killed when this goes out of scope.
 class Child {
  public:
-  Child(const std::string& role, const std::string& cyclonedds_uri) {
+  Child(const std::string& role, const std::string& cyclonedds_uri, const std::string& security_dir = "") {
     int fds[2];
     if (::pipe(fds) != 0) throw Error("onav-bench dds: pipe failed");
     pid_ = ::fork();
@@ -150,6 +155,7 @@ class Child {
       ::close(fds[0]);
       ::setenv(kChildEnv, (role + ":" + std::to_string(fds[1])).c_str(), 1);
       if (!cyclonedds_uri.empty()) ::setenv("CYCLONEDDS_URI", cyclonedds_uri.c_str(), 1);
+      if (!security_dir.empty()) ::setenv(kSecurityEnv, security_dir.c_str(), 1);
       ::execl("/proc/self/exe", "onav-bench", "dds", static_cast<char*>(nullptr));
       std::_Exit(127);
     }
@@ -197,18 +203,20 @@ struct DdsRun {
 // their own; `clients` clients step at once, each from its own thread and participant. With
 // `readerless` > 0, that many hellos from keys that have no reply reader (a client that died at
 // once, or a hostile one: a raw writer on the request topic) are written spread over the first
-// client's measured rounds.
+// client's measured rounds. With `security_root` (onav-security init's directory, with an agent
+// "bench"), both sides use DDS Security (the permissions name the service "objectnav").
 DdsRun measure_dds(const std::string& config, Size size, int warmup, int rounds, int clients = 1,
-                   int readerless = 0) {
+                   int readerless = 0, const std::string& security_root = "") {
   static int counter = 0;
   const uint32_t domain = 100 + uint32_t(::getpid()) % 100 + uint32_t(counter++);
-  const std::string service = "bench" + std::to_string(::getpid());
+  const std::string service = security_root.empty() ? "bench" + std::to_string(::getpid()) : "objectnav";
   Child server("dds:" + std::to_string(domain) + ":" + service + ":" + std::to_string(size.width) + ":" +
                    std::to_string(size.height),
-               config);
+               config, security_root.empty() ? "" : security_root + "/server");
   dds::Domain dom(domain, config);
   rpc::Options options;
   options.service = service;
+  if (!security_root.empty()) options.security = dds::load_security(security_root + "/agents/bench");
   DdsRun run;
   std::unique_ptr<dds::Participant> raw;
   std::unique_ptr<dds::Topic> raw_topic;
@@ -400,6 +408,31 @@ int run_dds(const Options& options) {
 #endif
   emit(kSuite, "rtt_vs_memcpy", dds_full.p50 / memcpy_ms, "ratio",
        "480x640 step_rtt_p50 over copying the observation twice");
+
+  // DDS Security (authentication, access control, the observation encrypted with AES-GCM and
+  // its submessage signed) against the same plain transport beside it: what encryption costs
+  // per step. The identities are minted by onav-security beside this binary.
+  {
+    const std::string exe_dir = std::filesystem::read_symlink("/proc/self/exe").parent_path().string();
+    const std::string root = std::filesystem::temp_directory_path().string() + "/onav-bench-security-" +
+                             std::to_string(::getpid());
+    const std::string tool = exe_dir + "/onav-security";
+    const std::string mint = tool + " init " + root + " >/dev/null && " + tool + " add-agent " + root + " bench >/dev/null";
+    if (!std::filesystem::exists(tool) || std::system(mint.c_str()) != 0) {
+      std::fprintf(stderr, "onav-bench dds: secure comparison skipped: %s failed\n", mint.c_str());
+    } else {
+      const DdsRun plain = measure_dds(tuned, full, warmup, rounds);
+      const DdsRun secure = measure_dds(tuned, full, warmup, rounds, 1, 0, root);
+      std::filesystem::remove_all(root);
+      const Percentiles p = percentiles(plain.rtt_ms), s = percentiles(secure.rtt_ms);
+      report("secure_step_rtt", "", s, "480x640, DDS Security: authenticated, access-controlled, encrypted",
+             int64_t(secure.resent));
+      emit(kSuite, "secure_rtt_vs_plain", s.p50 / p.p50, "ratio",
+           "480x640 step_rtt p50 with DDS Security over the plain transport's (" + std::to_string(p.p50) +
+               " ms) beside it, one pair of processes each");
+      emit(kSuite, "secure_first_call_ms", secure.first_call_ms, "ms", "hello: discovery, authentication handshake, match");
+    }
+  }
 
   // 8 hellos from keys without a reply reader during an honest agent's steps, against a quiet
   // run of the same length beside it (issue 13: the server thread never waits for a match)
