@@ -18,7 +18,7 @@ endfunction()
 onav_docker_test(engine_start TIMEOUT 600 FIXTURES_SETUP docker_engine)
 onav_docker_test(engine_stop TIMEOUT 120 FIXTURES_CLEANUP docker_engine)
 onav_docker_test(images TIMEOUT 900 FIXTURES_SETUP docker_images FIXTURES_REQUIRED docker_engine)
-foreach(_t compose_run link_cut agent_killed agent_isolation)
+foreach(_t compose_run link_cut agent_killed agent_isolation secure_run)
   onav_docker_test(${_t} TIMEOUT 600 FIXTURES_REQUIRED "docker_engine;docker_images")
 endforeach()
 # the starter's 200 episodes, then the random baseline's: about 8 minutes on 2 cores alone
