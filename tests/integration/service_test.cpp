@@ -253,7 +253,8 @@ class RawClient {
         participant_(domain),
         request_topic_(participant_, "onav_objectnav_request", objectnav_Request_desc),
         reply_topic_(participant_, "onav_objectnav_reply", objectnav_Reply_desc),
-        writer_(participant_, request_topic_, writer_qos()),
+        publisher_(participant_, partition_qos(rpc::request_partition("objectnav", key_))),
+        writer_(publisher_, request_topic_, writer_qos()),
         subscriber_(participant_, partition_qos(rpc::reply_partition("objectnav", key_))),
         reader_(subscriber_, reply_topic_, dds::Qos{}) {}
 
@@ -307,6 +308,7 @@ class RawClient {
   std::string key_;
   dds::Participant participant_;
   dds::Topic request_topic_, reply_topic_;
+  dds::Publisher publisher_;  // in its key's request partition, as RpcClient writes
   dds::Writer writer_;
   dds::Subscriber subscriber_;
   dds::Reader reader_;
@@ -451,6 +453,7 @@ TEST_F(ServiceTest, NothingButObservationsReachesAChallengeAgentOnTheWire) {
 // Issue 13's lock-out: a burst of 100 hellos from distinct keys of one participant that then
 // vanishes (a crashed or hostile peer) must not keep an honest agent out: their sessions close
 // when the participant's liveliness goes, and the honest agent is served within 5 s of that.
+// (A writer per key, each in its key's request partition: the server takes a key from no other.)
 TEST_F(ServiceTest, ABurstOfVanishingHellosLocksNobodyOut) {
   Process* s = server();
   {
@@ -460,14 +463,24 @@ TEST_F(ServiceTest, ABurstOfVanishingHellosLocksNobodyOut) {
     q.history = dds::Qos::History::kKeepAll;
     q.liveliness_lease_s = 1;
     q.autodispose = false;
-    dds::Writer writer(raw, topic, q);
-    ASSERT_TRUE(testing::eventually([&] { return writer.matched() > 0; }, 30)) << s->output();
+    const auto key = [](int k) { return "burst-" + std::to_string(::getpid()) + "-" + std::to_string(k); };
+    std::vector<std::unique_ptr<dds::Publisher>> publishers;
+    std::vector<std::unique_ptr<dds::Writer>> writers;
+    for (int k = 0; k < 100; ++k) {
+      dds::Qos part;
+      part.partitions = {rpc::request_partition("objectnav", key(k))};
+      publishers.push_back(std::make_unique<dds::Publisher>(raw, part));
+      writers.push_back(std::make_unique<dds::Writer>(*publishers.back(), topic, q));
+    }
+    for (const auto& writer : writers) {
+      ASSERT_TRUE(testing::eventually([&] { return writer->matched() > 0; }, 30)) << s->output();
+    }
     for (int k = 0; k < 100; ++k) {
       objectnav_Request r = msg::make_request(objectnav_CALL_HELLO);
-      msg::set(r.client, "burst-" + std::to_string(::getpid()) + "-" + std::to_string(k));
+      msg::set(r.client, key(k));
       r.seq = 1;
       r.protocol_version = msg::kProtocolVersion;
-      writer.write(&r);
+      writers[static_cast<size_t>(k)]->write(&r);
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(500));
   }  // the participant vanishes without a goodbye
