@@ -191,20 +191,8 @@ struct PolicyAgent::Impl {
   std::vector<int32_t> segment(const client::Observation& o) {
     torch::NoGradGuard no_grad;
     const int64_t h = o.height, w = o.width;
-    torch::Tensor rgb = torch::from_blob(const_cast<uint8_t*>(o.rgb.data()), {1, h, w, 3}, torch::kUInt8)
-                            .permute({0, 3, 1, 2})
-                            .to(torch::kFloat32)
-                            .div_(255.0);
-    torch::Tensor depth = torch::from_blob(const_cast<float*>(o.depth.data()), {1, 1, h, w}, torch::kFloat32);
-    // RedNet takes multiples of 32: pad by replicating the last row and column, then crop
-    const int64_t ph = (32 - h % 32) % 32, pw = (32 - w % 32) % 32;
-    if (ph || pw) {
-      namespace F = torch::nn::functional;
-      const F::PadFuncOptions pad = F::PadFuncOptions({0, pw, 0, ph}).mode(torch::kReplicate);
-      rgb = F::pad(rgb, pad);
-      depth = F::pad(depth, pad);
-    }
-    const torch::Tensor classes = segmenter->predict(rgb, depth).slice(1, 0, h).slice(2, 0, w);
+    const RedNetInput in = rednet_input(o.rgb.data(), o.depth.data(), h, w);
+    const torch::Tensor classes = segmenter->predict(in.rgb, in.depth).slice(1, 0, h).slice(2, 0, w);
     const torch::Tensor ids = class_to_mpcat40.index({classes.reshape({-1})}).contiguous();
     const int32_t* p = ids.data_ptr<int32_t>();
     return std::vector<int32_t>(p, p + ids.numel());

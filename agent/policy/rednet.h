@@ -82,4 +82,13 @@ class RedNetImpl : public torch::nn::Module {
 };
 TORCH_MODULE(RedNet);
 
+// An observation's images as RedNet's input, the same for the agent and the segmenter's
+// trainer: rgb (1, 3, H', W') float in [0, 1] from (H x W x 3) bytes, depth (1, 1, H', W') as the
+// sensor normalised it, both padded to multiples of 32 (H' >= H, W' >= W) by replicating the
+// last row and column; crop a prediction back with .slice(-2, 0, H).slice(-1, 0, W). Copies.
+struct RedNetInput {
+  torch::Tensor rgb, depth;
+};
+RedNetInput rednet_input(const uint8_t* rgb, const float* depth, int64_t height, int64_t width);
+
 }  // namespace onav::policy

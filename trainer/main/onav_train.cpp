@@ -5,6 +5,9 @@
 //   onav-train demos --config FILE --split DIR --out FILE [--episodes N]   (the oracle's episodes)
 //   onav-train export CKPT --out FILE
 //   onav-train plot RUN_DIR [--out FILE.png]
+//   onav-train segmenter --split DIR --out FILE [--backbone 18|34|50] [--views N] [--epochs E]
+//                  [--resume] ...                   (RedNet on views of the train scenes)
+//   onav-train segmenter-eval --checkpoint FILE --split DIR [--part val] [--views N] [--out JSON]
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
@@ -22,6 +25,7 @@
 #include "common/check.h"
 #include "common/log.h"
 #include "trainer/config.h"
+#include "trainer/segmenter.h"
 #include "trainer/trainer.h"
 #include "trainer/vector_env.h"
 
@@ -133,8 +137,79 @@ int main(int argc, char** argv) {
   pl->add_option("run_dir", plot_dir, "the run directory")->required();
   pl->add_option("--out", plot_out, "the PNG (default RUN_DIR/curves.png)");
 
+  onav::trainer::SegmenterTrainOptions seg;
+  int seg_threads = 2;
+  CLI::App* sg = app.add_subcommand("segmenter", "train the RedNet segmenter on views of a split's train scenes");
+  sg->add_option("--split", seg.views.split, "a directory written by onav-dataset split")->required();
+  sg->add_option("--out", seg.out, "the segmenter checkpoint to write (and to continue with --resume)")->required();
+  sg->add_option("--backbone", seg.net.backbone_depth, "ResNet depth of both encoders")
+      ->capture_default_str()
+      ->check(CLI::IsMember({18, 34, 50}));
+  sg->add_option("--views", seg.views.views, "distinct views")->capture_default_str()->check(CLI::Range(1, 10000000));
+  sg->add_option("--epochs", seg.epochs, "passes over the views")->capture_default_str()->check(CLI::Range(1, 100000));
+  sg->add_option("--batch", seg.batch, "views per update")->capture_default_str()->check(CLI::Range(1, 1024));
+  sg->add_option("--lr", seg.lr, "Adam's learning rate")->capture_default_str()->check(CLI::PositiveNumber);
+  sg->add_option("--void-weight", seg.void_weight, "the loss weight of void pixels")->capture_default_str()->check(CLI::PositiveNumber);
+  sg->add_option("--width", seg.views.width, "view width, pixels")->capture_default_str();
+  sg->add_option("--height", seg.views.height, "view height, pixels")->capture_default_str();
+  sg->add_option("--seed", seg.views.seed, "the views' and the weights' seed")->capture_default_str();
+  sg->add_option("--part", seg.views.part, "the split's part the views come from")->capture_default_str();
+  sg->add_option("--checkpoint-every", seg.checkpoint_every, "images between checkpoints")->capture_default_str()->check(CLI::Range(1, 100000000));
+  sg->add_flag("--resume", seg.resume, "continue the checkpoint --out names");
+  sg->add_option("--threads", seg_threads, "libtorch CPU threads")->capture_default_str()->check(CLI::Range(1, 256));
+
+  onav::trainer::SegmenterViews eval_views;
+  eval_views.part = "val";
+  eval_views.views = 200;
+  eval_views.seed = 1;
+  std::string eval_checkpoint, eval_out;
+  CLI::App* se = app.add_subcommand("segmenter-eval", "score a segmenter on views of a split's val scenes: mIoU, recall, precision");
+  se->add_option("--checkpoint", eval_checkpoint, "a segmenter checkpoint")->required();
+  se->add_option("--split", eval_views.split, "a directory written by onav-dataset split")->required();
+  se->add_option("--part", eval_views.part, "the split's part the views come from")->capture_default_str();
+  se->add_option("--views", eval_views.views, "views")->capture_default_str()->check(CLI::Range(1, 10000000));
+  se->add_option("--width", eval_views.width, "view width, pixels")->capture_default_str();
+  se->add_option("--height", eval_views.height, "view height, pixels")->capture_default_str();
+  se->add_option("--seed", eval_views.seed, "the views' seed")->capture_default_str();
+  se->add_option("--out", eval_out, "write the scores as JSON here and as markdown beside it (.md)");
+  se->add_option("--threads", seg_threads, "libtorch CPU threads")->capture_default_str()->check(CLI::Range(1, 256));
+
   CLI11_PARSE(app, argc, argv);
+  const auto passive_threads = [&](int n) {
+    // libgomp reads its wait policy at load: re-execute with it set when more than one thread runs
+    if (n > 1 && !onav::policy::openmp_waits_passively()) {
+      ::setenv(onav::policy::kOmpWaitPolicyVariable, onav::policy::kOmpWaitPolicyValue, 1);
+      ::execv("/proc/self/exe", argv);
+      throw onav::Error(std::string("cannot re-execute with OMP_WAIT_POLICY=passive: ") + std::strerror(errno));
+    }
+    onav::policy::configure_cpu_threads(n);
+  };
   try {
+    if (app.got_subcommand(sg)) {
+      passive_threads(seg_threads);
+      std::signal(SIGINT, on_signal);
+      std::signal(SIGTERM, on_signal);
+      seg.stop = &g_stop;
+      const onav::trainer::SegmenterTrainSummary s = onav::trainer::train_segmenter(
+          seg, onav::Log::standard(), [](const std::string& line) { std::fprintf(stderr, "onav-train: %s\n", line.c_str()); });
+      std::printf("images %lld seconds %.0f images_per_s %.3f loss %.4f checkpoint %s%s\n",
+                  static_cast<long long>(s.images), s.seconds, s.images_per_s, s.last_loss, seg.out.c_str(),
+                  s.stopped ? " (stopped by a signal)" : "");
+      return 0;
+    }
+    if (app.got_subcommand(se)) {
+      passive_threads(seg_threads);
+      const onav::trainer::SegmenterScores s = onav::trainer::evaluate_segmenter(
+          eval_checkpoint, eval_views, onav::Log::standard(),
+          [](const std::string& line) { std::fprintf(stderr, "onav-train: %s\n", line.c_str()); });
+      const std::string md = onav::trainer::to_markdown(s);
+      if (!eval_out.empty()) {
+        std::ofstream(eval_out) << onav::trainer::to_json(s) << "\n";
+        std::ofstream(fs::path(eval_out).replace_extension(".md")) << md;
+      }
+      std::fputs(md.c_str(), stdout);
+      return 0;
+    }
     if (app.got_subcommand(dem)) {
       const onav::trainer::TrainConfig config = onav::trainer::load_config(demos_config);
       const std::vector<onav::trainer::Demo> demos = onav::trainer::record_demos(
