@@ -126,6 +126,15 @@ class ViewRenderer {
   std::unique_ptr<task::Environment> env_;
 };
 
+// what a resumed run must share with the checkpoint: everything but the number of epochs (a
+// resumed run may train on for more)
+std::string resume_key(const std::string& training) {
+  nlohmann::json j = nlohmann::json::parse(training, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) return training;
+  j.erase("epochs");
+  return j.dump();
+}
+
 std::string training_json(const SegmenterTrainOptions& o) {
   return nlohmann::json{{"split", o.views.split.string()},  {"part", o.views.part},
                         {"views", o.views.views},           {"width", o.views.width},
@@ -163,9 +172,9 @@ SegmenterTrainSummary train_segmenter(const SegmenterTrainOptions& o, const Log&
   if (o.resume) {
     if (!fs::exists(o.out)) throw Error("--resume: " + o.out.string() + " does not exist");
     const policy::SegmenterInfo info = policy::load_segmenter_checkpoint(o.out.string(), net, &optimizer);
-    if (info.training != training_json(o))
+    if (resume_key(info.training) != resume_key(training_json(o)))
       throw Error("--resume: " + o.out.string() + " was trained with other options (" + info.training +
-                  "); resume with the same ones");
+                  "); resume with the same ones (only --epochs may grow)");
     done = info.frames;
     log.info("resuming " + o.out.string() + " after " + std::to_string(done) + " images");
   }

@@ -49,7 +49,8 @@ struct SegmenterTrainSummary {
   bool stopped = false;
 };
 
-// Trains (or, with resume, continues) and writes `out`. Throws onav::Error naming the split,
+// Trains (or, with resume, continues: the same options, --epochs may be more) and writes `out`;
+// a run resumed from a checkpoint ends with the weights of one run without the stop. Throws onav::Error naming the split,
 // the checkpoint or the option that is wrong. `progress` gets a line every 20 images.
 SegmenterTrainSummary train_segmenter(const SegmenterTrainOptions& options, const Log& log,
                                       const std::function<void(const std::string&)>& progress = {});
