@@ -22,7 +22,9 @@ code="$(wait_exit server 300)"
 agent_code="$(wait_exit agent 60)"
 [ "$agent_code" = 0 ] || { compose logs --tail 40 >&2; fail "the agent exited $agent_code"; }
 each_episode_once "$work/run" 4
-compose logs server 2>&1 | grep -q "DDS Security as 'server'" || fail "the server did not run secure"
+# (a here-string: `cmd | grep -q` fails under pipefail when grep exits before cmd is done)
+server_log="$(compose logs server 2>&1)"
+grep -q "DDS Security as 'server'" <<<"$server_log" || fail "the server did not run secure: $(tail -5 <<<"$server_log")"
 [ "$(jq -r '.agents | keys | join(",")' "$work/run/results.json")" = team-a ] ||
   fail "results.json credits $(jq -c .agents "$work/run/results.json"), not team-a"
 log "4 episodes over DDS Security through compose in $((SECONDS - start)) s"
