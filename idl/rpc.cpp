@@ -125,6 +125,10 @@ std::string request_partition(const std::string& service, const std::string& cli
   return "onav." + service + ".request." + client_key;
 }
 
+std::string key_identity(const std::string& client_key) {
+  return client_key.substr(0, client_key.find('.'));
+}
+
 std::string reason_name(LostClient::Reason reason) {
   switch (reason) {
     case LostClient::Reason::kLiveliness: return "liveliness lost";
@@ -256,12 +260,8 @@ struct RpcServer::Impl {
 
   // whether the writer `publication` declared exactly the request partition of `key`
   bool writes_as(uint64_t publication, std::string_view key) {
-    if (!requests.matched_writer_partitions(publication, &writer_partitions)) return false;
-    if (writer_partitions.size() != 1) return false;
-    const std::string& p = writer_partitions[0];
-    const std::string prefix = "onav." + options.service + ".request.";
-    return p.size() == prefix.size() + key.size() && p.compare(0, prefix.size(), prefix) == 0 &&
-           std::string_view(p).substr(prefix.size()) == key;
+    return requests.matched_writer_partitions(publication, &writer_partitions) && writer_partitions.size() == 1 &&
+           writer_partitions[0] == request_partition(options.service, std::string(key));
   }
 
   // one taken sample (caller holds the mutex)

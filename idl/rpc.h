@@ -191,5 +191,8 @@ class RpcClient {
 std::string reply_partition(const std::string& service, const std::string& client_key);
 // The partition of a client's requests: "onav.<service>.request.<key>".
 std::string request_partition(const std::string& service, const std::string& client_key);
+// The identity name a secure client's key begins with ("alice" of "alice.123-9f0e1d2c"): with
+// DDS Security, the authenticated identity of the writer the server took the key from.
+std::string key_identity(const std::string& client_key);
 
 }  // namespace onav::rpc

@@ -194,6 +194,8 @@ SegmenterTrainSummary train_segmenter(const SegmenterTrainOptions& o, const Log&
   const auto save = [&] {
     policy::save_segmenter(o.out.string(), net, training_json(o), done, &optimizer);
   };
+  std::vector<int> order;  // the view order of epoch `order_epoch`
+  int order_epoch = -1;
   while (done < total) {
     if (o.stop != nullptr && o.stop->load()) {
       summary.stopped = true;
@@ -204,8 +206,11 @@ SegmenterTrainSummary train_segmenter(const SegmenterTrainOptions& o, const Log&
     for (int b = 0; b < o.batch && done + b < total; ++b) {
       const int64_t position = done + b;
       const int epoch = static_cast<int>(position / o.views.views);
-      const int index = static_cast<int>(position % o.views.views);
-      View v = views.render(epoch_order(o.views.views, o.views.seed, epoch)[static_cast<size_t>(index)]);
+      if (epoch != order_epoch) {
+        order = epoch_order(o.views.views, o.views.seed, epoch);
+        order_epoch = epoch;
+      }
+      View v = views.render(order[static_cast<size_t>(position % o.views.views)]);
       rgb.push_back(v.rgb);
       depth.push_back(v.depth);
       labels.push_back(v.labels);

@@ -52,8 +52,9 @@ std::string counters_line(const HandlerCounters& c, const rpc::ServerStats& t) {
          std::to_string(c.sessions_opened) + " sessions, " + std::to_string(c.episodes_recorded) +
          " episodes recorded (" + std::to_string(c.episodes_failed) +
          " failed); transport: " + std::to_string(t.duplicates) + " duplicates, " + std::to_string(t.stale) +
-         " stale, " + std::to_string(t.malformed) + " malformed, " + std::to_string(t.impersonations) + " impersonations, " + std::to_string(t.identity_mismatches) +
-         " identity mismatches, " + std::to_string(t.clients_lost) + " clients lost";
+         " stale, " + std::to_string(t.malformed) + " malformed, " + std::to_string(t.impersonations) +
+         " impersonations, " + std::to_string(t.identity_mismatches) + " identity mismatches, " +
+         std::to_string(t.clients_lost) + " clients lost";
 }
 
 }  // namespace
@@ -116,7 +117,7 @@ int run_server(const ServerOptions& options, const Log& log) {
         // permissions allow no other partition): that name, not the one claimed, is the
         // session's agent in the results, so no team plays under another's name
         if (transport.security && incoming.request.call == objectnav_CALL_HELLO) {
-          msg::set(incoming.request.agent, incoming.client.substr(0, incoming.client.find('.')));
+          msg::set(incoming.request.agent, rpc::key_identity(incoming.client));
         }
         objectnav_Reply reply = msg::make_reply(objectnav_STATUS_OK);
         handler.handle(incoming, &reply);

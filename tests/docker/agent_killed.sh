@@ -21,8 +21,7 @@ docker kill "$old" >/dev/null
 log "killed the agent after $(journal_lines "$work/run") episodes"
 compose up -d --no-deps --force-recreate agent >/dev/null 2>&1 || fail "starting a new agent"
 [ "$(container_of agent)" != "$old" ] || fail "no new agent container"
-code="$(wait_exit server 400)"
-[ "$code" = 0 ] || { compose logs --tail 40 >&2; fail "the server exited $code"; }
+expect_exit_zero server 400
 each_episode_once "$work/run" 10
 lost="$(jq -r 'select(.failed) | .reason' "$work/run/episodes.jsonl" | grep -c "lost" || true)"
 [ "$lost" = 1 ] || { jq -c 'select(.failed) | {episode_id, reason}' "$work/run/episodes.jsonl" >&2; fail "$lost episodes recorded as lost, not 1"; }

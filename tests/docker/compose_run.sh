@@ -9,10 +9,8 @@ export ONAV_AGENT_IMAGE=onav-agent ONAV_DATA="$work/data" ONAV_SPLIT=objectnav/v
   ONAV_RUN_DIR="$work/run" ONAV_DOMAIN=3
 start=$SECONDS
 compose up -d >/dev/null 2>&1 || { compose up -d; fail "compose up"; }
-code="$(wait_exit server 300)"
-[ "$code" = 0 ] || { compose logs --tail 40 >&2; fail "the server exited $code"; }
-agent_code="$(wait_exit agent 60)"
-[ "$agent_code" = 0 ] || { compose logs --tail 40 >&2; fail "the agent exited $agent_code"; }
+expect_exit_zero server 300
+expect_exit_zero agent 60
 each_episode_once "$work/run" 6
 [ "$(jq -r '.agents | keys | join(",")' "$work/run/results.json")" = random ] || fail "results.json's agent is not random"
 log "6 episodes through compose in $((SECONDS - start)) s"

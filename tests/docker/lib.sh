@@ -46,6 +46,14 @@ wait_exit() {
   timeout "$2" /usr/bin/docker wait "$id" || { compose logs --tail 40 >&2; fail "$1 did not exit within $2 s"; }
 }
 
+# expect_exit_zero SERVICE SECONDS: waits for the service's container to exit and fails, with
+# the logs, unless it exited 0
+expect_exit_zero() {
+  local code
+  code="$(wait_exit "$1" "$2")"
+  [ "$code" = 0 ] || { compose logs --tail 40 >&2; fail "the $1 exited $code"; }
+}
+
 # journal_lines RUN_DIR: the journal's number of lines
 journal_lines() { [ -f "$1/episodes.jsonl" ] && wc -l <"$1/episodes.jsonl" || echo 0; }
 

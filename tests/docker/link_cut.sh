@@ -26,8 +26,7 @@ log "cut the agent's link after $before episodes"
 sleep 6
 docker network connect "$network" "$agent" 2>/dev/null || true  # a restarted container may be back already
 log "restored it"
-code="$(wait_exit server 400)"
-[ "$code" = 0 ] || { compose logs --tail 40 >&2; fail "the server exited $code"; }
+expect_exit_zero server 400
 each_episode_once "$work/run" 10
 restarts="$(docker inspect -f '{{.RestartCount}}' "$agent")"
 lost="$(jq -r 'select(.failed) | .reason' "$work/run/episodes.jsonl" | grep -c "lost" || true)"
