@@ -172,6 +172,7 @@ const std::vector<Field>& fields() {
     ONAV_FIELD(std::string, "run.split", split, "path");
     f.push_back(choice_field("run.semantics", [](TrainConfig& c) -> std::string& { return c.semantics; },
                              {"ground_truth", "predicted"}));
+    ONAV_FIELD(std::string, "run.segmenter", segmenter, "path");
     ONAV_FIELD(std::string, "run.warm_start", warm_start, "path");
     ONAV_FIELD(int, "run.threads", threads, "integer");
     ONAV_FIELD(int, "run.max_episode_steps", max_episode_steps, "integer");
@@ -270,9 +271,10 @@ void validate(const TrainConfig& c, const std::function<void(const std::string&,
   if (c.checkpoint_every <= 0) fail("run.checkpoint_every", "must be positive (updates)");
   if (c.threads <= 0) fail("run.threads", "must be positive");
   if (c.max_episode_steps <= 0) fail("run.max_episode_steps", "must be positive");
-  if (c.semantics == "predicted")
-    fail("run.semantics", "fine-tuning on predicted semantics (a RedNet on each training frame) is not "
-                          "implemented yet; use ground_truth");
+  if (c.semantics == "predicted" && c.segmenter.empty())
+    fail("run.segmenter", "predicted semantics need a segmenter checkpoint (onav-train segmenter): name it");
+  if (c.semantics != "predicted" && !c.segmenter.empty())
+    fail("run.segmenter", "a segmenter is named but run.semantics is " + c.semantics + "; set it to predicted or drop it");
   try {
     policy::validate(c.policy);
   } catch (const Error& e) {
@@ -381,11 +383,38 @@ TrainConfig load_config(const std::string& path) {
   return from_entries(entries, path);
 }
 
+namespace {
+
+// Keys added after onav-train's first checkpoints (86fd484), each with the value that does what
+// the trainer did before the key existed. An effective configuration (a checkpoint's, a run
+// directory's config.yaml) written before a key gets it from here; a configuration file must
+// still name every key. A key added from now on is added here too, with such a value.
+const std::vector<std::pair<std::string, std::string>>& later_keys() {
+  static const std::vector<std::pair<std::string, std::string>> kLater = {
+      {"ppo.critic_warmup_frames", "0"}, {"ppo.actor_ramp_frames", "0"},  // 7b52c75
+      {"bc.enabled", "false"},           {"bc.teacher_forcing", "1.0"},
+      {"bc.inflection_weight", "1.0"},   {"bc.demos", "\"\""},              // 7b52c75, 865a5e4
+      {"eval.every_frames", "0"},        {"eval.max_episodes", "-1"},      // 9ac2b7f: no evaluation
+      {"eval.max_steps", "500"},         {"eval.head", "auto"},
+      {"run.segmenter", "\"\""},                                          // predicted semantics
+  };
+  return kLater;
+}
+
+}  // namespace
+
 TrainConfig config_from_yaml(const std::string& text, const std::string& source) {
   Entries entries;
   const YAML::Node root = parse(text, source);
   if (root["extends"]) throw Error(source + ": key 'extends': an effective configuration extends nothing");
   flatten(root, "", source, &entries);
+  for (const auto& [key, value] : later_keys()) {
+    if (entries.count(key)) continue;
+    Entry e;
+    e.node = YAML::Load(value);
+    e.file = source + " (written before '" + key + "': its earlier behaviour, " + value + ")";
+    entries.emplace(key, e);
+  }
   return from_entries(entries, source);
 }
 

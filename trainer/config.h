@@ -119,7 +119,10 @@ struct TrainConfig {
   int64_t frames = 125000000;    // environment frames to train for (all workers)
   int checkpoint_every = 1000;   // updates
   std::string split;             // a directory written by `onav-dataset split`
-  std::string semantics = "ground_truth";  // or "predicted" (not implemented: refused)
+  // "ground_truth" (the renderer's) or "predicted": the frozen segmenter `segmenter` on each
+  // training frame gives the semantic input and SGE (the paper's "+RedNet fine-tune")
+  std::string semantics = "ground_truth";
+  std::string segmenter;         // a segmenter checkpoint (onav-train segmenter); predicted only
   std::string warm_start;        // a checkpoint to start from (weights, optimiser, frames); "" none
   int threads = 2;               // libtorch's CPU threads
   int max_episode_steps = 500;

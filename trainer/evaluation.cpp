@@ -67,22 +67,26 @@ EvalResult evaluate(const std::string& checkpoint, const fs::path& split, const 
   const auto t0 = std::chrono::steady_clock::now();
   GlobalGeneratorGuard keep_generator;
 
-  // the run: gt mode (the challenge's sensors plus semantics) with the policy's action space
+  // the run: gt mode (the challenge's sensors plus semantics) with the policy's action space;
+  // with predicted semantics challenge mode, the agent's segmenter giving its semantics
+  const bool predicted = config.semantics == "predicted";
   service::RunOptions options;
   options.split = val_episodes(split);
   options.scenes = split / "scenes";
   options.run_dir = eval_dir(run_dir, frames);
-  options.config = task::config_for(Mode::kGt);
+  options.config = task::config_for(predicted ? Mode::kChallenge : Mode::kGt);
   options.config.rules.num_actions = config.policy.num_actions;
   options.config.rules.max_steps = config.eval.max_steps;
   options.max_episodes = config.eval.max_episodes;
   fs::create_directories(options.run_dir);
   service::Run run(options, log);
 
-  // the agent over the checkpoint's weights: ground-truth semantics, sampled actions
+  // the agent over the checkpoint's weights: ground-truth or the segmenter's semantics, sampled
+  // actions
   policy::PolicyAgentOptions agent_options;
   agent_options.checkpoint = checkpoint;
-  agent_options.semantics = policy::Semantics::kGroundTruth;
+  agent_options.semantics = predicted ? policy::Semantics::kSegmenter : policy::Semantics::kGroundTruth;
+  if (predicted) agent_options.segmenter = config.segmenter;
   agent_options.head = policy::head_from_name(config.eval.head);
   agent_options.greedy = false;
   agent_options.seed = config.seed;

@@ -44,11 +44,21 @@ std::vector<int64_t> class_of_mpcat40() {
   return lut;
 }
 
-// One view's tensors: rgb (3, H', W'), depth (1, H', W') as RedNet takes them (padded to
-// multiples of 32), labels (H', W') int64 with the padding ignored (-100).
+// One view as the sensors gave it: rgb (1, H, W, 3) uint8, depth (1, H, W, 1) float, labels
+// (H, W) int64 (the segmenter's classes), at the views' size.
 struct View {
   torch::Tensor rgb, depth, labels;
 };
+
+// labels (N, H, W) at the network's input (nearest), padded as segmenter_input pads (-100:
+// ignored by the loss)
+torch::Tensor input_labels(const torch::Tensor& labels, const policy::SegmenterOptions& net) {
+  namespace F = torch::nn::functional;
+  torch::Tensor l = policy::resize_nearest(labels, net.input_height, net.input_width);
+  const int64_t ph = (32 - l.size(1) % 32) % 32, pw = (32 - l.size(2) % 32) % 32;
+  if (ph || pw) l = F::pad(l, F::PadFuncOptions({0, pw, 0, ph}).mode(torch::kConstant).value(-100));
+  return l.contiguous();
+}
 
 // Renders view v of a split's part (see the header): an Environment in gt mode at the views'
 // size, reset at an episode's start, a random walk, one observation.
@@ -100,18 +110,14 @@ class ViewRenderer {
     ONAV_CHECK(o.width == views_.width && o.height == views_.height &&
                o.semantic.size() == static_cast<size_t>(o.width) * static_cast<size_t>(o.height));
     const int64_t h = o.height, w = o.width;
-    const policy::RedNetInput in = policy::rednet_input(o.rgb.data(), o.depth.data(), h, w);
     View view;
-    view.rgb = in.rgb.squeeze(0);
-    view.depth = in.depth.squeeze(0);
-    torch::Tensor labels = torch::full({in.rgb.size(2), in.rgb.size(3)}, -100, torch::kInt64);
+    view.rgb = torch::from_blob(const_cast<uint8_t*>(o.rgb.data()), {1, h, w, 3}, torch::kUInt8).clone();
+    view.depth = torch::from_blob(const_cast<float*>(o.depth.data()), {1, h, w, 1}, torch::kFloat32).clone();
+    torch::Tensor labels = torch::empty({h, w}, torch::kInt64);
     int64_t* l = labels.data_ptr<int64_t>();
-    const int64_t stride = labels.size(1);
-    for (int64_t y = 0; y < h; ++y) {
-      for (int64_t x = 0; x < w; ++x) {
-        const int32_t id = o.semantic[static_cast<size_t>(y * w + x)];
-        l[y * stride + x] = id >= 0 && static_cast<size_t>(id) < lut_.size() ? lut_[static_cast<size_t>(id)] : 0;
-      }
+    for (int64_t p = 0; p < h * w; ++p) {
+      const int32_t id = o.semantic[static_cast<size_t>(p)];
+      l[p] = id >= 0 && static_cast<size_t>(id) < lut_.size() ? lut_[static_cast<size_t>(id)] : 0;
     }
     view.labels = labels;
     return view;
@@ -215,9 +221,10 @@ SegmenterTrainSummary train_segmenter(const SegmenterTrainOptions& o, const Log&
       depth.push_back(v.depth);
       labels.push_back(v.labels);
     }
-    const torch::Tensor logits = net->forward(torch::stack(rgb), torch::stack(depth));
+    const policy::RedNetInput in = policy::segmenter_input(o.net, torch::cat(rgb), torch::cat(depth));
+    const torch::Tensor logits = net->forward(in.rgb, in.depth);
     const torch::Tensor loss = torch::nn::functional::cross_entropy(
-        logits, torch::stack(labels),
+        logits, input_labels(torch::stack(labels), o.net),
         torch::nn::functional::CrossEntropyFuncOptions().weight(class_weights).ignore_index(-100));
     optimizer.zero_grad();
     loss.backward();
@@ -265,15 +272,12 @@ SegmenterScores evaluate_segmenter(const fs::path& checkpoint, const SegmenterVi
   for (int i = 0; i < v.views; ++i) {
     const View view = views.render(i);
     torch::NoGradGuard no_grad;
+    // as the agent sees it: at the view's size, through segment_frames
     const torch::Tensor predicted =
-        net->predict(view.rgb.unsqueeze(0), view.depth.unsqueeze(0)).squeeze(0).contiguous();
+        policy::segment_frames(*net, view.rgb, view.depth, view.labels.size(0), view.labels.size(1)).squeeze(0);
     const int64_t* p = predicted.data_ptr<int64_t>();
-    const torch::Tensor labels = view.labels.contiguous();
-    const int64_t* t = labels.data_ptr<int64_t>();
-    for (int64_t k = 0; k < labels.numel(); ++k) {
-      if (t[k] < 0) continue;  // padding
-      ++confusion[static_cast<size_t>(t[k] * kClasses + p[k])];
-    }
+    const int64_t* t = view.labels.data_ptr<int64_t>();
+    for (int64_t k = 0; k < view.labels.numel(); ++k) ++confusion[static_cast<size_t>(t[k] * kClasses + p[k])];
     if (progress && ((i + 1) % 20 == 0 || i + 1 == v.views))
       progress("segmenter evaluation: " + std::to_string(i + 1) + "/" + std::to_string(v.views) + " views");
   }

@@ -130,6 +130,32 @@ struct Rollout {
   }
 };
 
+// ---- predicted semantics --------------------------------------------------------------------
+
+// run.semantics: predicted. The frozen segmenter on each stored frame: the semantic frames and
+// SGE of a slot become the segmenter's (policy::segment_frames, as PolicyAgent in challenge
+// mode), replacing the renderer's.
+class PredictedSemantics {
+ public:
+  explicit PredictedSemantics(const std::string& path) : segmenter_(policy::load_goal_segmenter(path)) {}
+
+  void apply(Rollout* ro, int64_t s) {
+    const Clock::time_point t0 = Clock::now();
+    torch::NoGradGuard no_grad;
+    const policy::GoalSegmentation g =
+        policy::segment_goal(segmenter_, ro->rgb[s], ro->depth[s], ro->goal[s], ro->height, ro->width);
+    ro->semantic[s].copy_(g.mpcat40);
+    ro->sge[s].copy_(g.sge.view({-1, 1}));
+    seconds_ += seconds_since(t0);
+  }
+
+  double seconds() const { return seconds_; }
+
+ private:
+  policy::GoalSegmenter segmenter_;
+  double seconds_ = 0;
+};
+
 // ---- the run's state ------------------------------------------------------------------------
 
 struct Counters {
@@ -218,6 +244,7 @@ class Trainer {
     env_ = std::make_unique<VectorEnv>(config_, config_.split, config_.seed,
                                        rank * static_cast<uint64_t>(config_.ppo.envs), log_);
     rollout_ = std::make_unique<Rollout>(config_.ppo.rollout, config_.ppo.envs, config_.policy, heads_);
+    if (config_.semantics == "predicted") predicted_ = std::make_unique<PredictedSemantics>(config_.segmenter);
   }
 
   RunSummary run() {
@@ -303,7 +330,13 @@ class Trainer {
     }
     env_->start();
     hidden_ = net_->initial_hidden(config_.ppo.envs);
-    for (int i = 0; i < env_->size(); ++i) rollout_->write(0, i, env_->observe(i), *env_);
+    observe(0);
+  }
+
+  // every environment's observation into slot s (with predicted semantics, the segmenter's)
+  void observe(int64_t s) {
+    for (int i = 0; i < env_->size(); ++i) rollout_->write(s, i, env_->observe(i), *env_);
+    if (predicted_) predicted_->apply(rollout_.get(), s);
   }
 
   void resume() {
@@ -361,7 +394,7 @@ class Trainer {
                                                   mix64(static_cast<uint64_t>(workers_->rank()) + counters_.update));
       previous_label_.assign(static_cast<size_t>(config_.ppo.envs), -1);
     }
-    for (int i = 0; i < env_->size(); ++i) rollout_->write(0, i, env_->observe(i), *env_);
+    observe(0);
     log_.info("resumed " + path + " at update " + std::to_string(counters_.update) + ", " +
               std::to_string(counters_.frames) + " frames");
   }
@@ -446,6 +479,7 @@ class Trainer {
     const int64_t n = ro.envs;
     const int b = config_.policy.tethered && counters_.frames >= config_.tether.switch_frames ? 1 : 0;
     const double env_s0 = env_->step_seconds(), render_s0 = env_->render_seconds();
+    const double segment_s0 = predicted_ ? predicted_->seconds() : 0;
     json m;
     if (std::getenv("ONAV_TRAIN_DEBUG")) {
       double adam = 0;
@@ -518,7 +552,7 @@ class Trainer {
         exploration += st.reward.exploration;
         success_reward += st.reward.success;
       }
-      for (int i = 0; i < n; ++i) ro.write(s + 1, i, env_->observe(i), *env_);
+      observe(s + 1);
       // DD-PPO's straggler pre-emption: with at least a quarter of the rollout, stop once more
       // than 60 % of the workers have finished theirs
       if (!workers_->alone() && s + 1 < t && 4 * (s + 1) >= t &&
@@ -649,6 +683,9 @@ class Trainer {
     m["workers"] = workers_->size();
     m["episode_success"] = done.empty() ? json(nullptr) : json(ep_success / static_cast<double>(done.size()));
     m["episode_spl"] = done.empty() ? json(nullptr) : json(ep_spl / static_cast<double>(done.size()));
+    // how much of the frames the goal filled (the policy's SGE input: the renderer's or, with
+    // predicted semantics, the segmenter's), over the rollout's T x N observations
+    m["sge_mean"] = ro.sge.slice(0, 0, t).mean().item<double>();
     if (bc) {
       m["teacher_share"] = static_cast<double>(teacher_steps) / steps;
       m["time_teacher_s"] = env_->teacher_seconds() - teacher_s0;
@@ -656,6 +693,7 @@ class Trainer {
     m["lr_actor"] = optimizer_->param_groups()[0].options().get_lr();
     m["time_env_s"] = env_->step_seconds() - env_s0;
     m["time_render_s"] = env_->render_seconds() - render_s0;
+    if (predicted_) m["time_segment_s"] = predicted_->seconds() - segment_s0;
     m["time_act_s"] = act_s;
     m["time_rollout_s"] = rollout_s;
     m["time_learn_s"] = learn_s;
@@ -673,6 +711,7 @@ class Trainer {
   std::unique_ptr<torch::optim::Adam> optimizer_;
   std::unique_ptr<VectorEnv> env_;
   std::unique_ptr<Rollout> rollout_;
+  std::unique_ptr<PredictedSemantics> predicted_;  // run.semantics: predicted
   torch::Tensor hidden_;
   Counters counters_;
   std::vector<int64_t> previous_label_;  // per environment: the oracle's last label

@@ -9,6 +9,7 @@
 #include <set>
 
 #include "agent/policy/checkpoint_net.h"
+#include "common/categories.h"
 #include "common/check.h"
 
 namespace onav::policy {
@@ -268,10 +269,9 @@ SegmenterInfo load_segmenter_checkpoint(const std::string& path, RedNet net, tor
   torch::serialize::InputArchive archive;
   SegmenterInfo info = open_segmenter(path, &archive);
   const SegmenterOptions& have = net->options();
-  if (info.segmenter.backbone_depth != have.backbone_depth || info.segmenter.num_classes != have.num_classes)
-    throw Error(path + ": the checkpoint's segmenter (ResNet-" + std::to_string(info.segmenter.backbone_depth) + ", " +
-                std::to_string(info.segmenter.num_classes) + " classes) does not match the network's (ResNet-" +
-                std::to_string(have.backbone_depth) + ", " + std::to_string(have.num_classes) + " classes)");
+  if (to_json(info.segmenter) != to_json(have))
+    throw Error(path + ": the checkpoint's segmenter (" + to_json(info.segmenter) + ") does not match the network's (" +
+                to_json(have) + ")");
   read_weights(path, archive, *net, optimizer, &info);
   return info;
 }
@@ -283,6 +283,20 @@ RedNet load_segmenter(const std::string& path, SegmenterInfo* info) {
   read_weights(path, archive, *net, nullptr, &loaded);
   if (info) *info = loaded;
   return net;
+}
+
+GoalSegmenter load_goal_segmenter(const std::string& path) {
+  constexpr int kClasses = 1 + kNumGoalCategories;
+  GoalSegmenter g;
+  g.net = load_segmenter(path, &g.info);
+  g.net->eval();
+  if (g.info.segmenter.num_classes != kClasses)
+    throw Error(path + ": the segmenter predicts " + std::to_string(g.info.segmenter.num_classes) +
+                " classes; the agent needs " + std::to_string(kClasses) + " (void + the 21 goal categories)");
+  std::vector<int32_t> lut(kClasses, mpcat40::kVoid);
+  for (int c = 0; c < kNumGoalCategories; ++c) lut[static_cast<size_t>(1 + c)] = goal_category_mpcat40(c);
+  g.class_to_mpcat40 = torch::tensor(lut, torch::kInt32);
+  return g;
 }
 
 SegmenterInfo read_segmenter_info(const std::string& path) {

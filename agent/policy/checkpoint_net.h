@@ -43,4 +43,9 @@ SegmenterInfo load_segmenter_checkpoint(const std::string& path, RedNet net,
                                         torch::optim::Optimizer* optimizer = nullptr);
 RedNet load_segmenter(const std::string& path, SegmenterInfo* info = nullptr);
 
+// The agent's segmenter (rednet.h's GoalSegmenter), loaded in eval mode: what PolicyAgent and
+// the trainer's predicted semantics use. Throws onav::Error naming the file when it predicts
+// other classes than void + the 21 goal categories.
+GoalSegmenter load_goal_segmenter(const std::string& path);
+
 }  // namespace onav::policy

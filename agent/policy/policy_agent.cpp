@@ -13,7 +13,6 @@ namespace onav::policy {
 
 namespace {
 
-constexpr int kSegmenterClasses = 1 + kNumGoalCategories;  // void + the goal categories
 
 std::string size_text(int width, int height) { return std::to_string(width) + "x" + std::to_string(height); }
 
@@ -118,9 +117,7 @@ struct PolicyAgent::Impl {
   CheckpointInfo info;
   PolicyNet net{nullptr};
   int head = 0;
-  RedNet segmenter{nullptr};
-  SegmenterInfo segmenter_info;
-  torch::Tensor class_to_mpcat40;  // (22) int32: segmenter class -> mpcat40 id
+  GoalSegmenter segmenter;  // challenge mode: the semantics' source
 
   // the session, as reset() saw it
   client::SessionInfo session;
@@ -187,15 +184,16 @@ struct PolicyAgent::Impl {
     return goal_pixels;
   }
 
-  // the segmenter's prediction on the full frame, as mpcat40 ids (height x width)
-  std::vector<int32_t> segment(const client::Observation& o) {
-    torch::NoGradGuard no_grad;
+  // the segmenter's semantics at the network's size (segment_goal: the frame resized to the
+  // segmenter's input, the classes back by nearest) into semantic_input; returns SGE
+  float segment(const client::Observation& o) {
     const int64_t h = o.height, w = o.width;
-    const RedNetInput in = rednet_input(o.rgb.data(), o.depth.data(), h, w);
-    const torch::Tensor classes = segmenter->predict(in.rgb, in.depth).slice(1, 0, h).slice(2, 0, w);
-    const torch::Tensor ids = class_to_mpcat40.index({classes.reshape({-1})}).contiguous();
-    const int32_t* p = ids.data_ptr<int32_t>();
-    return std::vector<int32_t>(p, p + ids.numel());
+    const torch::Tensor rgb = torch::from_blob(const_cast<uint8_t*>(o.rgb.data()), {1, h, w, 3}, torch::kUInt8);
+    const torch::Tensor depth = torch::from_blob(const_cast<float*>(o.depth.data()), {1, h, w, 1}, torch::kFloat32);
+    goal_input.data_ptr<int64_t>()[0] = o.objectgoal;
+    const GoalSegmentation g = segment_goal(segmenter, rgb, depth, goal_input, info.policy.height, info.policy.width);
+    semantic_input.copy_(g.mpcat40);
+    return g.sge.item<float>();
   }
 };
 
@@ -218,14 +216,7 @@ PolicyAgent::PolicyAgent(const PolicyAgentOptions& options) : impl_(std::make_un
 
   if (options.semantics == Semantics::kSegmenter) {
     if (options.segmenter.empty()) throw Error("--segmenter: no segmenter checkpoint named");
-    m.segmenter = load_segmenter(options.segmenter, &m.segmenter_info);
-    m.segmenter->eval();
-    if (m.segmenter_info.segmenter.num_classes != kSegmenterClasses)
-      throw Error(options.segmenter + ": the segmenter predicts " + std::to_string(m.segmenter_info.segmenter.num_classes) +
-                  " classes; the agent needs " + std::to_string(kSegmenterClasses) + " (void + the 21 goal categories)");
-    std::vector<int32_t> lut(kSegmenterClasses, mpcat40::kVoid);
-    for (int c = 0; c < kNumGoalCategories; ++c) lut[static_cast<size_t>(1 + c)] = goal_category_mpcat40(c);
-    m.class_to_mpcat40 = torch::tensor(lut, torch::kInt32);
+    m.segmenter = load_goal_segmenter(options.segmenter);
   } else if (!options.segmenter.empty()) {
     throw Error("segmenter " + options.segmenter + " is named but the semantics are not to come from it");
   }
@@ -305,19 +296,17 @@ Action PolicyAgent::act(const client::Observation& o) {
     in.depth = m.depth_input;
   }
 
-  // the semantic frame: the server's or the segmenter's, nearest-resized; SGE counted on it
-  const int goal_mpcat40 = goal_category_mpcat40(static_cast<int>(o.objectgoal));
-  int64_t goal_pixels = 0;
+  // the semantic frame at the network's size: the segmenter's, or the server's nearest-resized;
+  // SGE counted on it
   if (m.use_segmenter) {
-    const std::vector<int32_t> full = m.segment(o);
-    goal_pixels = m.fill_semantic(full.data(), goal_mpcat40);
+    m.sge = m.segment(o);
   } else {
     if (o.semantic.size() != pixels)
       throw Error("observation: the session promised semantics but the frame carries " +
                   std::to_string(o.semantic.size()) + " of " + std::to_string(pixels) + " pixels");
-    goal_pixels = m.fill_semantic(o.semantic.data(), goal_mpcat40);
+    const int64_t goal_pixels = m.fill_semantic(o.semantic.data(), goal_category_mpcat40(static_cast<int>(o.objectgoal)));
+    m.sge = static_cast<float>(static_cast<double>(goal_pixels) / (static_cast<double>(w) * h));
   }
-  m.sge = static_cast<float>(static_cast<double>(goal_pixels) / (static_cast<double>(w) * h));
 
   // the network's input: the semantic input as uint8 mpcat40 ids (the network's embedding
   // index), 2-D gps as [right, 0, -forward]
@@ -346,7 +335,11 @@ std::string PolicyAgent::describe() const {
                   (m.info.policy.tethered ? ", tethered" : "") + ", " + std::to_string(m.info.frames) +
                   " frames), head " + (m.head == 0 ? "act" : "tether") + ", semantics from ";
   if (m.options.semantics == Semantics::kSegmenter)
-    s += "segmenter " + m.options.segmenter + " (ResNet-" + std::to_string(m.segmenter_info.segmenter.backbone_depth) + ")";
+  {
+    const SegmenterOptions& g = m.segmenter.info.segmenter;
+    s += "segmenter " + m.options.segmenter + " (ResNet-" + std::to_string(g.backbone_depth) + ", base " +
+         std::to_string(g.base_channels) + ", " + std::to_string(g.input_width) + "x" + std::to_string(g.input_height) + ")";
+  }
   else
     s += "the server's ground truth";
   s += m.options.greedy ? ", greedy" : ", sampled, seed " + std::to_string(m.options.seed);

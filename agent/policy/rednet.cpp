@@ -1,7 +1,9 @@
 #include "agent/policy/rednet.h"
 
+#include <algorithm>
 #include <optional>
 
+#include "common/categories.h"
 #include "common/check.h"
 
 namespace onav::policy {
@@ -176,16 +178,22 @@ void validate(const SegmenterOptions& o) {
   if (o.backbone_depth != 18 && o.backbone_depth != 34 && o.backbone_depth != 50)
     throw Error("segmenter: backbone_depth is " + std::to_string(o.backbone_depth) + "; it must be 18, 34 or 50");
   if (o.num_classes < 2) throw Error("segmenter: num_classes must be at least 2");
+  if (o.base_channels < 16 || o.base_channels > 64 || o.base_channels % 8 != 0)
+    throw Error("segmenter: base_channels is " + std::to_string(o.base_channels) + "; it must be 16..64, a multiple of 8");
+  for (const auto& [name, v] : {std::pair<const char*, int>{"input_height", o.input_height}, {"input_width", o.input_width}}) {
+    if (v < 32 || v > 4096)
+      throw Error(std::string("segmenter: ") + name + " is " + std::to_string(v) + "; it must be 32..4096 pixels");
+  }
 }
 
-RedNetEncoderImpl::RedNetEncoderImpl(int64_t in_channels, int depth) {
+RedNetEncoderImpl::RedNetEncoderImpl(int64_t in_channels, int depth, int64_t base) {
   const bool bottleneck = depth == 50;
   const std::vector<int> blocks = depth == 18 ? std::vector<int>{2, 2, 2, 2} : std::vector<int>{3, 4, 6, 3};
-  stem = register_module("stem", nn::Sequential(conv(in_channels, 64, 7, 2, 3), nn::BatchNorm2d(64), nn::ReLU()));
-  channels_.push_back(64);
-  int64_t in = 64;
+  stem = register_module("stem", nn::Sequential(conv(in_channels, base, 7, 2, 3), nn::BatchNorm2d(base), nn::ReLU()));
+  channels_.push_back(base);
+  int64_t in = base;
   for (int i = 0; i < 4; ++i) {
-    const int64_t planes = int64_t{64} << i;
+    const int64_t planes = base << i;
     nn::Sequential stage;
     for (int b = 0; b < blocks[static_cast<size_t>(i)]; ++b) {
       stage->push_back(ResBlock(in, planes, b == 0 && i > 0 ? 2 : 1, bottleneck));
@@ -198,12 +206,14 @@ RedNetEncoderImpl::RedNetEncoderImpl(int64_t in_channels, int depth) {
 
 RedNetImpl::RedNetImpl(SegmenterOptions options) : options_(options) {
   validate(options_);
-  rgb_ = register_module("rgb_encoder", RedNetEncoder(3, options_.backbone_depth));
-  depth_ = register_module("depth_encoder", RedNetEncoder(1, options_.backbone_depth));
+  const int64_t base = options_.base_channels;
+  rgb_ = register_module("rgb_encoder", RedNetEncoder(3, options_.backbone_depth, base));
+  depth_ = register_module("depth_encoder", RedNetEncoder(1, options_.backbone_depth, base));
 
   // the decoder: H/32 -> H/16 -> H/8 -> H/4 -> H/2, each step adding the encoder's features
+  // (at base 64: 256, 128, 64, 64, then 32 at full resolution)
   const std::vector<int64_t> enc = rgb_->channels();  // H/2, H/4, H/8, H/16, H/32
-  const std::vector<int64_t> dec = {256, 128, 64, 64};
+  const std::vector<int64_t> dec = {4 * base, 2 * base, base, base};
   int64_t in = enc[4];
   for (size_t j = 0; j < dec.size(); ++j) {
     up_.push_back(register_module("up" + std::to_string(j + 1), up_block(in, dec[j])));
@@ -211,8 +221,8 @@ RedNetImpl::RedNetImpl(SegmenterOptions options) : options_(options) {
     agents_.push_back(register_module("agent" + std::to_string(j + 1), agent));
     in = dec[j];
   }
-  final_up_ = register_module("final_up", up_block(in, 32));
-  classifier_ = register_module("classifier", nn::Conv2d(nn::Conv2dOptions(32, options_.num_classes, 1)));
+  final_up_ = register_module("final_up", up_block(in, base / 2));
+  classifier_ = register_module("classifier", nn::Conv2d(nn::Conv2dOptions(base / 2, options_.num_classes, 1)));
 
   for (const std::shared_ptr<nn::Module>& m : modules(/*include_self=*/false)) {
     if (auto* c = m->as<nn::Conv2d>()) nn::init::kaiming_normal_(c->weight, 0.0, torch::kFanOut, torch::kReLU);
@@ -323,6 +333,78 @@ RedNetInput rednet_input(const uint8_t* rgb, const float* depth, int64_t h, int6
     in.depth = F::pad(in.depth, pad);
   }
   return in;
+}
+
+namespace {
+
+namespace F = torch::nn::functional;
+
+// (N, C, H, W) float to (h, w): area when both sides shrink, else bilinear
+torch::Tensor resize(const torch::Tensor& x, int64_t h, int64_t w) {
+  if (x.size(2) == h && x.size(3) == w) return x;
+  if (h <= x.size(2) && w <= x.size(3)) return F::adaptive_avg_pool2d(x, F::AdaptiveAvgPool2dFuncOptions({h, w}));
+  return F::interpolate(x, F::InterpolateFuncOptions()
+                               .size(std::vector<int64_t>{h, w})
+                               .mode(torch::kBilinear)
+                               .align_corners(false));
+}
+
+torch::Tensor pad32(const torch::Tensor& x) {
+  const int64_t ph = (32 - x.size(2) % 32) % 32, pw = (32 - x.size(3) % 32) % 32;
+  if (ph == 0 && pw == 0) return x;
+  return F::pad(x, F::PadFuncOptions({0, pw, 0, ph}).mode(torch::kReplicate));
+}
+
+}  // namespace
+
+RedNetInput segmenter_input(const SegmenterOptions& options, const torch::Tensor& rgb, const torch::Tensor& depth) {
+  ONAV_CHECK(rgb.dim() == 4 && rgb.size(3) == 3 && rgb.scalar_type() == torch::kUInt8);
+  ONAV_CHECK(depth.dim() == 4 && depth.size(3) == 1 && depth.scalar_type() == torch::kFloat32);
+  ONAV_CHECK(depth.size(0) == rgb.size(0) && depth.size(1) == rgb.size(1) && depth.size(2) == rgb.size(2));
+  const int64_t h = options.input_height, w = options.input_width;
+  RedNetInput in;
+  in.rgb = pad32(resize(rgb.permute({0, 3, 1, 2}).to(torch::kFloat32).div_(255.0), h, w)).contiguous();
+  in.depth = pad32(resize(depth.permute({0, 3, 1, 2}), h, w)).contiguous();
+  if (in.depth.data_ptr() == depth.data_ptr()) in.depth = in.depth.clone();  // a copy, always
+  return in;
+}
+
+torch::Tensor segment_frames(RedNetImpl& net, const torch::Tensor& rgb, const torch::Tensor& depth,
+                             int64_t out_height, int64_t out_width) {
+  torch::NoGradGuard no_grad;
+  const SegmenterOptions& o = net.options();
+  const RedNetInput in = segmenter_input(o, rgb, depth);
+  torch::Tensor classes = net.predict(in.rgb, in.depth).slice(1, 0, o.input_height).slice(2, 0, o.input_width);
+  return resize_nearest(classes, out_height, out_width);
+}
+
+GoalSegmentation segment_goal(GoalSegmenter& segmenter, const torch::Tensor& rgb, const torch::Tensor& depth,
+                              const torch::Tensor& goal, int64_t height, int64_t width) {
+  ONAV_CHECK(goal.dim() == 1 && goal.size(0) == rgb.size(0) && goal.scalar_type() == torch::kInt64);
+  static const torch::Tensor kGoalMpcat40 = [] {
+    std::vector<int32_t> ids(static_cast<size_t>(kNumGoalCategories));
+    for (int c = 0; c < kNumGoalCategories; ++c) ids[static_cast<size_t>(c)] = goal_category_mpcat40(c);
+    return torch::tensor(ids, torch::kInt32);
+  }();
+  const torch::Tensor classes = segment_frames(*segmenter.net, rgb, depth, height, width);
+  const torch::Tensor ids = segmenter.class_to_mpcat40.index({classes});  // (N, H, W) int32
+  GoalSegmentation g;
+  g.mpcat40 = ids.to(torch::kUInt8);
+  g.sge = ids.eq(kGoalMpcat40.index({goal}).view({-1, 1, 1})).to(torch::kFloat32).mean({1, 2});
+  return g;
+}
+
+torch::Tensor resize_nearest(const torch::Tensor& x, int64_t height, int64_t width) {
+  ONAV_CHECK(x.dim() == 3 && height > 0 && width > 0);
+  if (x.size(1) == height && x.size(2) == width) return x.contiguous();
+  // destination pixel d's centre, (d + 0.5) * in / out, lies in source pixel floor of it
+  const auto centres = [](int64_t in, int64_t out) {
+    torch::Tensor idx = torch::empty({out}, torch::kInt64);
+    int64_t* p = idx.data_ptr<int64_t>();
+    for (int64_t d = 0; d < out; ++d) p[d] = std::min(in - 1, (2 * d + 1) * in / (2 * out));
+    return idx;
+  };
+  return x.index_select(1, centres(x.size(1), height)).index_select(2, centres(x.size(2), width)).contiguous();
 }
 
 }  // namespace onav::policy

@@ -10,6 +10,7 @@
 #include <memory>
 #include <vector>
 
+#include "agent/policy/checkpoint.h"
 #include "agent/policy/segmenter.h"
 
 namespace onav::policy {
@@ -17,7 +18,8 @@ namespace onav::policy {
 // One ResNet encoder: stem (7x7/2 conv + BN + ReLU), max-pool 3x3/2, four stages.
 class RedNetEncoderImpl : public torch::nn::Module {
  public:
-  RedNetEncoderImpl(int64_t in_channels, int depth);
+  // `base`: the stem's channels; stage i has base << i planes
+  RedNetEncoderImpl(int64_t in_channels, int depth, int64_t base = 64);
   // channels after the stem and after each stage
   std::vector<int64_t> channels() const { return channels_; }
 
@@ -90,5 +92,41 @@ struct RedNetInput {
   torch::Tensor rgb, depth;
 };
 RedNetInput rednet_input(const uint8_t* rgb, const float* depth, int64_t height, int64_t width);
+
+// The segmenter's input for N frames of any size, the one path the agent, the trainer's
+// predicted semantics and the segmenter's own training share: rgb (N, H, W, 3) uint8 and depth
+// (N, H, W, 1) float as the sensor gives them, resized to the network's input_height x
+// input_width (area-averaged when both sides shrink, bilinear otherwise, untouched when the
+// size is the input's), then as rednet_input (float, padded to multiples of 32). Copies.
+RedNetInput segmenter_input(const SegmenterOptions& options, const torch::Tensor& rgb, const torch::Tensor& depth);
+
+// Per-pixel classes (N, out_height, out_width) int64 of N frames (as segmenter_input takes them):
+// segmenter_input, predict, the padding cropped, the prediction resized to the output size by
+// nearest neighbour. No gradients.
+torch::Tensor segment_frames(RedNetImpl& net, const torch::Tensor& rgb, const torch::Tensor& depth,
+                             int64_t out_height, int64_t out_width);
+
+// The agent's segmenter (void + the 21 goal categories; load_goal_segmenter in
+// checkpoint_net.h) with the table from its classes to mpcat40 ids (int32: void, then each goal
+// category's id).
+struct GoalSegmenter {
+  RedNet net{nullptr};
+  SegmenterInfo info;
+  torch::Tensor class_to_mpcat40;
+};
+
+// The policy's semantic input from N frames (as segment_frames takes them): mpcat40 ids
+// (N, height, width) uint8 and SGE (N) float, the pixel fraction of each frame's goal category
+// (goal: (N) int64 goal category ids). The one path of PolicyAgent in challenge mode and of the
+// trainer's predicted semantics.
+struct GoalSegmentation {
+  torch::Tensor mpcat40, sge;
+};
+GoalSegmentation segment_goal(GoalSegmenter& segmenter, const torch::Tensor& rgb, const torch::Tensor& depth,
+                              const torch::Tensor& goal, int64_t height, int64_t width);
+
+// (N, H, W) of any dtype to (N, height, width) by nearest neighbour: each destination pixel takes
+// the source pixel under its centre (for a 4x reduction, pixel 4i + 2 of each block).
+torch::Tensor resize_nearest(const torch::Tensor& x, int64_t height, int64_t width);
 
 }  // namespace onav::policy

@@ -134,7 +134,7 @@ TEST_F(PolicyAgentTest, TheTetheredPolicyPlaysTheChallengeWithASegmenter) {
   Process* a = agent("agent", {"--checkpoint", ckpt, "--segmenter", seg, "--name", "tethered+rednet"});
   ASSERT_EQ(a->wait(300), 0) << a->output();
   ASSERT_EQ(s->wait(30), 0) << s->output();
-  EXPECT_NE(a->output().find("head tether, semantics from segmenter " + seg + " (ResNet-18)"), std::string::npos)
+  EXPECT_NE(a->output().find("head tether, semantics from segmenter " + seg + " (ResNet-18, base 64, 640x480)"), std::string::npos)
       << a->output();
   const std::vector<EpisodeRecord> rs = records(run);
   ASSERT_EQ(rs.size(), static_cast<size_t>(kEpisodes));

@@ -5,7 +5,8 @@ run:
   frames: 125000000          # ~125 M frames an agent (the paper)
   checkpoint_every: 1000     # updates (the release); 4 envs x 128 steps: ~0.5 M frames
   split: ""                  # a directory written by onav-dataset split; or --split DIR
-  semantics: ground_truth    # predicted: a RedNet on each training frame (not implemented yet)
+  semantics: ground_truth    # or predicted: the frozen segmenter below on each training frame
+  segmenter: ""              # predicted only: a segmenter checkpoint (onav-train segmenter)
   warm_start: ""             # a checkpoint to start from (fine-tuning)
   threads: 2
   max_episode_steps: 500

@@ -5,8 +5,8 @@
 //   onav-train demos --config FILE --split DIR --out FILE [--episodes N]   (the oracle's episodes)
 //   onav-train export CKPT --out FILE
 //   onav-train plot RUN_DIR [--out FILE.png]
-//   onav-train segmenter --split DIR --out FILE [--backbone 18|34|50] [--views N] [--epochs E]
-//                  [--resume] ...                   (RedNet on views of the train scenes)
+//   onav-train segmenter --split DIR --out FILE [--backbone 18|34|50] [--base-channels C]
+//                  [--input-width W --input-height H] [--views N] [--epochs E] [--resume] ...                   (RedNet on views of the train scenes)
 //   onav-train segmenter-eval --checkpoint FILE --split DIR [--part val] [--views N] [--out JSON]
 #include <unistd.h>
 
@@ -145,6 +145,11 @@ int main(int argc, char** argv) {
   sg->add_option("--backbone", seg.net.backbone_depth, "ResNet depth of both encoders")
       ->capture_default_str()
       ->check(CLI::IsMember({18, 34, 50}));
+  sg->add_option("--base-channels", seg.net.base_channels, "the encoders' first width (16..64, a multiple of 8)")
+      ->capture_default_str();
+  sg->add_option("--input-width", seg.net.input_width, "the width the network segments at (views are resized to it)")
+      ->capture_default_str();
+  sg->add_option("--input-height", seg.net.input_height, "the height the network segments at")->capture_default_str();
   sg->add_option("--views", seg.views.views, "distinct views")->capture_default_str()->check(CLI::Range(1, 10000000));
   sg->add_option("--epochs", seg.epochs, "passes over the views")->capture_default_str()->check(CLI::Range(1, 100000));
   sg->add_option("--batch", seg.batch, "views per update")->capture_default_str()->check(CLI::Range(1, 1024));

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 #include <unistd.h>
+#include <yaml-cpp/yaml.h>
 
 #include <filesystem>
 #include <fstream>
@@ -46,8 +47,9 @@ TEST_F(ConfigTest, EveryShippedConfigurationLoadsOrIsRefusedByName) {
   for (const auto& e : fs::directory_iterator(kConfigs)) {
     const std::string name = e.path().filename().string();
     if (name == "predicted-semantics.yaml") {
-      EXPECT_NE(error_of(e.path()).find("run.semantics"), std::string::npos) << error_of(e.path());
-      EXPECT_NE(error_of(e.path()).find("not implemented"), std::string::npos);
+      EXPECT_NE(error_of(e.path()).find("key 'run.segmenter': predicted semantics need a segmenter checkpoint"),
+                std::string::npos)
+          << error_of(e.path());
     } else if (name == "sparse-finetune.yaml" || name == "bc-then-ppo.yaml") {
       EXPECT_NE(error_of(e.path()).find("run.warm_start"), std::string::npos) << error_of(e.path());
     } else {
@@ -97,6 +99,55 @@ TEST_F(ConfigTest, TheEffectiveConfigurationReadsBackTheSame) {
   EXPECT_TRUE(b.aux.tasks.empty());
   EXPECT_EQ(b.ppo.lr, 2.5e-4);
   EXPECT_NE(to_json(b).find("\"lr\":0.00025"), std::string::npos) << to_json(b);
+}
+
+// A checkpoint written before a key existed (its effective configuration lacks it) reads back
+// with the value that does what the trainer did then; a configuration file must still name it.
+TEST_F(ConfigTest, AnEffectiveConfigurationWrittenBeforeLaterKeysGetsTheirEarlierBehaviour) {
+  // the first trainer's base-6 (86fd484) lacked the bc, eval and segmenter keys and the warm-up
+  std::string yaml = to_yaml(load_config(kConfigs / "base-6.yaml"));
+  const YAML::Node root = YAML::Load(yaml);
+  YAML::Node old = YAML::Clone(root);
+  old.remove("bc");
+  old.remove("eval");
+  old["run"].remove("segmenter");
+  old["ppo"].remove("critic_warmup_frames");
+  old["ppo"].remove("actor_ramp_frames");
+  YAML::Emitter e;
+  e << old;
+  const TrainConfig c = config_from_yaml(e.c_str(), "old.ckpt");
+  EXPECT_FALSE(c.bc.enabled);
+  EXPECT_EQ(c.bc.teacher_forcing, 1.0);
+  EXPECT_EQ(c.bc.demos, "");
+  EXPECT_EQ(c.eval.every_frames, 0);  // there was no evaluation
+  EXPECT_EQ(c.ppo.critic_warmup_frames, 0);
+  EXPECT_EQ(c.segmenter, "");
+  EXPECT_EQ(c.semantics, "ground_truth");
+
+  // a key that was always there is still required, and a configuration file gets no default
+  YAML::Node cut = YAML::Clone(root);
+  cut["ppo"].remove("lr");
+  YAML::Emitter e2;
+  e2 << cut;
+  EXPECT_THROW(config_from_yaml(e2.c_str(), "cut.ckpt"), Error);
+  const std::string file = write("old.yaml", e.c_str());
+  EXPECT_NE(error_of(file).find("key 'run.segmenter' is missing"), std::string::npos) << error_of(file);
+}
+
+// run.segmenter belongs to predicted semantics, and predicted semantics need it
+TEST_F(ConfigTest, PredictedSemanticsNeedASegmenterAndOnlyThey) {
+  const std::string none = write("none.yaml", "extends: base-6.yaml\nrun:\n  semantics: predicted\n");
+  EXPECT_NE(error_of(none).find("key 'run.segmenter': predicted semantics need a segmenter checkpoint"),
+            std::string::npos)
+      << error_of(none);
+  const std::string stray = write("stray.yaml", "extends: base-6.yaml\nrun:\n  segmenter: seg.ckpt\n");
+  EXPECT_NE(error_of(stray).find("stray.yaml:3: key 'run.segmenter': a segmenter is named but run.semantics is ground_truth"),
+            std::string::npos)
+      << error_of(stray);
+  const std::string ok =
+      write("ok.yaml", "extends: base-6.yaml\nrun:\n  semantics: predicted\n  segmenter: seg.ckpt\n");
+  EXPECT_EQ(error_of(ok), "");
+  EXPECT_EQ(load_config(ok).segmenter, "seg.ckpt");
 }
 
 }  // namespace

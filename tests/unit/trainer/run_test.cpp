@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "agent/policy/checkpoint.h"
+#include "agent/policy/checkpoint_net.h"
 #include "agent/policy/policy_agent.h"
 #include "common/check.h"
 #include "server/service/results.h"
@@ -379,6 +380,69 @@ TEST_F(RunTest, ASignalStopsAnEvaluationAndItResumes) {
   EXPECT_TRUE(resumed.complete);
   EXPECT_EQ(resumed.episodes, 2u);
   EXPECT_TRUE(evaluated(run, 8));
+}
+
+// the sge_mean of each update in RUN_DIR/metrics.jsonl
+std::vector<double> sge_means(const fs::path& run) {
+  std::vector<double> v;
+  std::ifstream in(run / "metrics.jsonl");
+  for (std::string line; std::getline(in, line);) v.push_back(nlohmann::json::parse(line).at("sge_mean").get<double>());
+  return v;
+}
+
+// run.semantics: predicted. The frozen segmenter's semantics replace the renderer's on every
+// frame (a segmenter that sees void everywhere: SGE 0 throughout, and other weights than the
+// same run on ground truth); the in-run evaluation plays challenge mode through it.
+TEST_F(RunTest, PredictedSemanticsAreTheSegmentersAndItsEvaluationPlaysChallengeMode) {
+  policy::SegmenterOptions so;
+  so.backbone_depth = 18;
+  so.base_channels = 16;
+  so.input_height = 32;  // half the frames' 64x96
+  so.input_width = 48;
+  torch::manual_seed(1);
+  policy::RedNet seg(so);
+  {
+    torch::NoGradGuard no_grad;
+    auto p = seg->named_parameters();
+    p["classifier.weight"].zero_();
+    p["classifier.bias"].zero_();
+    p["classifier.bias"][0] = 10.0f;  // void
+  }
+  const std::string seg_path = (*dir_ / "void-seg.ckpt").string();
+  policy::save_segmenter(seg_path, seg, "{}", 0);
+
+  const TrainConfig gt = tiny();
+  const RunSummary g = train(gt, options("sge-gt", 16), Log::silent());
+  TrainConfig c = tiny();
+  c.semantics = "predicted";
+  c.segmenter = seg_path;
+  c.eval.every_frames = 16;
+  c.eval.max_episodes = 1;
+  c.eval.max_steps = 4;
+  const RunSummary p = train(c, options("sge-predicted", 16), Log::silent());
+  ASSERT_EQ(p.updates, 2);
+  EXPECT_EQ(sge_means(*dir_ / "sge-predicted"), (std::vector<double>{0.0, 0.0}));
+  const std::vector<double> truth = sge_means(*dir_ / "sge-gt");
+  ASSERT_EQ(truth.size(), 2u);
+  EXPECT_GT(truth[0] + truth[1], 0.0) << "the goal is never in view on ground truth: the test shows nothing";
+  EXPECT_NE(p.weights_sha256, g.weights_sha256);
+  std::ifstream metrics(*dir_ / "sge-predicted" / "metrics.jsonl");
+  std::string line;
+  std::getline(metrics, line);
+  EXPECT_GT(nlohmann::json::parse(line).at("time_segment_s").get<double>(), 0.0);
+
+  // the evaluation: challenge mode, the segmenter giving the agent its semantics
+  const fs::path results = eval_dir(*dir_ / "sge-predicted", 16) / "results.json";
+  ASSERT_TRUE(fs::is_regular_file(results));
+  std::ifstream in(results);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("\"challenge\""), std::string::npos) << text.substr(0, 400);
+
+  // the checkpoint names its segmenter; a resume continues with it
+  EXPECT_NE(policy::read_checkpoint_info(p.last_checkpoint).training.find("void-seg.ckpt"), std::string::npos);
+  RunOptions more = options("sge-predicted", 24, true);
+  EXPECT_EQ(train(c, more, Log::silent()).updates, 3);
+  EXPECT_EQ(sge_means(*dir_ / "sge-predicted").back(), 0.0);
 }
 
 TEST_F(RunTest, EvaluationWithoutValEpisodesIsRefusedBeforeAnyWork) {

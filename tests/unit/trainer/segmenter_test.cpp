@@ -43,6 +43,8 @@ class SegmenterTrainingTest : public ::testing::Test {
     o.views.height = 64;
     o.views.seed = 3;
     o.net.backbone_depth = 18;
+    o.net.input_height = 64;  // the views' size: segmented as they are
+    o.net.input_width = 64;
     o.epochs = epochs;
     o.batch = 2;
     o.out = *dir_ / (name + ".ckpt");
@@ -110,6 +112,32 @@ TEST_F(SegmenterTrainingTest, TheScoresCountEveryPixelOnce) {
   const std::string md = to_markdown(s);
   EXPECT_NE(md.find("| void |"), std::string::npos);
   EXPECT_NE(md.find("mIoU"), std::string::npos);
+
+  // a narrower segmenter at half the views' size trains on the views reduced to it, and is
+  // scored as the agent uses it: every pixel of the views, its prediction resized back
+  SegmenterTrainOptions half = tiny("half", 2, 1);
+  half.net.base_channels = 16;
+  half.net.input_height = 32;
+  half.net.input_width = 32;
+  ASSERT_EQ(train_segmenter(half, Log::silent()).images, 2);
+  const SegmenterScores h = evaluate_segmenter(*dir_ / "half.ckpt", v, Log::silent());
+  EXPECT_EQ(h.pixels, 3 * 64 * 64);
+  int64_t h_predicted = 0;
+  for (const ClassScore& c : h.classes) h_predicted += c.predicted;
+  EXPECT_EQ(h_predicted, h.pixels);
+  const policy::SegmenterInfo info = policy::read_segmenter_info((*dir_ / "half.ckpt").string());
+  EXPECT_EQ(info.segmenter.base_channels, 16);
+  EXPECT_EQ(info.segmenter.input_height, 32);
+  // resuming it as another network is refused, naming both
+  half.resume = true;
+  half.epochs = 2;
+  half.net.base_channels = 32;
+  try {
+    train_segmenter(half, Log::silent());
+    ADD_FAILURE() << "resumed as another network";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("\"base_channels\":16"), std::string::npos) << e.what();
+  }
 }
 
 TEST_F(SegmenterTrainingTest, BadOptionsAreNamed) {

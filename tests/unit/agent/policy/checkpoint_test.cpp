@@ -238,7 +238,20 @@ TEST_F(CheckpointTest, PolicyAndSegmenterCheckpointsAreNotTakenForEachOther) {
   SegmenterOptions deeper;
   deeper.backbone_depth = 34;
   expect_error([&] { load_segmenter_checkpoint(path("seg.ckpt"), RedNet(deeper)); },
-               "the checkpoint's segmenter (ResNet-18, 22 classes) does not match the network's (ResNet-34, 22 classes)");
+               "the checkpoint's segmenter ({\"backbone_depth\":18,\"base_channels\":64,\"input_height\":480,"
+               "\"input_width\":640,\"num_classes\":22}) does not match the network's ({\"backbone_depth\":34,");
+  // or of another input size: the same weights, but not what the network was trained on
+  SegmenterOptions smaller = o;
+  smaller.input_height = 120;
+  expect_error([&] { load_segmenter_checkpoint(path("seg.ckpt"), RedNet(smaller)); },
+               "does not match the network's ({\"backbone_depth\":18,\"base_channels\":64,\"input_height\":120,");
+  // a checkpoint written before base_channels and the input size were options: 64 and 480x640
+  const RedNet old_net(o);
+  write_by_hand(path("old.ckpt"), "segmenter", "{\"backbone_depth\": 18, \"num_classes\": 22}", old_net.get());
+  const SegmenterInfo old = read_segmenter_info(path("old.ckpt"));
+  EXPECT_EQ(old.segmenter.base_channels, 64);
+  EXPECT_EQ(old.segmenter.input_height, 480);
+  EXPECT_EQ(old.segmenter.input_width, 640);
   // a bad configuration is named
   write_by_hand(path("bad.ckpt"), "segmenter", "{\"backbone_depth\": 101, \"num_classes\": 22}", nullptr);
   expect_error([&] { read_segmenter_info(path("bad.ckpt")); }, "backbone_depth is 101; it must be 18, 34 or 50");

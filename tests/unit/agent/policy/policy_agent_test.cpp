@@ -348,7 +348,7 @@ TEST_F(PolicyAgentTest, ASegmenterGivesTheSemanticsInChallengeMode) {
   o.semantics = Semantics::kSegmenter;
   o.segmenter = path("rednet18.ckpt");
   PolicyAgent agent(o);
-  EXPECT_NE(agent.describe().find("segmenter " + path("rednet18.ckpt") + " (ResNet-18)"), std::string::npos);
+  EXPECT_NE(agent.describe().find("segmenter " + path("rednet18.ckpt") + " (ResNet-18, base 64, 640x480)"), std::string::npos);
   // the challenge's 480x640 (multiples of 32) and a 240x320 frame (padded for RedNet)
   for (const int scale : {2, 1}) {
     client::SessionInfo s = session(client::Mode::kChallenge, 320 * scale, 240 * scale);
