@@ -418,6 +418,21 @@ TrainConfig config_from_yaml(const std::string& text, const std::string& source)
   return from_entries(entries, source);
 }
 
+std::vector<std::string> differences(const TrainConfig& a, const TrainConfig& b) {
+  std::vector<std::string> out;
+  for (const Field& f : fields()) {
+    YAML::Emitter ea, eb;
+    ea.SetDoublePrecision(17);
+    eb.SetDoublePrecision(17);
+    ea << YAML::Flow;
+    eb << YAML::Flow;
+    f.write(a, &ea);
+    f.write(b, &eb);
+    if (std::string(ea.c_str()) != eb.c_str()) out.push_back(f.key + ": " + ea.c_str() + " vs " + eb.c_str());
+  }
+  return out;
+}
+
 std::string to_yaml(const TrainConfig& c) {
   // the fields grouped by section, in the table's order
   YAML::Emitter e;

@@ -148,4 +148,8 @@ std::string to_json(const TrainConfig& config);
 // names it in errors.
 TrainConfig config_from_yaml(const std::string& text, const std::string& source);
 
+// The keys whose values differ between two configurations, each as "key: A vs B" (the values
+// as YAML writes them), in the table's order.
+std::vector<std::string> differences(const TrainConfig& a, const TrainConfig& b);
+
 }  // namespace onav::trainer

@@ -349,14 +349,21 @@ class Trainer {
         throw Error(path + ": not a trainer checkpoint (no config_yaml): it cannot be resumed");
       // the run continues as it was configured; only its length may change
       TrainConfig stored = config_from_yaml(yaml.toStringRef(), path);
+      // (a warm start is read when a run begins: a resumed run continues from its checkpoint)
       TrainConfig mine = config_;
       mine.frames = stored.frames;
       mine.split = stored.split;
       mine.threads = stored.threads;
       mine.eval = stored.eval;
-      if (to_yaml(mine) != to_yaml(stored))
-        throw Error(path + ": the checkpoint was trained with another configuration than " + config_.source +
-                    " (only run.frames, run.split, run.threads and eval.* may change on --resume)");
+      mine.warm_start = stored.warm_start;
+      const std::vector<std::string> differ = differences(stored, mine);
+      if (!differ.empty()) {
+        std::string keys;
+        for (const std::string& d : differ) keys += (keys.empty() ? "" : "; ") + d;
+        throw Error(path + ": the checkpoint was trained with another configuration than " + config_.source + " (" +
+                    keys + ", the checkpoint's first; only run.frames, run.split, run.threads, run.warm_start and "
+                    "eval.* may change on --resume)");
+      }
       torch::serialize::InputArchive nested, state;
       a->read("auxiliary", nested);
       aux_->load(nested);

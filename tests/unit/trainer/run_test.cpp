@@ -144,7 +144,12 @@ TEST_F(RunTest, AResumedRunEndsWithTheSameWeights) {
     ADD_FAILURE() << "a changed configuration resumed";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("another configuration"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("(ppo.lr: 0.00025000000000000001 vs 0.001, the checkpoint's first"), std::string::npos) << e.what();
   }
+  // a warm start is read when a run begins: naming another on --resume changes nothing
+  TrainConfig warm = c;
+  warm.warm_start = "/nonexistent/start.ckpt";
+  EXPECT_EQ(train(warm, options("halves", 40, true), Log::silent()).updates, 5);
 }
 
 TEST_F(RunTest, TheTeachersActionsPlayEachEpisodeToSuccess) {
