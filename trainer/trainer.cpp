@@ -742,7 +742,13 @@ RunSummary train(const TrainConfig& config_in, const RunOptions& options, const 
   return trainer.run();
 }
 
-void export_policy(const std::string& checkpoint, const std::string& out) {
+void export_checkpoint(const std::string& checkpoint, const std::string& out) {
+  if (policy::is_segmenter_checkpoint(checkpoint)) {
+    policy::SegmenterInfo info;
+    const policy::RedNet net = policy::load_segmenter(checkpoint, &info);
+    policy::save_segmenter(out, net, info.training, info.frames);
+    return;
+  }
   policy::CheckpointInfo info;
   const PolicyNet net = policy::load_policy(checkpoint, &info);
   policy::save_checkpoint(out, net, info.training, info.frames);

@@ -54,8 +54,9 @@ struct RunSummary {
 RunSummary train(const TrainConfig& config, const RunOptions& options, const Log& log);
 
 // Writes the policy of a trainer checkpoint alone (weights, architecture, configuration,
-// frames): what onav-agent needs.
-void export_policy(const std::string& checkpoint, const std::string& out);
+// frames): what onav-agent needs. Of a segmenter checkpoint, the segmenter without its
+// optimiser state (what onav-agent --segmenter needs).
+void export_checkpoint(const std::string& checkpoint, const std::string& out);
 
 // The latest RUN_DIR/checkpoints/ckpt.<update>.ckpt, "" when none.
 std::string latest_checkpoint(const std::string& run_dir);

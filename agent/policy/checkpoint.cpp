@@ -285,6 +285,18 @@ RedNet load_segmenter(const std::string& path, SegmenterInfo* info) {
   return net;
 }
 
+bool is_segmenter_checkpoint(const std::string& path) {
+  torch::serialize::InputArchive archive;
+  ArchiveInfo info;
+  try {
+    open_archive(path, "segmenter", &archive, &info);
+    return true;
+  } catch (const Error& e) {
+    if (std::string(e.what()).find("this is a policy checkpoint") != std::string::npos) return false;
+    throw;
+  }
+}
+
 GoalSegmenter load_goal_segmenter(const std::string& path) {
   constexpr int kClasses = 1 + kNumGoalCategories;
   GoalSegmenter g;

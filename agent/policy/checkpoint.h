@@ -61,4 +61,8 @@ SegmenterInfo write_initial_segmenter(const std::string& path, const SegmenterOp
 // The description onav-agent --describe --segmenter prints.
 std::string describe(const SegmenterInfo& info);
 
+// Whether the onav checkpoint at `path` holds a segmenter (true) or a policy (false). Throws
+// onav::Error naming the file when it is neither.
+bool is_segmenter_checkpoint(const std::string& path);
+
 }  // namespace onav::policy

@@ -128,9 +128,9 @@ int main(int argc, char** argv) {
   dem->add_option("--episodes", demos_episodes, "the first N train episodes (all when < 0)")->capture_default_str();
 
   std::string checkpoint, export_out;
-  CLI::App* exp = app.add_subcommand("export", "write a checkpoint's policy alone (what onav-agent needs)");
+  CLI::App* exp = app.add_subcommand("export", "write a checkpoint's policy (or segmenter) alone, without optimiser state: what onav-agent needs");
   exp->add_option("checkpoint", checkpoint, "a trainer checkpoint")->required();
-  exp->add_option("--out", export_out, "the policy checkpoint to write")->required();
+  exp->add_option("--out", export_out, "the checkpoint to write")->required();
 
   std::string plot_dir, plot_out;
   CLI::App* pl = app.add_subcommand("plot", "draw a run's curves to a PNG (gnuplot)");
@@ -258,7 +258,7 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (app.got_subcommand(exp)) {
-      onav::trainer::export_policy(checkpoint, export_out);
+      onav::trainer::export_checkpoint(checkpoint, export_out);
       std::printf("%s\n", export_out.c_str());
       return 0;
     }

@@ -301,7 +301,7 @@ TEST_F(RunTest, TheCheckpointIsWhatOnavAgentPlays) {
 
   // export: the policy alone, the same weights
   const std::string exported = (*dir_ / "agent" / "policy.ckpt").string();
-  export_policy(s.last_checkpoint, exported);
+  export_checkpoint(s.last_checkpoint, exported);
   const policy::CheckpointInfo info = policy::read_checkpoint_info(exported);
   EXPECT_EQ(info.weights_sha256, s.weights_sha256);
   EXPECT_FALSE(info.has_optimizer);

@@ -17,6 +17,7 @@
 #include "server/sim/renderer.h"
 #include "server/task/episode_generator.h"
 #include "tests/integration/test_split.h"
+#include "trainer/trainer.h"
 
 namespace onav::trainer {
 namespace {
@@ -128,6 +129,15 @@ TEST_F(SegmenterTrainingTest, TheScoresCountEveryPixelOnce) {
   const policy::SegmenterInfo info = policy::read_segmenter_info((*dir_ / "half.ckpt").string());
   EXPECT_EQ(info.segmenter.base_channels, 16);
   EXPECT_EQ(info.segmenter.input_height, 32);
+  EXPECT_TRUE(info.has_optimizer);
+  // exported: the same weights, no optimiser state
+  const fs::path exported = *dir_ / "half-export.ckpt";
+  export_checkpoint((*dir_ / "half.ckpt").string(), exported.string());
+  const policy::SegmenterInfo e = policy::read_segmenter_info(exported.string());
+  EXPECT_EQ(e.weights_sha256, info.weights_sha256);
+  EXPECT_FALSE(e.has_optimizer);
+  EXPECT_EQ(e.frames, 2);
+  EXPECT_LT(fs::file_size(exported), fs::file_size(*dir_ / "half.ckpt"));
   // resuming it as another network is refused, naming both
   half.resume = true;
   half.epochs = 2;
