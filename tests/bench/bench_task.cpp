@@ -57,10 +57,21 @@ int run_task(const Options& options) {
     // the camera poses of the walk, to render the very same views alone afterwards
     std::vector<Eigen::Isometry3f> cameras;
     cameras.reserve(1 << 16);
+    // the step's stages timed apart: reset (each 500 steps), step (body, distance, metrics,
+    // trace) and observe (render and sensors)
+    double reset_s = 0, step_s = 0, observe_s = 0;
+    size_t stages = 0;
     const double steps = rate([&] {
+      const Clock::time_point a = Clock::now();
       if (env.done()) env.reset(scene, spec_of(episodes[++k % episodes.size()]));
+      const Clock::time_point b = Clock::now();
       env.step(static_cast<onav::Action>(action(rng)));
+      const Clock::time_point c = Clock::now();
       env.observe();
+      reset_s += std::chrono::duration<double>(b - a).count();
+      step_s += std::chrono::duration<double>(c - b).count();
+      observe_s += seconds_since(c);
+      ++stages;
       if (cameras.size() < cameras.capacity()) cameras.push_back(sim::camera_pose(env.pose(), env.pitch()));
     }, budget, 50);
     sim::CameraSpec camera;
@@ -78,6 +89,11 @@ int run_task(const Options& options) {
     emit(suite, "render_only_fps_" + name, renders, "fps", "rgb + depth + ids");
     emit(suite, "overhead_vs_render_" + name, renders / steps, "ratio",
          "step time / render-only time (goal < 1.10)");
+    const double per = 1e6 / static_cast<double>(std::max<size_t>(stages, 1));
+    emit(suite, "reset_us_" + name, reset_s * per, "us", "Environment::reset, per step (one in 500 steps)");
+    emit(suite, "step_us_" + name, step_s * per, "us", "Environment::step: body, distance, metrics, trace");
+    emit(suite, "observe_us_" + name, observe_s * per, "us", "Environment::observe: render and sensors");
+    emit(suite, "render_us_" + name, 1e6 / renders, "us", "the renderer alone, the same cameras");
   }
 
   // the oracle: planning plus stepping, whole episodes, rendering nothing (it needs no
