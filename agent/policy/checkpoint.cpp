@@ -325,8 +325,11 @@ SegmenterInfo write_initial_segmenter(const std::string& path, const SegmenterOp
 }
 
 std::string describe(const SegmenterInfo& info) {
-  std::string s = "segmenter: RedNet, ResNet-" + std::to_string(info.segmenter.backbone_depth) + " RGB and depth encoders, " +
-                  std::to_string(info.segmenter.num_classes) + " classes (0 void, 1 + goal category)\n";
+  const SegmenterOptions& o = info.segmenter;
+  std::string s = "segmenter: RedNet, ResNet-" + std::to_string(o.backbone_depth) + " RGB and depth encoders (base " +
+                  std::to_string(o.base_channels) + " channels), " + std::to_string(o.num_classes) +
+                  " classes (0 void, 1 + goal category), segmenting at " + std::to_string(o.input_width) + "x" +
+                  std::to_string(o.input_height) + "\n";
   s += "trainable parameters: " + std::to_string(info.parameters) + "\n";
   return s + describe_archive(info);
 }

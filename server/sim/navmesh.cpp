@@ -867,6 +867,7 @@ struct NavQuery::Impl {
 
   // prepared goals grouped by polygon: (group, lower bound) of the current query
   std::vector<std::pair<float, size_t>> group_order;
+  std::vector<std::pair<size_t, float>> pulled;  // geodesic_distance: a group's string-pulled points
 
   // habitat's query: its own node pool of kHabitatMaxNodes, its corridor and straight path
   std::unique_ptr<dtNavMeshQuery, QueryDeleter> habitat_query;
@@ -1249,16 +1250,34 @@ float NavQuery::geodesic_distance(const Eigen::Vector3f& from, const NavGoals& g
   std::sort(order.begin(), order.end());
 
   // a path is never shorter than the straight line: stop once no target can beat the best;
-  // one corridor per polygon, then a string-pull to each of its points
+  // one corridor per polygon, then a string-pull to each of its points. Within the corridor's
+  // last polygon (convex) the string-pulled length is 1-Lipschitz in its end, so a point p
+  // within |p - q| of a pulled point q is no shorter than D(q) - |p - q|: such points are
+  // skipped when that bound, less a margin for the lengths being 3-D sums of a 2-D funnel's
+  // corners (slopes), cannot beat the best (most of a goal's view points, on a distant goal)
+  constexpr float kLipschitzMargin = 0.01f;  // m
+  std::vector<std::pair<size_t, float>>& pulled = impl_->pulled;  // (point, its length)
   float best = kInf;
   for (const auto& [bound, k] : order) {
     if (bound >= best) break;
     const NavGoals::Impl::Group& group = g.groups[k];
     const int n = impl_->find_corridor(ra, a, group.ref, g.points[group.begin]);
     if (n == 0) continue;
+    pulled.clear();
     for (size_t i = group.begin; i < group.end; ++i) {
-      if ((g.points[i] - a).norm() >= best) continue;
-      best = std::min(best, impl_->straight_length(a, g.points[i], n, nullptr));
+      const Eigen::Vector3f& p = g.points[i];
+      if ((p - a).norm() >= best) continue;
+      bool beaten = false;
+      for (const auto& [q, dq] : pulled) {
+        if (dq - (p - g.points[q]).norm() - kLipschitzMargin >= best) {
+          beaten = true;
+          break;
+        }
+      }
+      if (beaten) continue;
+      const float d = impl_->straight_length(a, p, n, nullptr);
+      if (d < kInf) pulled.emplace_back(i, d);
+      best = std::min(best, d);
     }
   }
   return best;

@@ -16,6 +16,11 @@ if(TARGET onav-agent AND TARGET onav_policy)
     COMMAND onav-agent describe --checkpoint ${PROJECT_SOURCE_DIR}/agent/checkpoints/onav-starter.ckpt)
   set_tests_properties(onav_agent.describe_starter PROPERTIES PASS_REGULAR_EXPRESSION
     "trainable parameters: 4772466.*weights_sha256: dc7c359cca50064e90cbf448f27d8576995b7c834b12e41fd50de840cb148578")
+  # and the shipped segmenter (agent/checkpoints/README.md)
+  add_test(NAME onav_agent.describe_segmenter
+    COMMAND onav-agent describe --segmenter ${PROJECT_SOURCE_DIR}/agent/checkpoints/onav-segmenter.ckpt)
+  set_tests_properties(onav_agent.describe_segmenter PROPERTIES PASS_REGULAR_EXPRESSION
+    "base 32 channels.*segmenting at 160x120.*trainable parameters: 6001846.*weights_sha256: fee3c94b64a1f58768f7f73e52f20295e16f2fa4432eb31b4f2f850387f92b7b")
   add_test(NAME onav_agent.describe_tether COMMAND onav-agent describe --tether)
   set_tests_properties(onav_agent.describe_tether PROPERTIES PASS_REGULAR_EXPRESSION "trainable parameters: 5073522")
   add_test(NAME onav_agent.init_checkpoint

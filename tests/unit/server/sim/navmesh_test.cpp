@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "common/check.h"
+#include "server/sim/house_generator.h"
 #include "server/sim/scene.h"
 #include "server/sim/shapes.h"
 
@@ -220,6 +221,39 @@ TEST(NavMeshTest, GeodesicToSetIsMinOverSingleTargets) {
   const std::vector<Eigen::Vector3f> margin = {{0.1f, 0, 5}};
   EXPECT_NEAR(query.geodesic_distance(from, margin), (Eigen::Vector2f(0.25f, 5) -
                                                       Eigen::Vector2f(1, 1)).norm(), 1e-3f);
+}
+
+// On a generated house (two storeys, stairs): a prepared set of dense targets (a goal's view
+// points, 7 x 7 at 0.15 m around each of 6 centres) gives exactly the minimum over its targets
+// asked one at a time. The prepared query skips points by the string-pulled length's
+// 1-Lipschitz bound within a polygon; this shows it skips none that could win.
+TEST(NavMeshTest, PreparedDenseTargetsGiveTheMinimumOverSingleTargetsOnAHouse) {
+  const std::shared_ptr<const Scene> scene = Scene::build(generate_house(3));
+  NavQuery query(scene->navmesh());
+  std::mt19937_64 rng(5);
+  std::vector<Eigen::Vector3f> targets;
+  for (int c = 0; c < 6; ++c) {
+    const std::optional<Eigen::Vector3f> centre = query.random_point(&rng);
+    ASSERT_TRUE(centre.has_value());
+    for (int dx = -3; dx <= 3; ++dx) {
+      for (int dz = -3; dz <= 3; ++dz) {
+        const Eigen::Vector3f p = *centre + Eigen::Vector3f(0.15f * static_cast<float>(dx), 0, 0.15f * static_cast<float>(dz));
+        if (const std::optional<Eigen::Vector3f> s = query.snap(p, 0.05f, 0.5f)) targets.push_back(*s);
+      }
+    }
+  }
+  ASSERT_GT(targets.size(), 150u);
+  const NavGoals goals = query.prepare_goals(targets);
+  int finite = 0;
+  for (int i = 0; i < 30; ++i) {
+    const std::optional<Eigen::Vector3f> from = query.random_point(&rng);
+    ASSERT_TRUE(from.has_value());
+    float best = kInf;
+    for (const Eigen::Vector3f& t : targets) best = std::min(best, query.geodesic_distance(*from, std::span(&t, 1)));
+    EXPECT_FLOAT_EQ(query.geodesic_distance(*from, goals), best) << "from " << from->transpose();
+    finite += std::isfinite(best) ? 1 : 0;
+  }
+  EXPECT_GT(finite, 20);
 }
 
 TEST(NavMeshTest, SnapAndIsNavigable) {
