@@ -1,6 +1,6 @@
 // onav-bench policy: one step of the paper's policy (batch 1, 240x320, CPU), the whole agent
 // step on a challenge-size frame (PolicyAgent: resize, SGE, the network), the RedNet
-// segmenter on one 480x640 frame for each backbone, and the policy's arithmetic rate against
+// segmenter on one 480x640 frame for each backbone (and the shipped one's shape), and the policy's arithmetic rate against
 // a libtorch matmul's at the same thread count in the same run. The process is configured as
 // onav-agent's is (agent/policy/threads.h); run it with OMP_WAIT_POLICY=passive in the
 // environment, as onav-agent runs, or the 2-thread figures measure libgomp's spinning.
@@ -155,6 +155,27 @@ int run_policy(const Options& options) {
     const double per_s = rate([&] { classes = seg->predict(rgb, d); }, min_s, 2);
     emit("policy", "segment_ms_resnet" + std::to_string(depth), 1e3 / per_s, "ms",
          "480x640, batch 1, CPU, 1 thread");
+  }
+
+  // the shipped segmenter's shape (agent/checkpoints/onav-segmenter.ckpt: ResNet-18, base 32,
+  // segmenting at 120x160) on a 480x640 frame through segment_goal, what PolicyAgent calls:
+  // the area reduction, the network, the classes back at the policy's 120x160, SGE
+  {
+    policy::SegmenterOptions so;
+    so.backbone_depth = 18;
+    so.base_channels = 32;
+    so.input_height = 120;
+    so.input_width = 160;
+    torch::manual_seed(options.seed);
+    policy::GoalSegmenter g;
+    g.net = policy::RedNet(so);
+    g.net->eval();
+    g.class_to_mpcat40 = torch::zeros({22}, torch::kInt32);
+    const torch::Tensor rgb = torch::randint(0, 255, {1, 480, 640, 3}, torch::kUInt8), d = torch::rand({1, 480, 640, 1});
+    const torch::Tensor goal = torch::zeros({1}, torch::kInt64);
+    const double per_s = rate([&] { policy::segment_goal(g, rgb, d, goal, 120, 160); }, min_s, 2);
+    emit("policy", "segment_goal_ms_resnet18_base32_120x160", 1e3 / per_s, "ms",
+         "the shipped segmenter's shape on a 480x640 frame (resize, network, classes at 120x160), 1 thread");
   }
   return 0;
 }
