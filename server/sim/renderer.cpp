@@ -21,7 +21,7 @@ namespace onav::sim {
 namespace {
 
 // vertex attribute locations (tests/bench/bare_draw.cpp uses the same)
-constexpr GLuint kPositionLoc = 0, kNormalLoc = 1, kColorLoc = 2, kIdLoc = 3;
+constexpr GLuint kPositionLoc = 0, kNormalLoc = 1, kColorLoc = 2, kIdLoc = 3, kCategoryLoc = 4;
 
 // grey for meshes without colours (Mesh::colors empty)
 constexpr uint8_t kDefaultGrey = 160;
@@ -30,7 +30,7 @@ constexpr uint8_t kDefaultGrey = 160;
 struct Vertex {
   float position[3];   // world frame, metres
   int8_t normal[4];    // unit normal as signed normalized bytes, w unused
-  uint8_t color[4];    // sRGB albedo, a unused
+  uint8_t color[4];    // sRGB albedo; a: the instance's mpcat40 category (kCategories)
   uint32_t id;         // the instance's id
 };
 static_assert(sizeof(Vertex) == 24);
@@ -45,8 +45,10 @@ layout(location = 0) in vec3 a_position;
 layout(location = 1) in vec3 a_normal;
 layout(location = 2) in vec3 a_color;
 layout(location = 3) in uint a_id;
+layout(location = 4) in uint a_category;
 uniform mat4 u_view;        // eye from world
 uniform mat4 u_projection;  // clip from eye, y negated so that rows come out top first
+uniform bool u_categories;  // the id target takes the category instead of the id
 out vec3 v_rgb;
 out float v_z;
 flat out uint v_id;
@@ -54,7 +56,7 @@ void main() {
   vec4 eye = u_view * vec4(a_position, 1.0);
   v_rgb = shade(a_color, mat3(u_view) * a_normal, eye.xyz);
   v_z = -eye.z;
-  v_id = a_id;
+  v_id = u_categories ? a_category : a_id;
   gl_Position = u_projection * eye;
 }
 )";
@@ -203,7 +205,7 @@ struct Renderer::Impl {
   bool depth_as_bits = false;
 
   GLuint program = 0;
-  GLint u_view = -1, u_projection = -1, u_sky = -1;
+  GLint u_view = -1, u_projection = -1, u_sky = -1, u_categories = -1;
 
   // render()'s framebuffer: colour, depth output, ids and the z-buffer
   GLuint fbo = 0;
@@ -242,6 +244,7 @@ struct Renderer::Impl {
     u_view = glGetUniformLocation(program, "u_view");
     u_projection = glGetUniformLocation(program, "u_projection");
     u_sky = glGetUniformLocation(program, "u_sky");
+    u_categories = glGetUniformLocation(program, "u_categories");
 
     // fixed state: z-test, and front faces clockwise in window space (y is negated)
     glEnable(GL_DEPTH_TEST);
@@ -400,6 +403,9 @@ struct Renderer::Impl {
     for (size_t i = 0; i < data.meshes.size(); ++i) {
       const Mesh& m = data.meshes[i];
       const InstanceId id = data.instances[i].id;
+      const int mpcat40 = scene.mpcat40_of(id);
+      ONAV_CHECK(mpcat40 >= 0 && mpcat40 < 256);
+      const auto category = static_cast<uint8_t>(mpcat40);
       const auto base = static_cast<uint32_t>(vertices.size());
 
       // normals: the mesh's, or area-weighted face normals summed at each vertex
@@ -428,7 +434,7 @@ struct Renderer::Impl {
           }
         }
         for (int k = 0; k < 3; ++k) out.color[k] = m.colors.empty() ? kDefaultGrey : m.colors[v][k];
-        out.color[3] = 255;
+        out.color[3] = category;
         out.id = id;
         vertices.push_back(out);
       }
@@ -467,6 +473,9 @@ struct Renderer::Impl {
     glEnableVertexAttribArray(kIdLoc);
     glVertexAttribIPointer(kIdLoc, 1, GL_UNSIGNED_INT, stride,
                            reinterpret_cast<const void*>(offsetof(Vertex, id)));
+    glEnableVertexAttribArray(kCategoryLoc);
+    glVertexAttribIPointer(kCategoryLoc, 1, GL_UNSIGNED_BYTE, stride,
+                           reinterpret_cast<const void*>(offsetof(Vertex, color) + 3));
     glBindVertexArray(0);
     check_gl(("uploading scene " + scene.name()).c_str());
     gpu.bytes = vertices.size() * sizeof(Vertex) + indices.size() * sizeof(uint32_t);
@@ -484,13 +493,13 @@ struct Renderer::Impl {
 
   // binds the outputs asked for as draw buffers (the others are not written)
   void set_draw_buffers(unsigned outputs) {
-    outputs &= kAllOutputs;
+    outputs &= kAllOutputs | kCategories;
     if (outputs == draw_mask) return;
     auto pick = [outputs](unsigned output, GLenum attachment) {
       return (outputs & output) ? attachment : GLenum{GL_NONE};
     };
     const GLenum buffers[3] = {pick(kRgb, GL_COLOR_ATTACHMENT0), pick(kDepth, GL_COLOR_ATTACHMENT1),
-                               pick(kInstanceIds, GL_COLOR_ATTACHMENT2)};
+                               pick(kInstanceIds | kCategories, GL_COLOR_ATTACHMENT2)};
     glDrawBuffers(3, buffers);
     draw_mask = outputs;
   }
@@ -513,6 +522,8 @@ struct Renderer::Impl {
               const CameraSpec& camera, unsigned outputs, Frame* out) {
     ONAV_CHECK(out != nullptr);
     validate(camera, max_size);
+    if ((outputs & kInstanceIds) && (outputs & kCategories))
+      throw Error("renderer: instance ids and categories share one target; ask for one of them");
     egl.make_current();
     SceneGpu& gpu = gpu_of(scene);
     const int w = camera.width, h = camera.height;
@@ -529,6 +540,7 @@ struct Renderer::Impl {
     use(program);
     set_cull(scene.data().closed_geometry);
     set_camera(u_view, u_projection, u_sky, view, proj);
+    glUniform1i(u_categories, (outputs & kCategories) ? 1 : 0);
     const GLfloat clear_color[4] = {0, 0, 0, 0};
     const GLfloat clear_depth[4] = {0, 0, 0, 0};
     const GLuint clear_bits[4] = {0, 0, 0, 0};
@@ -543,6 +555,7 @@ struct Renderer::Impl {
       }
     }
     if (outputs & kInstanceIds) glClearBufferuiv(GL_COLOR, 2, clear_ids);
+    if (outputs & kCategories) glClearBufferuiv(GL_COLOR, 2, clear_bits);  // void
     glClearBufferfv(GL_DEPTH, 0, &far_z);
 
     // visible instances, adjacent ones merged into one draw
@@ -602,6 +615,12 @@ struct Renderer::Impl {
       read_32(GL_COLOR_ATTACHMENT2, ids_read, w, h, out->ids.data());
     } else {
       out->ids.clear();
+    }
+    if (outputs & kCategories) {
+      out->categories.resize(pixels);
+      read_32(GL_COLOR_ATTACHMENT2, ids_read, w, h, out->categories.data());
+    } else {
+      out->categories.clear();
     }
     check_gl("rendering a frame");
   }

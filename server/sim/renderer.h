@@ -43,8 +43,10 @@ struct CameraSpec {
   float far_plane = 100.0f;        // metres
 };
 
-// Bitmask of what render() reads back.
-enum RenderOutput : unsigned { kRgb = 1u, kDepth = 2u, kInstanceIds = 4u, kAllOutputs = 7u };
+// Bitmask of what render() reads back. kCategories draws each pixel's mpcat40 category
+// (Scene::mpcat40_of its instance; void where no geometry was hit) into the target that
+// kInstanceIds uses, so the two exclude each other; kAllOutputs is rgb, depth and ids.
+enum RenderOutput : unsigned { kRgb = 1u, kDepth = 2u, kInstanceIds = 4u, kAllOutputs = 7u, kCategories = 8u };
 
 // One view. Rows top to bottom, columns left to right.
 struct Frame {
@@ -54,6 +56,8 @@ struct Frame {
                                    // geometry was hit; when kDepth
   std::vector<InstanceId> ids;     // (height x width) instance ids, kNoInstance where no
                                    // geometry was hit; when kInstanceIds
+  std::vector<int32_t> categories; // (height x width) mpcat40 ids, 0 (void) where no geometry
+                                   // was hit; when kCategories
 };
 
 // Statistics of the last render() call.

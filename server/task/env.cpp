@@ -346,44 +346,36 @@ const Observation& Environment::observe() {
   camera.width = s.width;
   camera.height = s.height;
   camera.hfov = s.hfov;
-  // ids are always rendered: the trace keeps the ground truth's SGE in every mode
+  // categories are always rendered (the renderer's, per pixel: no lookup here): the trace
+  // keeps the ground truth's SGE in every mode
   renderer_->render(*scene_, sim::camera_pose(pose_, pitch_), camera,
-                    sim::kRgb | sim::kDepth | sim::kInstanceIds, &frame_);
+                    sim::kRgb | sim::kDepth | sim::kCategories, &frame_);
   const size_t n = static_cast<size_t>(s.width) * static_cast<size_t>(s.height);
   obs_.width = s.width;
   obs_.height = s.height;
-  // the renderer refills the buffer it gets back, so swapping allocates nothing
+  // the renderer refills the buffers it gets back, so swapping allocates nothing
   std::swap(rgb_, frame_.rgb);
-  ONAV_CHECK(rgb_.size() == 3 * n);
+  std::swap(semantic_, frame_.categories);
+  ONAV_CHECK(rgb_.size() == 3 * n && semantic_.size() == n);
   const float lo = s.min_depth, hi = s.max_depth, scale = 1.0f / (s.max_depth - s.min_depth);
   // Eigen's array expressions vectorise where the plain loop's selects did not; 0 where no
   // geometry was hit
   const Eigen::Map<const Eigen::ArrayXf> z(frame_.depth.data(), static_cast<Eigen::Index>(n));
   Eigen::Map<Eigen::ArrayXf> depth(depth_.data(), static_cast<Eigen::Index>(n));
   depth = (z > 0).select((z.max(lo).min(hi) - lo) * scale, 0.0f);
-  // categories through the scene's dense table (ids past it take the slow path)
-  const std::span<const int> table = scene_->mpcat40_table();
-  const auto category = [&](sim::InstanceId id) {
-    return id < table.size() ? table[id] : scene_->mpcat40_of(id);
-  };
-  const sim::InstanceId* ids = frame_.ids.data();
+  const int32_t* categories = semantic_.data();
   size_t goal_pixels = 0;
   if (s.semantics) {
-    int32_t* semantic = semantic_.data();
-    for (size_t i = 0; i < n; ++i) {
-      const int c = category(ids[i]);
-      semantic[i] = c;
-      goal_pixels += c == goal_mpcat40_;
-    }
+    for (size_t i = 0; i < n; ++i) goal_pixels += categories[i] == goal_mpcat40_;
     sge_ = static_cast<float>(goal_pixels) / static_cast<float>(n);
   } else {
-    // no semantics to send: the trace's SGE from every second row and column (a quarter of
-    // the lookups; the fraction of a 480x640 frame to within a few pixels' worth)
+    // no semantics to send: the trace's SGE from every second row and column (the fraction of
+    // a 480x640 frame to within a few pixels' worth)
     size_t sampled = 0;
     const size_t w = static_cast<size_t>(s.width), h = static_cast<size_t>(s.height);
     for (size_t y = 0; y < h; y += 2) {
-      const sim::InstanceId* row = ids + y * w;
-      for (size_t x = 0; x < w; x += 2) goal_pixels += category(row[x]) == goal_mpcat40_;
+      const int32_t* row = categories + y * w;
+      for (size_t x = 0; x < w; x += 2) goal_pixels += row[x] == goal_mpcat40_;
       sampled += (w + 1) / 2;
     }
     sge_ = static_cast<float>(goal_pixels) / static_cast<float>(sampled);

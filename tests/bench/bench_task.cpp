@@ -82,11 +82,11 @@ int run_task(const Options& options) {
     size_t c = 0;
     const double renders = rate([&] {
       renderer.render(*scene, cameras[c++ % cameras.size()], camera,
-                      sim::kRgb | sim::kDepth | sim::kInstanceIds, &frame);
+                      sim::kRgb | sim::kDepth | sim::kCategories, &frame);
     }, budget, 50);
     const std::string name = mode == onav::Mode::kChallenge ? "challenge_480x640" : "train_240x320";
     emit(suite, "env_steps_per_s_" + name, steps, "steps/s", "random forward/turns");
-    emit(suite, "render_only_fps_" + name, renders, "fps", "rgb + depth + ids");
+    emit(suite, "render_only_fps_" + name, renders, "fps", "rgb + depth + categories, what observe() renders");
     emit(suite, "overhead_vs_render_" + name, renders / steps, "ratio",
          "step time / render-only time (goal < 1.10)");
     const double per = 1e6 / static_cast<double>(std::max<size_t>(stages, 1));

@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <fstream>
 #include <numbers>
+#include <set>
 
 #include "common/check.h"
 #include "common/categories.h"
@@ -262,6 +263,35 @@ TEST(Renderer, OnlyRequestedOutputsAreFilled) {
   shared_renderer().render(*scene, camera_at({0, 0.88f, 0.5f}), cam, kRgb | kInstanceIds, &f);
   EXPECT_EQ(f.rgb.data(), rgb);
   EXPECT_EQ(f.ids.data(), ids);
+}
+
+// kCategories: each pixel's mpcat40 category, what Scene::mpcat40_of gives for the instance id
+// the same view renders, void where nothing was hit; with ids it is refused by name
+TEST(Renderer, CategoriesAreEachPixelsInstancesCategory) {
+  const std::shared_ptr<const Scene> scene = Scene::build(generate_house(4));
+  const CameraSpec cam = camera_of(320, 240);
+  Frame ids, cats;
+  std::set<int> seen;
+  for (const float yaw : {0.0f, 1.6f, 3.1f, 4.7f}) {
+    Eigen::Isometry3f pose = Eigen::Isometry3f::Identity();
+    pose.translation() = scene->bounds().center();
+    pose.translation().y() = scene->bounds().min().y() + 1.2f;
+    pose.linear() = Eigen::AngleAxisf(yaw, Eigen::Vector3f::UnitY()).toRotationMatrix();
+    shared_renderer().render(*scene, pose, cam, kInstanceIds, &ids);
+    shared_renderer().render(*scene, pose, cam, kRgb | kCategories, &cats);
+    ASSERT_EQ(cats.categories.size(), 320u * 240u);
+    EXPECT_TRUE(cats.ids.empty());
+    for (size_t i = 0; i < ids.ids.size(); ++i) {
+      ASSERT_EQ(cats.categories[i], scene->mpcat40_of(ids.ids[i])) << "pixel " << i << ", yaw " << yaw;
+      seen.insert(cats.categories[i]);
+    }
+  }
+  EXPECT_GE(seen.size(), 4u) << "too few categories in view to show anything";
+  // nothing hit: void
+  auto room = room_scene(true);
+  shared_renderer().render(*room, camera_at({0, 0.88f, 0}, kPi, kPi / 4), camera_of(160, 120), kCategories, &cats);
+  for (const int32_t c : cats.categories) ASSERT_EQ(c, mpcat40::kVoid);
+  EXPECT_THROW(shared_renderer().render(*room, camera_at({0, 0.88f, 0}), cam, kInstanceIds | kCategories, &cats), Error);
 }
 
 TEST(Renderer, ClosedGeometryCullsBackFaces) {
