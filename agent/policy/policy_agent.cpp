@@ -13,7 +13,6 @@ namespace onav::policy {
 
 namespace {
 
-
 std::string size_text(int width, int height) { return std::to_string(width) + "x" + std::to_string(height); }
 
 // one source interval's overlap with each source pixel: (pixel, weight) pairs, weights summing
@@ -334,14 +333,13 @@ std::string PolicyAgent::describe() const {
   std::string s = "checkpoint " + m.options.checkpoint + " (" + std::to_string(m.info.policy.num_actions) + " actions" +
                   (m.info.policy.tethered ? ", tethered" : "") + ", " + std::to_string(m.info.frames) +
                   " frames), head " + (m.head == 0 ? "act" : "tether") + ", semantics from ";
-  if (m.options.semantics == Semantics::kSegmenter)
-  {
+  if (m.options.semantics == Semantics::kSegmenter) {
     const SegmenterOptions& g = m.segmenter.info.segmenter;
     s += "segmenter " + m.options.segmenter + " (ResNet-" + std::to_string(g.backbone_depth) + ", base " +
          std::to_string(g.base_channels) + ", " + std::to_string(g.input_width) + "x" + std::to_string(g.input_height) + ")";
-  }
-  else
+  } else {
     s += "the server's ground truth";
+  }
   s += m.options.greedy ? ", greedy" : ", sampled, seed " + std::to_string(m.options.seed);
   return s;
 }

@@ -318,23 +318,6 @@ int64_t count_parameters(const SegmenterOptions& options) {
   return n;
 }
 
-RedNetInput rednet_input(const uint8_t* rgb, const float* depth, int64_t h, int64_t w) {
-  RedNetInput in;
-  in.rgb = torch::from_blob(const_cast<uint8_t*>(rgb), {1, h, w, 3}, torch::kUInt8)
-               .permute({0, 3, 1, 2})
-               .to(torch::kFloat32)
-               .div_(255.0);
-  in.depth = torch::from_blob(const_cast<float*>(depth), {1, 1, h, w}, torch::kFloat32).clone();
-  const int64_t ph = (32 - h % 32) % 32, pw = (32 - w % 32) % 32;
-  if (ph || pw) {
-    namespace F = torch::nn::functional;
-    const F::PadFuncOptions pad = F::PadFuncOptions({0, pw, 0, ph}).mode(torch::kReplicate);
-    in.rgb = F::pad(in.rgb, pad);
-    in.depth = F::pad(in.depth, pad);
-  }
-  return in;
-}
-
 namespace {
 
 namespace F = torch::nn::functional;

@@ -84,20 +84,18 @@ class RedNetImpl : public torch::nn::Module {
 };
 TORCH_MODULE(RedNet);
 
-// An observation's images as RedNet's input, the same for the agent and the segmenter's
-// trainer: rgb (1, 3, H', W') float in [0, 1] from (H x W x 3) bytes, depth (1, 1, H', W') as the
-// sensor normalised it, both padded to multiples of 32 (H' >= H, W' >= W) by replicating the
-// last row and column; crop a prediction back with .slice(-2, 0, H).slice(-1, 0, W). Copies.
+// RedNet's input: rgb (N, 3, H', W') float in [0, 1], depth (N, 1, H', W') as the sensor
+// normalised it, both padded to multiples of 32 (H' >= H, W' >= W) by replicating the last row
+// and column; crop a prediction back with .slice(-2, 0, H).slice(-1, 0, W).
 struct RedNetInput {
   torch::Tensor rgb, depth;
 };
-RedNetInput rednet_input(const uint8_t* rgb, const float* depth, int64_t height, int64_t width);
 
 // The segmenter's input for N frames of any size, the one path the agent, the trainer's
 // predicted semantics and the segmenter's own training share: rgb (N, H, W, 3) uint8 and depth
 // (N, H, W, 1) float as the sensor gives them, resized to the network's input_height x
 // input_width (area-averaged when both sides shrink, bilinear otherwise, untouched when the
-// size is the input's), then as rednet_input (float, padded to multiples of 32). Copies.
+// size is the input's), then padded (RedNetInput). Copies.
 RedNetInput segmenter_input(const SegmenterOptions& options, const torch::Tensor& rgb, const torch::Tensor& depth);
 
 // Per-pixel classes (N, out_height, out_width) int64 of N frames (as segmenter_input takes them):
