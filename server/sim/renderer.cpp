@@ -74,12 +74,16 @@ layout(location = 1) out uint o_depth;
 layout(location = 1) out float o_depth;
 #endif
 layout(location = 2) out uint o_id;
+uniform bool u_depth_normalised;  // the sensor's value, not metres
+uniform vec3 u_depth_range;       // min, max, 1 / (max - min)
 void main() {
   o_color = vec4(v_rgb, 1.0);
+  float z = v_z;
+  if (u_depth_normalised) z = (min(max(z, u_depth_range.x), u_depth_range.y) - u_depth_range.x) * u_depth_range.z;
 #ifdef DEPTH_AS_BITS
-  o_depth = floatBitsToUint(v_z);
+  o_depth = floatBitsToUint(z);
 #else
-  o_depth = v_z;
+  o_depth = z;
 #endif
   o_id = v_id;
 }
@@ -205,7 +209,7 @@ struct Renderer::Impl {
   bool depth_as_bits = false;
 
   GLuint program = 0;
-  GLint u_view = -1, u_projection = -1, u_sky = -1, u_categories = -1;
+  GLint u_view = -1, u_projection = -1, u_sky = -1, u_categories = -1, u_depth_normalised = -1, u_depth_range = -1;
 
   // render()'s framebuffer: colour, depth output, ids and the z-buffer
   GLuint fbo = 0;
@@ -245,6 +249,8 @@ struct Renderer::Impl {
     u_projection = glGetUniformLocation(program, "u_projection");
     u_sky = glGetUniformLocation(program, "u_sky");
     u_categories = glGetUniformLocation(program, "u_categories");
+    u_depth_normalised = glGetUniformLocation(program, "u_depth_normalised");
+    u_depth_range = glGetUniformLocation(program, "u_depth_range");
 
     // fixed state: z-test, and front faces clockwise in window space (y is negated)
     glEnable(GL_DEPTH_TEST);
@@ -541,6 +547,11 @@ struct Renderer::Impl {
     set_cull(scene.data().closed_geometry);
     set_camera(u_view, u_projection, u_sky, view, proj);
     glUniform1i(u_categories, (outputs & kCategories) ? 1 : 0);
+    const bool normalised = camera.depth_max > camera.depth_min;
+    glUniform1i(u_depth_normalised, normalised ? 1 : 0);
+    if (normalised) {
+      glUniform3f(u_depth_range, camera.depth_min, camera.depth_max, 1.0f / (camera.depth_max - camera.depth_min));
+    }
     const GLfloat clear_color[4] = {0, 0, 0, 0};
     const GLfloat clear_depth[4] = {0, 0, 0, 0};
     const GLuint clear_bits[4] = {0, 0, 0, 0};

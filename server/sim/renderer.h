@@ -41,6 +41,10 @@ struct CameraSpec {
   float hfov = kDefaultHfovRad;    // radians, horizontal field of view
   float near_plane = 0.01f;        // metres
   float far_plane = 100.0f;        // metres
+  // When depth_max > depth_min, kDepth reads back the depth sensor's value instead of metres:
+  // (clamp(z, depth_min, depth_max) - depth_min) / (depth_max - depth_min), still 0 where no
+  // geometry was hit (the fragment shader computes it, as the CPU would, bit for bit)
+  float depth_min = 0, depth_max = 0;  // metres
 };
 
 // Bitmask of what render() reads back. kCategories draws each pixel's mpcat40 category
@@ -52,8 +56,9 @@ enum RenderOutput : unsigned { kRgb = 1u, kDepth = 2u, kInstanceIds = 4u, kAllOu
 struct Frame {
   int width = 0, height = 0;
   std::vector<uint8_t> rgb;        // (height x width x 3) sRGB, when kRgb
-  std::vector<float> depth;        // (height x width) planar eye-space z, metres; 0 where no
-                                   // geometry was hit; when kDepth
+  std::vector<float> depth;        // (height x width) planar eye-space z, metres (or normalised:
+                                   // CameraSpec::depth_min/max); 0 where no geometry was hit;
+                                   // when kDepth
   std::vector<InstanceId> ids;     // (height x width) instance ids, kNoInstance where no
                                    // geometry was hit; when kInstanceIds
   std::vector<int32_t> categories; // (height x width) mpcat40 ids, 0 (void) where no geometry

@@ -346,6 +346,8 @@ const Observation& Environment::observe() {
   camera.width = s.width;
   camera.height = s.height;
   camera.hfov = s.hfov;
+  camera.depth_min = s.min_depth;  // the sensor's normalised depth, from the renderer
+  camera.depth_max = s.max_depth;
   // categories are always rendered (the renderer's, per pixel: no lookup here): the trace
   // keeps the ground truth's SGE in every mode
   renderer_->render(*scene_, sim::camera_pose(pose_, pitch_), camera,
@@ -355,14 +357,9 @@ const Observation& Environment::observe() {
   obs_.height = s.height;
   // the renderer refills the buffers it gets back, so swapping allocates nothing
   std::swap(rgb_, frame_.rgb);
+  std::swap(depth_, frame_.depth);
   std::swap(semantic_, frame_.categories);
-  ONAV_CHECK(rgb_.size() == 3 * n && semantic_.size() == n);
-  const float lo = s.min_depth, hi = s.max_depth, scale = 1.0f / (s.max_depth - s.min_depth);
-  // Eigen's array expressions vectorise where the plain loop's selects did not; 0 where no
-  // geometry was hit
-  const Eigen::Map<const Eigen::ArrayXf> z(frame_.depth.data(), static_cast<Eigen::Index>(n));
-  Eigen::Map<Eigen::ArrayXf> depth(depth_.data(), static_cast<Eigen::Index>(n));
-  depth = (z > 0).select((z.max(lo).min(hi) - lo) * scale, 0.0f);
+  ONAV_CHECK(rgb_.size() == 3 * n && depth_.size() == n && semantic_.size() == n);
   const int32_t* categories = semantic_.data();
   size_t goal_pixels = 0;
   if (s.semantics) {

@@ -294,6 +294,38 @@ TEST(Renderer, CategoriesAreEachPixelsInstancesCategory) {
   EXPECT_THROW(shared_renderer().render(*room, camera_at({0, 0.88f, 0}), cam, kInstanceIds | kCategories, &cats), Error);
 }
 
+// CameraSpec::depth_min/max: the fragment shader normalises depth as the CPU does,
+// (min(max(z, lo), hi) - lo) * (1 / (hi - lo)), bit for bit; 0 where nothing was hit
+TEST(Renderer, NormalisedDepthIsTheSensorsFormulaBitForBit) {
+  const std::shared_ptr<const Scene> scene = Scene::build(generate_house(4));
+  CameraSpec metres = camera_of(320, 240);
+  CameraSpec sensor = metres;
+  sensor.depth_min = 0.5f;
+  sensor.depth_max = 5.0f;
+  const float scale = 1.0f / (sensor.depth_max - sensor.depth_min);
+  Frame a, b;
+  size_t clipped_low = 0, clipped_high = 0, inside = 0;
+  for (const float yaw : {0.0f, 1.6f, 3.1f, 4.7f}) {
+    Eigen::Isometry3f pose = Eigen::Isometry3f::Identity();
+    pose.translation() = scene->bounds().center();
+    pose.translation().y() = scene->bounds().min().y() + 1.2f;
+    pose.linear() = Eigen::AngleAxisf(yaw, Eigen::Vector3f::UnitY()).toRotationMatrix();
+    shared_renderer().render(*scene, pose, metres, kDepth, &a);
+    shared_renderer().render(*scene, pose, sensor, kDepth, &b);
+    ASSERT_EQ(a.depth.size(), b.depth.size());
+    for (size_t i = 0; i < a.depth.size(); ++i) {
+      const float z = a.depth[i];
+      const float want = z > 0 ? (std::min(std::max(z, sensor.depth_min), sensor.depth_max) - sensor.depth_min) * scale : 0.0f;
+      ASSERT_EQ(b.depth[i], want) << "pixel " << i << ": " << z << " m";
+      clipped_low += z > 0 && z < sensor.depth_min;
+      clipped_high += z > sensor.depth_max;
+      inside += z >= sensor.depth_min && z <= sensor.depth_max;
+    }
+  }
+  EXPECT_GT(inside, 1000u);
+  EXPECT_GT(clipped_high + clipped_low, 0u) << "no pixel clipped: the clamp is not shown";
+}
+
 TEST(Renderer, ClosedGeometryCullsBackFaces) {
   // from inside the wall box: culled, its faces are all back faces; double-sided, it is seen
   const Eigen::Isometry3f inside = camera_at({1.0f, 1.0f, -3.1f});
