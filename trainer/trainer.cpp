@@ -133,7 +133,7 @@ struct Rollout {
 // ---- predicted semantics --------------------------------------------------------------------
 
 // run.semantics: predicted. The frozen segmenter on each stored frame: the semantic frames and
-// SGE of a slot become the segmenter's (policy::segment_frames, as PolicyAgent in challenge
+// SGE of a slot become the segmenter's (policy::segment_goal, as PolicyAgent in challenge
 // mode), replacing the renderer's.
 class PredictedSemantics {
  public:
