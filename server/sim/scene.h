@@ -101,9 +101,6 @@ class Scene {
   const Instance* find(InstanceId id) const;
   // The mpcat40 category of an id; 0 (void) for kNoInstance and unknown ids. O(1).
   int mpcat40_of(InstanceId id) const;
-  // The dense part of that table: mpcat40_table()[id] for every id below its size (which
-  // covers every id of generated, MP3D and HM3D scenes); for per-pixel loops.
-  std::span<const int> mpcat40_table() const { return mpcat40_by_id_; }
   // The level whose floor is the highest one at or below `y` + 0.5 m; 0 when there are none.
   int level_at(float y) const;
 

@@ -118,7 +118,7 @@ done
 # ... and a hello with alice's key from bob's own partition is not taken, bob's own is
 got="$("$probe" writer "$domain" onav.objectnav.request.bob.1 alice.1 --seconds 3 $(as bob))"
 [ "$(field "$got" matched)" = 1 ] && [ "$(field "$got" answered)" = 0 ] || fail "bob as alice: $got"
-got="$("$probe" writer "$domain" onav.objectnav.request.bob.2 bob.2 --seconds 3 $(as bob))"
+got="$("$probe" writer "$domain" onav.objectnav.request.bob.2 bob.2 --seconds 6 $(as bob))"
 [ "$(field "$got" matched)" = 1 ] && [ "$(field "$got" answered)" = 1 ] || fail "bob as bob was not answered: $got"
 # bob with permissions of his own CA, and mallory with an identity of her own: nothing matches
 got="$(listen_during_episode "$domain" --security "$sec/agents/alice" -- "${forged_bob[@]}")"

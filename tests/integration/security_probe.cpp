@@ -235,11 +235,20 @@ int main(int argc, char** argv) {
         reader = sub < 0 ? sub : dds_create_reader(sub, rep_topic, nullptr, nullptr);
       }
       bool sent = false;
+      std::chrono::steady_clock::time_point sent_at;
       objectnav_Reply* reply = static_cast<objectnav_Reply*>(dds_alloc(sizeof(objectnav_Reply)));
       until_deadline([&] {
         const dds_return_t m = dds_get_matched_subscriptions(writer, nullptr, 0);
         if (m > r.matched) r.matched = m;
+        // the hello goes out once the server's reader matched and, where this probe can read
+        // replies, again (the same request: the server answers a repeat from its record) every
+        // 0.5 s until answered, as the client library retries: a reply written before the
+        // server's writer matched this probe's reader is lost (volatile), and secure discovery
+        // can take seconds under load
+        const auto now = std::chrono::steady_clock::now();
+        if (sent && reader > 0 && r.answered == 0 && now - sent_at > std::chrono::milliseconds(500)) sent = false;
         if (request && m > 0 && !sent && positional.size() > 1) {
+          sent_at = now;
           objectnav_Request hello{};  // bounded strings: char arrays
           std::snprintf(hello.client, sizeof hello.client, "%s", positional[1].c_str());
           hello.seq = 1;
