@@ -50,16 +50,6 @@ struct View {
   torch::Tensor rgb, depth, labels;
 };
 
-// labels (N, H, W) at the network's input (nearest), padded as segmenter_input pads (-100:
-// ignored by the loss)
-torch::Tensor input_labels(const torch::Tensor& labels, const policy::SegmenterOptions& net) {
-  namespace F = torch::nn::functional;
-  torch::Tensor l = policy::resize_nearest(labels, net.input_height, net.input_width);
-  const int64_t ph = (32 - l.size(1) % 32) % 32, pw = (32 - l.size(2) % 32) % 32;
-  if (ph || pw) l = F::pad(l, F::PadFuncOptions({0, pw, 0, ph}).mode(torch::kConstant).value(-100));
-  return l.contiguous();
-}
-
 // Renders view v of a split's part (see the header): an Environment in gt mode at the views'
 // size, reset at an episode's start, a random walk, one observation.
 class ViewRenderer {
@@ -224,7 +214,7 @@ SegmenterTrainSummary train_segmenter(const SegmenterTrainOptions& o, const Log&
     const policy::RedNetInput in = policy::segmenter_input(o.net, torch::cat(rgb), torch::cat(depth));
     const torch::Tensor logits = net->forward(in.rgb, in.depth);
     const torch::Tensor loss = torch::nn::functional::cross_entropy(
-        logits, input_labels(torch::stack(labels), o.net),
+        logits, policy::segmenter_labels(o.net, torch::stack(labels)),
         torch::nn::functional::CrossEntropyFuncOptions().weight(class_weights).ignore_index(-100));
     optimizer.zero_grad();
     loss.backward();

@@ -71,11 +71,8 @@ std::string read_string(torch::serialize::InputArchive& archive, const char* key
   return v.toStringRef();
 }
 
-// Opens the archive and reads everything but the tensors into `info`; returns the
-// architecture's JSON. `kind` is "policy" or "segmenter": an archive of the other kind is
-// refused by name.
-std::string open_archive(const std::string& path, const std::string& kind, torch::serialize::InputArchive* archive,
-                         ArchiveInfo* info) {
+// Loads an onav archive of either kind and reads its format version into `info`.
+void load_archive(const std::string& path, torch::serialize::InputArchive* archive, ArchiveInfo* info) {
   if (!std::filesystem::is_regular_file(path)) throw Error(path + ": no such checkpoint file");
   try {
     archive->load_from(path);
@@ -92,8 +89,20 @@ std::string open_archive(const std::string& path, const std::string& kind, torch
                 " is newer than this build reads (" + std::to_string(kCheckpointFormatVersion) + ")");
   if (info->format_version < 1)
     throw Error(path + ": format version " + std::to_string(info->format_version) + " is not valid");
-  const std::vector<std::string> keys = archive->keys();
-  auto has = [&](const char* key) { return std::find(keys.begin(), keys.end(), key) != keys.end(); };
+}
+
+bool has_key(torch::serialize::InputArchive& archive, const char* key) {
+  const std::vector<std::string> keys = archive.keys();
+  return std::find(keys.begin(), keys.end(), key) != keys.end();
+}
+
+// Opens the archive and reads everything but the tensors into `info`; returns the
+// architecture's JSON. `kind` is "policy" or "segmenter": an archive of the other kind is
+// refused by name.
+std::string open_archive(const std::string& path, const std::string& kind, torch::serialize::InputArchive* archive,
+                         ArchiveInfo* info) {
+  load_archive(path, archive, info);
+  const auto has = [&](const char* key) { return has_key(*archive, key); };
   if (!has(kind.c_str())) {
     const char* other = kind == "policy" ? "segmenter" : "policy";
     if (has(other)) throw Error(path + ": this is a " + other + " checkpoint, not a " + kind + " one");
@@ -288,13 +297,10 @@ RedNet load_segmenter(const std::string& path, SegmenterInfo* info) {
 bool is_segmenter_checkpoint(const std::string& path) {
   torch::serialize::InputArchive archive;
   ArchiveInfo info;
-  try {
-    open_archive(path, "segmenter", &archive, &info);
-    return true;
-  } catch (const Error& e) {
-    if (std::string(e.what()).find("this is a policy checkpoint") != std::string::npos) return false;
-    throw;
-  }
+  load_archive(path, &archive, &info);
+  if (has_key(archive, "segmenter")) return true;
+  if (has_key(archive, "policy")) return false;
+  throw Error(path + ": neither a 'policy' nor a 'segmenter' configuration: not an onav checkpoint");
 }
 
 GoalSegmenter load_goal_segmenter(const std::string& path) {

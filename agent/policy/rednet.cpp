@@ -332,10 +332,16 @@ torch::Tensor resize(const torch::Tensor& x, int64_t h, int64_t w) {
                                .align_corners(false));
 }
 
-torch::Tensor pad32(const torch::Tensor& x) {
-  const int64_t ph = (32 - x.size(2) % 32) % 32, pw = (32 - x.size(3) % 32) % 32;
+// the rows and columns that make n a multiple of 32
+int64_t to_32(int64_t n) { return (32 - n % 32) % 32; }
+
+// (..., H, W) padded at the bottom and right to multiples of 32: replicated, or with `value`
+torch::Tensor pad32(const torch::Tensor& x, std::optional<double> value = std::nullopt) {
+  const int64_t ph = to_32(x.size(-2)), pw = to_32(x.size(-1));
   if (ph == 0 && pw == 0) return x;
-  return F::pad(x, F::PadFuncOptions({0, pw, 0, ph}).mode(torch::kReplicate));
+  const F::PadFuncOptions pad({0, pw, 0, ph});
+  return F::pad(x, value ? F::PadFuncOptions(pad).mode(torch::kConstant).value(*value)
+                         : F::PadFuncOptions(pad).mode(torch::kReplicate));
 }
 
 }  // namespace
@@ -352,6 +358,11 @@ RedNetInput segmenter_input(const SegmenterOptions& options, const torch::Tensor
   return in;
 }
 
+torch::Tensor segmenter_labels(const SegmenterOptions& options, const torch::Tensor& labels) {
+  ONAV_CHECK(labels.dim() == 3 && labels.scalar_type() == torch::kInt64);
+  return pad32(resize_nearest(labels, options.input_height, options.input_width), -100.0).contiguous();
+}
+
 torch::Tensor segment_frames(RedNetImpl& net, const torch::Tensor& rgb, const torch::Tensor& depth,
                              int64_t out_height, int64_t out_width) {
   torch::NoGradGuard no_grad;
@@ -364,16 +375,13 @@ torch::Tensor segment_frames(RedNetImpl& net, const torch::Tensor& rgb, const to
 GoalSegmentation segment_goal(GoalSegmenter& segmenter, const torch::Tensor& rgb, const torch::Tensor& depth,
                               const torch::Tensor& goal, int64_t height, int64_t width) {
   ONAV_CHECK(goal.dim() == 1 && goal.size(0) == rgb.size(0) && goal.scalar_type() == torch::kInt64);
-  static const torch::Tensor kGoalMpcat40 = [] {
-    std::vector<int32_t> ids(static_cast<size_t>(kNumGoalCategories));
-    for (int c = 0; c < kNumGoalCategories; ++c) ids[static_cast<size_t>(c)] = goal_category_mpcat40(c);
-    return torch::tensor(ids, torch::kInt32);
-  }();
   const torch::Tensor classes = segment_frames(*segmenter.net, rgb, depth, height, width);
   const torch::Tensor ids = segmenter.class_to_mpcat40.index({classes});  // (N, H, W) int32
+  // goal category c is class 1 + c: its mpcat40 id is the table's
+  const torch::Tensor goal_ids = segmenter.class_to_mpcat40.index({goal + 1}).view({-1, 1, 1});
   GoalSegmentation g;
   g.mpcat40 = ids.to(torch::kUInt8);
-  g.sge = ids.eq(kGoalMpcat40.index({goal}).view({-1, 1, 1})).to(torch::kFloat32).mean({1, 2});
+  g.sge = ids.eq(goal_ids).to(torch::kFloat32).mean({1, 2});
   return g;
 }
 

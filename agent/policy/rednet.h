@@ -98,6 +98,11 @@ struct RedNetInput {
 // size is the input's), then padded (RedNetInput). Copies.
 RedNetInput segmenter_input(const SegmenterOptions& options, const torch::Tensor& rgb, const torch::Tensor& depth);
 
+// Per-pixel class labels (N, H, W) int64 of such frames as training targets for the network's
+// output on segmenter_input: resized to its input by nearest (resize_nearest) and padded as the
+// input is, the padding -100 (what the loss ignores).
+torch::Tensor segmenter_labels(const SegmenterOptions& options, const torch::Tensor& labels);
+
 // Per-pixel classes (N, out_height, out_width) int64 of N frames (as segmenter_input takes them):
 // segmenter_input, predict, the padding cropped, the prediction resized to the output size by
 // nearest neighbour. No gradients.

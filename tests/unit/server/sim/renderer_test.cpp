@@ -265,6 +265,13 @@ TEST(Renderer, OnlyRequestedOutputsAreFilled) {
   EXPECT_EQ(f.ids.data(), ids);
 }
 
+// a camera 1.2 m over a house's lowest floor at the middle of its bounds, turned `yaw`
+Eigen::Isometry3f in_house(const Scene& scene, float yaw) {
+  Eigen::Vector3f position = scene.bounds().center();
+  position.y() = scene.bounds().min().y() + 1.2f;
+  return camera_at(position, yaw);
+}
+
 // kCategories: each pixel's mpcat40 category, what Scene::mpcat40_of gives for the instance id
 // the same view renders, void where nothing was hit; with ids it is refused by name
 TEST(Renderer, CategoriesAreEachPixelsInstancesCategory) {
@@ -273,10 +280,7 @@ TEST(Renderer, CategoriesAreEachPixelsInstancesCategory) {
   Frame ids, cats;
   std::set<int> seen;
   for (const float yaw : {0.0f, 1.6f, 3.1f, 4.7f}) {
-    Eigen::Isometry3f pose = Eigen::Isometry3f::Identity();
-    pose.translation() = scene->bounds().center();
-    pose.translation().y() = scene->bounds().min().y() + 1.2f;
-    pose.linear() = Eigen::AngleAxisf(yaw, Eigen::Vector3f::UnitY()).toRotationMatrix();
+    const Eigen::Isometry3f pose = in_house(*scene, yaw);
     shared_renderer().render(*scene, pose, cam, kInstanceIds, &ids);
     shared_renderer().render(*scene, pose, cam, kRgb | kCategories, &cats);
     ASSERT_EQ(cats.categories.size(), 320u * 240u);
@@ -306,10 +310,7 @@ TEST(Renderer, NormalisedDepthIsTheSensorsFormulaBitForBit) {
   Frame a, b;
   size_t clipped_low = 0, clipped_high = 0, inside = 0;
   for (const float yaw : {0.0f, 1.6f, 3.1f, 4.7f}) {
-    Eigen::Isometry3f pose = Eigen::Isometry3f::Identity();
-    pose.translation() = scene->bounds().center();
-    pose.translation().y() = scene->bounds().min().y() + 1.2f;
-    pose.linear() = Eigen::AngleAxisf(yaw, Eigen::Vector3f::UnitY()).toRotationMatrix();
+    const Eigen::Isometry3f pose = in_house(*scene, yaw);
     shared_renderer().render(*scene, pose, metres, kDepth, &a);
     shared_renderer().render(*scene, pose, sensor, kDepth, &b);
     ASSERT_EQ(a.depth.size(), b.depth.size());
