@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <functional>
 #include <limits>
 #include <numbers>
 #include <numeric>
@@ -57,6 +58,9 @@ constexpr int kMoveMaxNodes = 64;
 constexpr int kMoveMaxQueue = 48;
 // Eigen's isApprox precision for float, which habitat's trivial-path test uses
 constexpr float kApproxPrecision = 1e-5f;
+// how far a link-graph lower bound must exceed the best path before a target is skipped
+// (float sums over hundreds of edges, and Detour's funnel tolerances), metres
+constexpr float kLinkBoundMargin = 0.01f;
 
 // collects Recast's error messages so that exceptions can quote them
 class RecastLog : public rcContext {
@@ -291,6 +295,22 @@ struct NavMesh::Impl {
   std::vector<double> cumulative_area;                  // (npoly) m^2
   std::vector<std::vector<int>> island_polys;           // (nisland) global polygon indices
   std::vector<std::vector<double>> island_cumulative;   // (nisland) m^2
+
+  // The link graph: lower bounds, in x/z, on any path through the navmesh (habitat's geodesic
+  // skips the view points it cannot reach in less than its best path). A node per link: the
+  // crossing from its polygon into polygon link_to over the polygon's edge (link_a, link_b),
+  // which holds the link's portal. From a node, an arc to every link of the polygon it
+  // enters, costing the distance between the two edges: a path that crosses both is at least
+  // that long between the crossings. Nodes by polygon: polygon g's links are
+  // [link_begin[g], link_begin[g + 1]), the arcs of node n [arc_begin[n], arc_begin[n + 1])
+  // in the order of link_to[n]'s links, and the links entering g entering[enter_begin[g]..].
+  std::vector<int> link_begin;                    // (npoly + 1)
+  std::vector<int> link_to;                       // (nlink) global polygon index
+  std::vector<Eigen::Vector2f> link_a, link_b;    // (nlink) x/z
+  std::vector<int> arc_begin;                     // (nlink + 1)
+  std::vector<float> arc_cost;                    // metres
+  std::vector<int> enter_begin;                   // (npoly + 1)
+  std::vector<int> entering;                      // (nlink) nodes
 
   int global_index(dtPolyRef ref) const {
     unsigned int salt = 0, it = 0, ip = 0;
@@ -570,6 +590,68 @@ void index_polygons(NavMesh::Impl* m) {
   }
 }
 
+
+// x/z distance between a point and a segment
+float distance_to_segment(const Eigen::Vector2f& p, const Eigen::Vector2f& a, const Eigen::Vector2f& b) {
+  const Eigen::Vector2f ab = b - a;
+  const float len2 = ab.squaredNorm();
+  const float t = len2 > 0 ? std::clamp((p - a).dot(ab) / len2, 0.0f, 1.0f) : 0.0f;
+  return (a + t * ab - p).norm();
+}
+
+// x/z distance between two edges of convex polygons: they meet at most at their ends (edges of
+// one polygon, or edges of neighbours), so the nearest points include an end of one of them
+float distance_between_edges(const Eigen::Vector2f& a0, const Eigen::Vector2f& a1,
+                             const Eigen::Vector2f& b0, const Eigen::Vector2f& b1) {
+  return std::min(std::min(distance_to_segment(a0, b0, b1), distance_to_segment(a1, b0, b1)),
+                  std::min(distance_to_segment(b0, a0, a1), distance_to_segment(b1, a0, a1)));
+}
+
+// the link graph of an indexed navmesh (NavMesh::Impl::link_to)
+void build_link_graph(NavMesh::Impl* m) {
+  const dtNavMesh& nav = *m->nav;
+  const size_t npoly = m->poly_ref.size();
+  m->link_begin.assign(npoly + 1, 0);
+  m->link_to.clear();
+  m->link_a.clear();
+  m->link_b.clear();
+  for (size_t g = 0; g < npoly; ++g) {
+    const dtMeshTile* tile = nullptr;
+    const dtPoly* poly = nullptr;
+    nav.getTileAndPolyByRefUnsafe(m->poly_ref[g], &tile, &poly);
+    m->link_begin[g] = static_cast<int>(m->link_to.size());
+    for (unsigned int k = poly->firstLink; k != DT_NULL_LINK; k = tile->links[k].next) {
+      const dtLink& link = tile->links[k];
+      if (!link.ref || link.edge >= poly->vertCount) continue;
+      const float* va = &tile->verts[3 * poly->verts[link.edge]];
+      const float* vb = &tile->verts[3 * poly->verts[(link.edge + 1) % poly->vertCount]];
+      m->link_to.push_back(m->global_index(link.ref));
+      m->link_a.emplace_back(va[0], va[2]);
+      m->link_b.emplace_back(vb[0], vb[2]);
+    }
+  }
+  m->link_begin[npoly] = static_cast<int>(m->link_to.size());
+  const size_t nlink = m->link_to.size();
+  m->arc_begin.assign(nlink + 1, 0);
+  m->arc_cost.clear();
+  m->enter_begin.assign(npoly + 1, 0);
+  for (size_t n = 0; n < nlink; ++n) {
+    m->arc_begin[n] = static_cast<int>(m->arc_cost.size());
+    const auto to = static_cast<size_t>(m->link_to[n]);
+    for (int l = m->link_begin[to]; l < m->link_begin[to + 1]; ++l) {
+      const auto ul = static_cast<size_t>(l);
+      m->arc_cost.push_back(distance_between_edges(m->link_a[n], m->link_b[n], m->link_a[ul], m->link_b[ul]));
+    }
+    ++m->enter_begin[to + 1];
+  }
+  m->arc_begin[nlink] = static_cast<int>(m->arc_cost.size());
+  std::partial_sum(m->enter_begin.begin(), m->enter_begin.end(), m->enter_begin.begin());
+  m->entering.assign(nlink, 0);
+  std::vector<int> fill(m->enter_begin.begin(), m->enter_begin.end() - 1);
+  for (size_t n = 0; n < nlink; ++n) {
+    m->entering[static_cast<size_t>(fill[static_cast<size_t>(m->link_to[n])]++)] = static_cast<int>(n);
+  }
+}
 }  // namespace
 
 std::unique_ptr<NavMesh> NavMesh::build(std::span<const Eigen::Vector3f> positions,
@@ -682,6 +764,7 @@ std::unique_ptr<NavMesh> NavMesh::build(std::span<const Eigen::Vector3f> positio
   impl->params = params;
   impl->nav = std::move(nav);
   index_polygons(impl.get());
+  build_link_graph(impl.get());
   impl->surface = build_surface_grid(positions, indices, params.agent_max_slope_deg);
   const float detail_error = params.cell_height * params.detail_sample_max_error;
   impl->nav_above = 2 * params.cell_height + detail_error + kSurfaceMargin;
@@ -875,6 +958,77 @@ struct NavQuery::Impl {
   std::vector<float> habitat_straight = std::vector<float>(3 * kHabitatMaxPolys);
   std::vector<std::pair<float, size_t>> habitat_order;
 
+  // Lower bounds from one start over the link graph (NavMesh::Impl::link_to), Dijkstra's
+  // search up to a limit: bounds[n] is valid where stamps[n] == search_id; nodes beyond the
+  // limit stay unreached (+inf).
+  std::vector<float> bounds;
+  std::vector<uint32_t> stamps;
+  uint32_t search_id = 0;
+  std::vector<std::pair<float, int>> heap;
+  int bound_start = -1;         // global polygon index of the search's start
+  Eigen::Vector2f bound_from = Eigen::Vector2f::Zero();  // its start point, x/z
+
+  float node_bound(size_t n) const { return stamps[n] == search_id ? bounds[n] : kInf; }
+
+  // settles every node whose lower bound from `from` (on polygon `start`, global index) is
+  // at most `limit`
+  void search_bounds(int start, const Eigen::Vector2f& from, float limit) {
+    const NavMesh::Impl& m = *mesh;
+    if (stamps.size() != m.link_to.size()) {
+      bounds.assign(m.link_to.size(), kInf);
+      stamps.assign(m.link_to.size(), 0);
+      search_id = 0;
+      heap.reserve(m.arc_cost.size() + m.link_to.size());  // a push per relaxed arc at most
+    }
+    if (++search_id == 0) {  // wrapped: forget every stamp
+      std::fill(stamps.begin(), stamps.end(), 0u);
+      search_id = 1;
+    }
+    bound_start = start;
+    bound_from = from;
+    heap.clear();
+    auto relax = [&](int n, float d) {
+      const auto un = static_cast<size_t>(n);
+      if (d > limit || d >= node_bound(un)) return;
+      bounds[un] = d;
+      stamps[un] = search_id;
+      heap.emplace_back(d, n);
+      std::push_heap(heap.begin(), heap.end(), std::greater<>());
+    };
+    const auto us = static_cast<size_t>(start);
+    for (int n = m.link_begin[us]; n < m.link_begin[us + 1]; ++n) {
+      const auto un = static_cast<size_t>(n);
+      relax(n, distance_to_segment(from, m.link_a[un], m.link_b[un]));
+    }
+    while (!heap.empty()) {
+      std::pop_heap(heap.begin(), heap.end(), std::greater<>());
+      const auto [d, n] = heap.back();
+      heap.pop_back();
+      const auto un = static_cast<size_t>(n);
+      if (d > bounds[un]) continue;
+      const auto to = static_cast<size_t>(m.link_to[un]);
+      const int arcs = m.arc_begin[un];
+      for (int l = m.link_begin[to]; l < m.link_begin[to + 1]; ++l) {
+        relax(l, d + m.arc_cost[static_cast<size_t>(arcs + l - m.link_begin[to])]);
+      }
+    }
+  }
+
+  // the last search's lower bound on a path from its start to `to` (x/z) on polygon `poly`
+  // (global index): +inf where no node entering it was reached
+  float bound_to(int poly, const Eigen::Vector2f& to) const {
+    const NavMesh::Impl& m = *mesh;
+    if (poly == bound_start) return (to - bound_from).norm();
+    float best = kInf;
+    const auto up = static_cast<size_t>(poly);
+    for (int e = m.enter_begin[up]; e < m.enter_begin[up + 1]; ++e) {
+      const auto n = static_cast<size_t>(m.entering[static_cast<size_t>(e)]);
+      const float d = node_bound(n);
+      if (d < best) best = std::min(best, d + distance_to_segment(to, m.link_a[n], m.link_b[n]));
+    }
+    return best;
+  }
+
   // habitat's projectToPoly: the nearest polygon in its box around p and the nearest point
   // on it (at the detail mesh's height); 0 when there is none
   dtPolyRef project(const Eigen::Vector3f& p, Eigen::Vector3f* out) const {
@@ -1014,6 +1168,9 @@ struct NavGoals::Impl {
     int island = -1;
     Eigen::Vector3f snapped;    // on the polygon (findNearestPoly's point)
     Eigen::Vector3f requested;  // the target, at the polygon's height when over it
+    Eigen::Vector2f end;        // x/z of where a straight path to it ends: requested put on
+                                // its polygon (Detour's closestPointOnPolyBoundary)
+    int poly = -1;              // global index of ref
   };
   std::vector<HabitatTarget> habitat;
   bool habitat_all = true;      // every target snapped
@@ -1104,7 +1261,16 @@ NavGoals NavQuery::prepare_goals(std::span<const Eigen::Vector3f> targets) const
     h.ref = impl_->project(t, &h.snapped);
     h.island = m.island_of(h.ref);
     h.requested = h.ref ? impl_->lift(h.ref, t) : t;
-    if (!h.ref) impl->habitat_all = false;
+    if (!h.ref) {
+      impl->habitat_all = false;
+      continue;
+    }
+    float end[3];
+    if (dtStatusFailed(impl_->query->closestPointOnPolyBoundary(h.ref, h.requested.data(), end))) {
+      dtVcopy(end, h.requested.data());
+    }
+    h.end = Eigen::Vector2f(end[0], end[2]);
+    h.poly = m.global_index(h.ref);
   }
   NavGoals goals;
   goals.impl_ = std::move(impl);
@@ -1170,6 +1336,16 @@ Eigen::Vector3f NavQuery::try_step(const Eigen::Vector3f& from, const Eigen::Vec
 }
 
 float NavQuery::habitat_geodesic_distance(const Eigen::Vector3f& from, const NavGoals& goals) const {
+  return habitat_geodesic(from, goals, true);
+}
+
+float NavQuery::habitat_geodesic_distance_unpruned(const Eigen::Vector3f& from,
+                                                   const NavGoals& goals) const {
+  return habitat_geodesic(from, goals, false);
+}
+
+float NavQuery::habitat_geodesic(const Eigen::Vector3f& from, const NavGoals& goals,
+                                 bool link_bound) const {
   // no targets, or any that did not snap: +inf
   if (!goals.impl_ || goals.impl_->habitat.empty() || !goals.impl_->habitat_all) return kInf;
   Eigen::Vector3f start_on_poly;
@@ -1185,11 +1361,23 @@ float NavQuery::habitat_geodesic_distance(const Eigen::Vector3f& from, const Nav
   for (size_t i = 0; i < targets.size(); ++i) order.emplace_back((targets[i].requested - start).norm(), i);
   std::sort(order.begin(), order.end());
 
+  // Once a path is found, a second bound skips more: the link graph's, from where the straight
+  // paths start (Detour's closestPointOnPolyBoundary). It never exceeds the length of a path
+  // Detour strings along any corridor, so a target it skips could not have lowered the best
+  // (nor changed which later targets habitat's bound skips): the distance stays habitat's.
+  Eigen::Vector2f from_xz(start.x(), start.z());
+  float clamped[3];
+  if (dtStatusSucceed(impl_->query->closestPointOnPolyBoundary(ra, start.data(), clamped))) {
+    from_xz = Eigen::Vector2f(clamped[0], clamped[2]);
+  }
+  bool searched = false;
+
   float best = kInf;
   dtNavMeshQuery& q = *impl_->habitat_query;
   for (const auto& [bound, i] : order) {
     if (bound > best) continue;
     const NavGoals::Impl::HabitatTarget& t = targets[i];
+
     // the same point at both ends (Eigen's isApprox): a path of length 0
     const float d2 = (start_on_poly - t.snapped).squaredNorm();
     if (d2 <= kApproxPrecision * kApproxPrecision *
@@ -1198,6 +1386,13 @@ float NavQuery::habitat_geodesic_distance(const Eigen::Vector3f& from, const Nav
       continue;
     }
     if (m.island_of(ra) != t.island) continue;
+    if (link_bound && std::isfinite(best)) {
+      if (!searched) {
+        impl_->search_bounds(m.global_index(ra), from_xz, best + kLinkBoundMargin);
+        searched = true;
+      }
+      if (impl_->bound_to(t.poly, t.end) > best + kLinkBoundMargin) continue;
+    }
     // the corridor between the snapped points: complete, within the limits, or nothing
     int n = 0;
     if (q.findPath(ra, t.ref, start_on_poly.data(), t.snapped.data(), &impl_->filter,

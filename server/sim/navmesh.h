@@ -154,13 +154,20 @@ class NavQuery {
   // navmesh's height where they lie over their polygon: onav's files store points on the
   // scene's surface, habitat's on the navmesh). Targets are tried in order of Euclidean
   // distance and skipped when that exceeds the best path so far (habitat's bound).
+  // Once it has a path it also skips a target whose lower bound over the navmesh's polygon
+  // graph (x/z distances between the edges a path must cross) exceeds the best: such a target
+  // could not have lowered it, so the distance is the same, found with far fewer corridors.
   float habitat_geodesic_distance(const Eigen::Vector3f& from, const NavGoals& goals) const;
+  // The same without that second bound: habitat's loop as written, for checking the bound.
+  float habitat_geodesic_distance_unpruned(const Eigen::Vector3f& from, const NavGoals& goals) const;
 
   // A uniformly random point of the navmesh (by area), on the scene's surface, restricted to
   // `island` when >= 0. nullopt when the navmesh (or that island) is empty.
   std::optional<Eigen::Vector3f> random_point(std::mt19937_64* rng, int island = -1) const;
 
  private:
+  float habitat_geodesic(const Eigen::Vector3f& from, const NavGoals& goals, bool link_bound) const;
+
   const NavMesh& navmesh_;
   struct Impl;
   std::unique_ptr<Impl> impl_;

@@ -647,6 +647,53 @@ TEST(NavMeshTest, HabitatGeodesicLimitsAndUnsnappableTargets) {
   EXPECT_EQ(query.habitat_geodesic_distance(from, query.prepare_goals(here)), 0.0f);
 }
 
+// On generated houses (two storeys, stairs, rooms behind walls), from navmesh points to dense
+// targets (7 x 7 at 0.15 m around each of 8 centres, on the scene's surface as view points
+// are): habitat's geodesic skips targets by the link graph's lower bound once it has a path,
+// and gives exactly what habitat's loop without that bound gives. That is not always the
+// minimum over the targets asked one at a time (habitat's straight-line bound runs to the
+// unsnapped point, so it can skip a nearer target), but never below it.
+TEST(NavMeshTest, HabitatGeodesicsLinkBoundChangesNoDistanceOnHouses) {
+  int finite = 0, points = 0;
+  for (const uint64_t seed : {3u, 8u}) {
+    const std::shared_ptr<const Scene> scene = Scene::build(generate_house(seed));
+    NavQuery query(scene->navmesh());
+    std::mt19937_64 rng(seed + 11);
+    std::vector<Eigen::Vector3f> targets;
+    for (int c = 0; c < 8; ++c) {
+      const std::optional<Eigen::Vector3f> centre = query.random_point(&rng);
+      ASSERT_TRUE(centre.has_value());
+      for (int dx = -3; dx <= 3; ++dx) {
+        for (int dz = -3; dz <= 3; ++dz) {
+          const Eigen::Vector3f p = *centre + Eigen::Vector3f(0.15f * static_cast<float>(dx), 0, 0.15f * static_cast<float>(dz));
+          if (const std::optional<Eigen::Vector3f> s = query.snap(p, 0.05f, 0.5f)) targets.push_back(*s);
+        }
+      }
+    }
+    ASSERT_GT(targets.size(), 200u);
+    const NavGoals goals = query.prepare_goals(targets);
+    ASSERT_TRUE(goals.all_snap_habitat());
+    for (int i = 0; i < 200; ++i, ++points) {
+      const std::optional<Eigen::Vector3f> p = query.random_point(&rng);
+      ASSERT_TRUE(p.has_value());
+      const std::optional<Eigen::Vector3f> from = query.navmesh_point(*p);
+      ASSERT_TRUE(from.has_value());
+      const float d = query.habitat_geodesic_distance(*from, goals);
+      EXPECT_EQ(d, query.habitat_geodesic_distance_unpruned(*from, goals))
+          << "house " << seed << " from " << from->transpose();
+      if (i % 10 == 0) {
+        float single = kInf;
+        for (const Eigen::Vector3f& t : targets) {
+          single = std::min(single, query.habitat_geodesic_distance(*from, query.prepare_goals(std::span(&t, 1))));
+        }
+        EXPECT_GE(d, single) << "house " << seed << " from " << from->transpose();
+      }
+      finite += std::isfinite(d) ? 1 : 0;
+    }
+  }
+  EXPECT_GT(finite, points / 2);
+}
+
 TEST(NavMeshTest, HabitatGeodesicGivesUpPast256Polygons) {
   // A long zig-zag corridor needs a corridor of more polygons than habitat's 256: its search
   // ends partial and habitat reports +inf where the exact search finds the path. Strips
