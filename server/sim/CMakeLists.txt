@@ -28,9 +28,12 @@ onav_library(onav_sim_render SOURCES renderer.cpp egl_context.cpp gl_program.cpp
 # procedural houses
 onav_library(onav_sim_procgen SOURCES house_generator.cpp house_shapes.cpp DEPS onav_sim_core)
 
-# scene files: onav's own glb + sidecar, MP3D, HM3D; the scene cache
-onav_library(onav_sim_io SOURCES scene_io.cpp mp3d.cpp hm3d.cpp scene_loader.cpp ply.cpp
-  DEPS onav_sim_core PRIVATE_DEPS assimp::assimp nlohmann_json::nlohmann_json)
+# scene files: onav's own glb + sidecar, MP3D, HM3D (render meshes' textures decoded by OpenCV); the scene cache
+onav_library(onav_sim_io SOURCES scene_io.cpp mp3d.cpp hm3d.cpp scene_loader.cpp ply.cpp render_mesh.cpp
+  DEPS onav_sim_core PRIVATE_DEPS assimp::assimp nlohmann_json::nlohmann_json ${OpenCV_LIBS})
+if(TARGET onav_sim_io)
+  target_include_directories(onav_sim_io SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+endif()
 
 # top-down maps and previews (OpenCV)
 onav_library(onav_sim_viz SOURCES topdown.cpp DEPS onav_sim_core onav_sim_render

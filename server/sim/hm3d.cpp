@@ -20,6 +20,7 @@
 #include "common/check.h"
 #include "common/categories.h"
 #include "server/sim/ply.h"
+#include "server/sim/render_mesh.h"
 
 namespace onav::sim {
 
@@ -464,6 +465,20 @@ SceneData load_hm3d(const fs::path& path) {
   data.name = id;
   data.closed_geometry = false;
   data.meshes = detail::split_by_slot(glb.soup, nslots);
+  // the render mesh: the plain release's <id>.glb (JPEG textures), y-up as onav; Basis
+  // textures cannot be decoded here, so a scene with only its .basis.glb is drawn from the
+  // semantic mesh (grey, lit)
+  const fs::path plain = dir / (id + ".glb");
+  if (detail::is_file(plain)) {
+    RenderMesh render = read_render_mesh(plain, Eigen::Matrix3f::Identity());
+    data.render_meshes = std::move(render.meshes);
+    data.textures = std::move(render.textures);
+  } else {
+    data.notes.push_back(path.string() +
+                         ": Basis-compressed textures cannot be decoded with Debian's libraries, so "
+                         "this scene renders untextured (grey, lit, from its semantic mesh); the "
+                         "plain <id>.glb release renders textured");
+  }
 
   // one level spanning the scene (HM3D annotates no storeys); a room per region id
   Eigen::AlignedBox3f all;

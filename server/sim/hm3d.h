@@ -13,9 +13,13 @@
 //    word, else misc). Triangles of a colour no line names form one instance with id 65535,
 //    mpcat40 unlabeled, named "unlabeled"; annotation ids must be below 65535.
 //  - HM3D annotates no storeys: one level spans the scene; a room (no type) per region id.
-//  - The annotation colours are no albedo: meshes carry no colours (grey). The .basis.glb
-//    must exist but is not read. Annotations baked into textures are ignored (habitat-sim
-//    too read the vertex colours unless use_semantic_textures was set).
+//  - The annotation colours are no albedo: the instance meshes carry no colours. Colour and
+//    depth come from the plain release's `<id>.glb` beside it when there is one (its JPEG
+//    textures, unlit: render_mesh.h), which then also gives the navmesh. A scene with only
+//    its .basis.glb (Basis textures, which Debian's libraries cannot decode) renders from the
+//    semantic mesh, grey and lit, and says so in SceneData::notes. Annotations baked into
+//    textures are ignored (habitat-sim too read the vertex colours unless
+//    use_semantic_textures was set).
 #pragma once
 
 #include <filesystem>

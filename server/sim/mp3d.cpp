@@ -13,6 +13,7 @@
 #include "common/check.h"
 #include "common/categories.h"
 #include "server/sim/ply.h"
+#include "server/sim/render_mesh.h"
 
 namespace onav::sim {
 
@@ -410,12 +411,15 @@ bool is_mp3d_scene(const fs::path& glb) {
 }
 
 SceneData load_mp3d(const fs::path& glb) {
-  // the render mesh is not read (the semantic mesh has its geometry) but must be there
   const std::string id = glb.stem().string();
   const fs::path dir = glb.parent_path();
   if (!detail::is_file(glb)) throw Error(glb.string() + ": no such file");
   const House house = read_house(dir / (id + ".house"));
   SemanticPly ply = read_semantic_ply(dir / (id + "_semantic.ply"));
+  // the render mesh, z-up like the semantic mesh
+  Eigen::Matrix3f y_up;
+  y_up << 1, 0, 0, 0, 0, 1, 0, -1, 0;
+  RenderMesh render = read_render_mesh(glb, y_up);
 
   // the objects that own faces, in id order, then one instance for all other faces
   std::vector<int> object_of_id(kUnlabeledId, -1);
@@ -453,6 +457,8 @@ SceneData load_mp3d(const fs::path& glb) {
   SceneData data;
   data.name = id;
   data.closed_geometry = false;
+  data.render_meshes = std::move(render.meshes);
+  data.textures = std::move(render.textures);
 
   // levels and rooms; regions on no level are no room
   for (const HouseLevel& l : house.levels) {

@@ -4,10 +4,12 @@
 //                       objects (O), ...
 //   <id>_semantic.ply   binary little-endian mesh with vertex x,y,z + rgb and a per-face
 //                       int object_id
-// onav builds the scene from the semantic mesh (its geometry is the render mesh's, with vertex
+// onav builds the instances from the semantic mesh (the render mesh's geometry with vertex
 // colours), one instance per object id, categories from the .house file, rotated to y-up
 // ((x, y, z) -> (x, z, -y)).
-//  - The .glb must exist but is not read.
+//  - The .glb is the render mesh (render_mesh.h: its textures, unlit, give colour and depth;
+//    its geometry the navmesh), z-up too and rotated the same way; the semantic mesh gives
+//    the instances, their ids and categories.
 //  - An instance per object id that owns faces (objects without faces have none), its id the
 //    object index, its mpcat40 category the one its C record names (unlabeled when it has
 //    none), raw_category that record's name ('#' read as a space), its name habitat's

@@ -21,7 +21,8 @@ namespace onav::sim {
 namespace {
 
 // vertex attribute locations (tests/bench/bare_draw.cpp uses the same)
-constexpr GLuint kPositionLoc = 0, kNormalLoc = 1, kColorLoc = 2, kIdLoc = 3, kCategoryLoc = 4;
+constexpr GLuint kPositionLoc = 0, kNormalLoc = 1, kColorLoc = 2, kIdLoc = 3, kCategoryLoc = 4,
+                 kUvLoc = 5;
 
 // grey for meshes without colours (Mesh::colors empty)
 constexpr uint8_t kDefaultGrey = 160;
@@ -34,6 +35,14 @@ struct Vertex {
   uint32_t id;         // the instance's id
 };
 static_assert(sizeof(Vertex) == 24);
+
+// one vertex of a render mesh (SceneData::render_meshes): 24 bytes
+struct TexturedVertex {
+  float position[3];   // world frame, metres
+  float uv[2];         // glTF's: (0, 0) the image's top left
+  uint8_t color[4];    // sRGB, without a texture; a unused
+};
+static_assert(sizeof(TexturedVertex) == 24);
 
 // the shading (server/sim/shading.h), shared with tests/bench/bare_draw.cpp
 constexpr const char* kShade = kShadeGlsl;
@@ -86,6 +95,55 @@ void main() {
   o_depth = z;
 #endif
   o_id = v_id;
+}
+)";
+
+// A render mesh, unlit as habitat drew scans: the texture's colour (or the vertex's), and the
+// planar depth as the scene program writes it. The id target is no draw buffer in this pass.
+constexpr const char* kTexturedVertexShader = R"(
+precision highp float;
+layout(location = 0) in vec3 a_position;
+layout(location = 2) in vec3 a_color;
+layout(location = 5) in vec2 a_uv;
+uniform mat4 u_view;
+uniform mat4 u_projection;
+out vec2 v_uv;
+out vec3 v_rgb;
+out float v_z;
+void main() {
+  vec4 eye = u_view * vec4(a_position, 1.0);
+  v_uv = a_uv;
+  v_rgb = a_color;
+  v_z = -eye.z;
+  gl_Position = u_projection * eye;
+}
+)";
+
+constexpr const char* kTexturedFragmentShader = R"(
+precision highp float;
+precision highp int;
+in vec2 v_uv;
+in vec3 v_rgb;
+in float v_z;
+layout(location = 0) out vec4 o_color;
+#ifdef DEPTH_AS_BITS
+layout(location = 1) out uint o_depth;
+#else
+layout(location = 1) out float o_depth;
+#endif
+uniform bool u_textured;
+uniform sampler2D u_texture;
+uniform bool u_depth_normalised;
+uniform vec3 u_depth_range;
+void main() {
+  o_color = vec4(u_textured ? texture(u_texture, v_uv).rgb : v_rgb, 1.0);
+  float z = v_z;
+  if (u_depth_normalised) z = (min(max(z, u_depth_range.x), u_depth_range.y) - u_depth_range.x) * u_depth_range.z;
+#ifdef DEPTH_AS_BITS
+  o_depth = floatBitsToUint(z);
+#else
+  o_depth = z;
+#endif
 }
 )";
 
@@ -183,6 +241,16 @@ struct SceneGpu {
   };
   std::vector<Range> ranges;
 
+  // the render meshes (SceneData::render_meshes), when the scene has them: one draw per mesh
+  GLuint textured_vao = 0, textured_vbo = 0, textured_ibo = 0;
+  struct Part {
+    uint32_t first = 0, count = 0;   // indices
+    GLuint texture = 0;              // 0: vertex colours
+    Eigen::Vector3f center, half;    // world bounds
+  };
+  std::vector<Part> parts;
+  std::vector<GLuint> textures;
+
   bool matches(const Scene& scene) const {
     return positions == scene.all_positions().data() && triangles == scene.triangle_count() &&
            instances == scene.instances().size();
@@ -192,6 +260,12 @@ struct SceneGpu {
     glDeleteBuffers(1, &vbo);
     glDeleteBuffers(1, &ibo);
     vao = vbo = ibo = 0;
+    glDeleteVertexArrays(1, &textured_vao);
+    glDeleteBuffers(1, &textured_vbo);
+    glDeleteBuffers(1, &textured_ibo);
+    textured_vao = textured_vbo = textured_ibo = 0;
+    if (!textures.empty()) glDeleteTextures(static_cast<GLsizei>(textures.size()), textures.data());
+    textures.clear();
   }
 };
 
@@ -210,6 +284,11 @@ struct Renderer::Impl {
 
   GLuint program = 0;
   GLint u_view = -1, u_projection = -1, u_sky = -1, u_categories = -1, u_depth_normalised = -1, u_depth_range = -1;
+  // the render meshes' program (colour and depth of scans)
+  GLuint textured_program = 0;
+  GLint ut_view = -1, ut_projection = -1, ut_textured = -1, ut_texture = -1, ut_depth_normalised = -1,
+        ut_depth_range = -1;
+  GLint max_texture_size = 0;
 
   // render()'s framebuffer: colour, depth output, ids and the z-buffer
   GLuint fbo = 0;
@@ -251,6 +330,18 @@ struct Renderer::Impl {
     u_categories = glGetUniformLocation(program, "u_categories");
     u_depth_normalised = glGetUniformLocation(program, "u_depth_normalised");
     u_depth_range = glGetUniformLocation(program, "u_depth_range");
+    textured_program = gl::link_program(header + kTexturedVertexShader, header + kTexturedFragmentShader,
+                                        "renderer", "render mesh");
+    ut_view = glGetUniformLocation(textured_program, "u_view");
+    ut_projection = glGetUniformLocation(textured_program, "u_projection");
+    ut_textured = glGetUniformLocation(textured_program, "u_textured");
+    ut_texture = glGetUniformLocation(textured_program, "u_texture");
+    ut_depth_normalised = glGetUniformLocation(textured_program, "u_depth_normalised");
+    ut_depth_range = glGetUniformLocation(textured_program, "u_depth_range");
+    glUseProgram(textured_program);
+    glUniform1i(ut_texture, 0);
+    glUseProgram(0);
+    glGetIntegerv(GL_MAX_TEXTURE_SIZE, &max_texture_size);
 
     // fixed state: z-test, and front faces clockwise in window space (y is negated)
     glEnable(GL_DEPTH_TEST);
@@ -259,6 +350,7 @@ struct Renderer::Impl {
     glCullFace(GL_BACK);
     glDisable(GL_DITHER);
     glPixelStorei(GL_PACK_ALIGNMENT, 1);
+    glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
 
     // framebuffers (storage comes with the first camera size)
     glGenFramebuffers(1, &fbo);
@@ -281,6 +373,7 @@ struct Renderer::Impl {
     }
     for (auto& [scene, gpu] : scenes) gpu.release();
     glDeleteProgram(program);
+    glDeleteProgram(textured_program);
     glDeleteFramebuffers(1, &fbo);
     const GLuint rbs[] = {rb_color, rb_depth, rb_ids, rb_z};
     glDeleteRenderbuffers(4, rbs);
@@ -485,7 +578,88 @@ struct Renderer::Impl {
     glBindVertexArray(0);
     check_gl(("uploading scene " + scene.name()).c_str());
     gpu.bytes = vertices.size() * sizeof(Vertex) + indices.size() * sizeof(uint32_t);
+    if (!data.render_meshes.empty()) upload_render_meshes(scene, &gpu);
     return scenes.emplace(&scene, std::move(gpu)).first->second;
+  }
+
+  // the render meshes and their textures (mipmapped, trilinear, repeating as glTF's default)
+  void upload_render_meshes(const Scene& scene, SceneGpu* gpu) {
+    const SceneData& data = scene.data();
+    for (size_t t = 0; t < data.textures.size(); ++t) {
+      const Texture& tex = data.textures[t];
+      if (tex.width > max_texture_size || tex.height > max_texture_size) {
+        throw Error("renderer: scene " + scene.name() + ": texture " + std::to_string(t) + " is " +
+                    std::to_string(tex.width) + "x" + std::to_string(tex.height) + ", larger than " +
+                    std::to_string(max_texture_size) + " (GL_MAX_TEXTURE_SIZE)");
+      }
+    }
+    gpu->textures.resize(data.textures.size());
+    if (!gpu->textures.empty()) glGenTextures(static_cast<GLsizei>(gpu->textures.size()), gpu->textures.data());
+    for (size_t t = 0; t < data.textures.size(); ++t) {
+      const Texture& tex = data.textures[t];
+      glBindTexture(GL_TEXTURE_2D, gpu->textures[t]);
+      glTexImage2D(GL_TEXTURE_2D, 0, GL_RGB8, tex.width, tex.height, 0, GL_RGB, GL_UNSIGNED_BYTE, tex.rgb.data());
+      glGenerateMipmap(GL_TEXTURE_2D);
+      glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR);
+      glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+      glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_REPEAT);
+      glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_REPEAT);
+      gpu->bytes += tex.rgb.size() * 4 / 3;  // with its mipmaps
+    }
+    glBindTexture(GL_TEXTURE_2D, 0);
+
+    std::vector<TexturedVertex> vertices;
+    std::vector<uint32_t> indices;
+    for (const TexturedMesh& m : data.render_meshes) {
+      if (vertices.size() + m.positions.size() > std::numeric_limits<uint32_t>::max()) {
+        throw Error("renderer: scene " + scene.name() + "'s render meshes have more vertices than 32-bit indices reach");
+      }
+      const auto base = static_cast<uint32_t>(vertices.size());
+      Eigen::AlignedBox3f box;
+      for (size_t v = 0; v < m.positions.size(); ++v) {
+        TexturedVertex out{};
+        std::copy(m.positions[v].data(), m.positions[v].data() + 3, out.position);
+        box.extend(m.positions[v]);
+        if (m.texture >= 0) {
+          out.uv[0] = m.uvs[v].x();
+          out.uv[1] = m.uvs[v].y();
+        }
+        for (int k = 0; k < 3; ++k) out.color[k] = m.colors.empty() ? kDefaultGrey : m.colors[v][k];
+        vertices.push_back(out);
+      }
+      if (m.indices.empty()) continue;
+      SceneGpu::Part part;
+      part.first = static_cast<uint32_t>(indices.size());
+      part.count = static_cast<uint32_t>(m.indices.size());
+      part.texture = m.texture >= 0 ? gpu->textures[static_cast<size_t>(m.texture)] : 0;
+      part.center = box.center();
+      part.half = box.sizes() / 2;
+      gpu->parts.push_back(part);
+      for (uint32_t idx : m.indices) indices.push_back(base + idx);
+    }
+    glGenVertexArrays(1, &gpu->textured_vao);
+    glGenBuffers(1, &gpu->textured_vbo);
+    glGenBuffers(1, &gpu->textured_ibo);
+    glBindVertexArray(gpu->textured_vao);
+    glBindBuffer(GL_ARRAY_BUFFER, gpu->textured_vbo);
+    glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(vertices.size() * sizeof(TexturedVertex)),
+                 vertices.data(), GL_STATIC_DRAW);
+    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, gpu->textured_ibo);
+    glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(indices.size() * 4), indices.data(),
+                 GL_STATIC_DRAW);
+    const auto stride = static_cast<GLsizei>(sizeof(TexturedVertex));
+    glEnableVertexAttribArray(kPositionLoc);
+    glVertexAttribPointer(kPositionLoc, 3, GL_FLOAT, GL_FALSE, stride,
+                          reinterpret_cast<const void*>(offsetof(TexturedVertex, position)));
+    glEnableVertexAttribArray(kUvLoc);
+    glVertexAttribPointer(kUvLoc, 2, GL_FLOAT, GL_FALSE, stride,
+                          reinterpret_cast<const void*>(offsetof(TexturedVertex, uv)));
+    glEnableVertexAttribArray(kColorLoc);
+    glVertexAttribPointer(kColorLoc, 3, GL_UNSIGNED_BYTE, GL_TRUE, stride,
+                          reinterpret_cast<const void*>(offsetof(TexturedVertex, color)));
+    glBindVertexArray(0);
+    check_gl(("uploading the render meshes of scene " + scene.name()).c_str());
+    gpu->bytes += vertices.size() * sizeof(TexturedVertex) + indices.size() * sizeof(uint32_t);
   }
 
   // view, projection and sky uniforms of the current program
@@ -539,19 +713,14 @@ struct Renderer::Impl {
     const Eigen::Matrix4f view = world_from_camera.inverse().matrix();
     const Eigen::Matrix4f proj = gl::projection(camera);
 
-    // targets and state
+    // targets and state; every target asked for cleared
     bind_targets(w, h);
     viewport(w, h);
-    set_draw_buffers(outputs);
-    use(program);
     set_cull(scene.data().closed_geometry);
-    set_camera(u_view, u_projection, u_sky, view, proj);
-    glUniform1i(u_categories, (outputs & kCategories) ? 1 : 0);
     const bool normalised = camera.depth_max > camera.depth_min;
-    glUniform1i(u_depth_normalised, normalised ? 1 : 0);
-    if (normalised) {
-      glUniform3f(u_depth_range, camera.depth_min, camera.depth_max, 1.0f / (camera.depth_max - camera.depth_min));
-    }
+    const float depth_range[3] = {camera.depth_min, camera.depth_max,
+                                  normalised ? 1.0f / (camera.depth_max - camera.depth_min) : 0.0f};
+    set_draw_buffers(outputs);
     const GLfloat clear_color[4] = {0, 0, 0, 0};
     const GLfloat clear_depth[4] = {0, 0, 0, 0};
     const GLuint clear_bits[4] = {0, 0, 0, 0};
@@ -568,35 +737,73 @@ struct Renderer::Impl {
     if (outputs & kInstanceIds) glClearBufferuiv(GL_COLOR, 2, clear_ids);
     if (outputs & kCategories) glClearBufferuiv(GL_COLOR, 2, clear_bits);  // void
     glClearBufferfv(GL_DEPTH, 0, &far_z);
-
-    // visible instances, adjacent ones merged into one draw
     stats = {};
-    glBindVertexArray(gpu.vao);
     const Frustum frustum(proj * view);
-    uint32_t run_first = 0, run_count = 0;
-    auto flush = [&] {
-      if (run_count == 0) return;
-      glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(run_count), GL_UNSIGNED_INT,
-                     reinterpret_cast<const void*>(static_cast<uintptr_t>(run_first) * 4));
-      run_count = 0;
-    };
-    for (const SceneGpu::Range& r : gpu.ranges) {
-      if (options.frustum_culling && frustum.outside(r.center, r.half)) {
-        ++stats.instances_culled;
-        continue;
+
+    // A scan with a render mesh: colour and depth from it (unlit, textured), then ids or
+    // categories from the instance meshes over a z-buffer of their own, so that each pixel's id
+    // is the semantic mesh's there, as habitat's semantic sensor drew it
+    const unsigned seen = outputs & (kRgb | kDepth);
+    const unsigned labels = outputs & (kInstanceIds | kCategories);
+    const bool scan = !gpu.parts.empty();
+    if (scan && seen) {
+      set_draw_buffers(seen);
+      use(textured_program);
+      glUniformMatrix4fv(ut_view, 1, GL_FALSE, view.data());
+      glUniformMatrix4fv(ut_projection, 1, GL_FALSE, proj.data());
+      glUniform1i(ut_depth_normalised, normalised ? 1 : 0);
+      glUniform3fv(ut_depth_range, 1, depth_range);
+      glActiveTexture(GL_TEXTURE0);
+      glBindVertexArray(gpu.textured_vao);
+      for (const SceneGpu::Part& part : gpu.parts) {
+        if (options.frustum_culling && frustum.outside(part.center, part.half)) continue;
+        glBindTexture(GL_TEXTURE_2D, part.texture);
+        glUniform1i(ut_textured, part.texture != 0 ? 1 : 0);
+        glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(part.count), GL_UNSIGNED_INT,
+                       reinterpret_cast<const void*>(static_cast<uintptr_t>(part.first) * 4));
+        stats.triangles_drawn += part.count / 3;
       }
-      ++stats.instances_drawn;
-      stats.triangles_drawn += r.count / 3;
-      if (run_count > 0 && run_first + run_count == r.first) {
-        run_count += r.count;
-      } else {
-        flush();
-        run_first = r.first;
-        run_count = r.count;
+      glBindTexture(GL_TEXTURE_2D, 0);
+      glBindVertexArray(0);
+      if (labels) {
+        set_draw_buffers(labels);
+        glClearBufferfv(GL_DEPTH, 0, &far_z);
       }
     }
-    flush();
-    glBindVertexArray(0);
+    if (!scan || labels) {
+      use(program);
+      set_camera(u_view, u_projection, u_sky, view, proj);
+      glUniform1i(u_categories, (outputs & kCategories) ? 1 : 0);
+      glUniform1i(u_depth_normalised, normalised ? 1 : 0);
+      glUniform3fv(u_depth_range, 1, depth_range);
+
+      // visible instances, adjacent ones merged into one draw
+      glBindVertexArray(gpu.vao);
+      uint32_t run_first = 0, run_count = 0;
+      auto flush = [&] {
+        if (run_count == 0) return;
+        glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(run_count), GL_UNSIGNED_INT,
+                       reinterpret_cast<const void*>(static_cast<uintptr_t>(run_first) * 4));
+        run_count = 0;
+      };
+      for (const SceneGpu::Range& r : gpu.ranges) {
+        if (options.frustum_culling && frustum.outside(r.center, r.half)) {
+          ++stats.instances_culled;
+          continue;
+        }
+        ++stats.instances_drawn;
+        stats.triangles_drawn += r.count / 3;
+        if (run_count > 0 && run_first + run_count == r.first) {
+          run_count += r.count;
+        } else {
+          flush();
+          run_first = r.first;
+          run_count = r.count;
+        }
+      }
+      flush();
+      glBindVertexArray(0);
+    }
 
     // read back what was asked for; the first read waits for the frame
     out->width = w;

@@ -70,6 +70,46 @@ void validate(const SceneData& data, const std::string& source) {
       }
     }
   }
+  for (size_t t = 0; t < data.textures.size(); ++t) {
+    const Texture& tex = data.textures[t];
+    if (tex.width <= 0 || tex.height <= 0 ||
+        tex.rgb.size() != 3 * static_cast<size_t>(tex.width) * static_cast<size_t>(tex.height)) {
+      throw Error(at + ": texture " + std::to_string(t) + " is " + std::to_string(tex.width) +
+                  "x" + std::to_string(tex.height) + " but holds " + std::to_string(tex.rgb.size()) +
+                  " bytes of RGB");
+    }
+  }
+  for (size_t r = 0; r < data.render_meshes.size(); ++r) {
+    const TexturedMesh& mesh = data.render_meshes[r];
+    const std::string what = at + ": render mesh " + std::to_string(r);
+    const size_t n = mesh.positions.size();
+    if (mesh.indices.size() % 3 != 0) {
+      throw Error(what + ": " + std::to_string(mesh.indices.size()) + " indices, not a multiple of 3");
+    }
+    if (mesh.texture < -1 || mesh.texture >= static_cast<int>(data.textures.size())) {
+      throw Error(what + " names texture " + std::to_string(mesh.texture) + " but the scene has " +
+                  std::to_string(data.textures.size()));
+    }
+    if (mesh.texture >= 0 && mesh.uvs.size() != n) {
+      throw Error(what + ": " + std::to_string(mesh.uvs.size()) + " texture coordinates for " +
+                  std::to_string(n) + " vertices");
+    }
+    if (!mesh.colors.empty() && mesh.colors.size() != n) {
+      throw Error(what + ": " + std::to_string(mesh.colors.size()) + " colours for " +
+                  std::to_string(n) + " vertices");
+    }
+    for (size_t k = 0; k < mesh.indices.size(); ++k) {
+      if (mesh.indices[k] >= n) {
+        throw Error(what + " has " + std::to_string(n) + " vertices but index " +
+                    std::to_string(mesh.indices[k]) + " (at " + std::to_string(k) + ")");
+      }
+    }
+    for (size_t v = 0; v < n; ++v) {
+      if (!mesh.positions[v].allFinite()) {
+        throw Error(what + ": vertex " + std::to_string(v) + " is not finite");
+      }
+    }
+  }
   for (size_t r = 0; r < data.rooms.size(); ++r) {
     if (data.rooms[r].level < 0 || data.rooms[r].level >= static_cast<int>(data.levels.size())) {
       throw Error(at + ": room " + std::to_string(r) + " is on level " +
@@ -87,25 +127,26 @@ std::shared_ptr<const Scene> Scene::build(SceneData data, const NavMeshParams& p
   std::shared_ptr<Scene> scene(new Scene());
   scene->navmesh_params_ = params;
 
-  // bounds of every instance and of the scene; the triangle soup for physics and navmesh
-  size_t nvert = 0, nidx = 0;
-  for (const Mesh& m : data.meshes) {
-    nvert += m.positions.size();
-    nidx += m.indices.size();
-  }
-  scene->all_positions_.reserve(nvert);
-  scene->all_indices_.reserve(nidx);
+  // bounds of every instance and of the scene; the triangle soup for physics and navmesh:
+  // the render meshes' where there are any (habitat built its navmesh from the render mesh)
+  auto add_to_soup = [&](const std::vector<Eigen::Vector3f>& positions,
+                         const std::vector<uint32_t>& indices) {
+    const auto base = static_cast<uint32_t>(scene->all_positions_.size());
+    scene->all_positions_.insert(scene->all_positions_.end(), positions.begin(), positions.end());
+    for (uint32_t idx : indices) scene->all_indices_.push_back(base + idx);
+  };
   for (size_t i = 0; i < data.meshes.size(); ++i) {
     const Mesh& m = data.meshes[i];
     Eigen::AlignedBox3f box;
     for (const Eigen::Vector3f& p : m.positions) box.extend(p);
     data.instances[i].bounds = box;
     if (!box.isEmpty()) scene->bounds_.extend(box);
-    const auto base = static_cast<uint32_t>(scene->all_positions_.size());
-    scene->all_positions_.insert(scene->all_positions_.end(), m.positions.begin(),
-                                 m.positions.end());
-    for (uint32_t idx : m.indices) scene->all_indices_.push_back(base + idx);
+    if (data.render_meshes.empty()) add_to_soup(m.positions, m.indices);
     scene->triangle_count_ += m.triangle_count();
+  }
+  for (const TexturedMesh& m : data.render_meshes) {
+    for (const Eigen::Vector3f& p : m.positions) scene->bounds_.extend(p);
+    add_to_soup(m.positions, m.indices);
   }
 
   // goal categories follow from mpcat40; dense id -> category table
@@ -140,6 +181,11 @@ size_t Scene::count_bytes() const {
   for (const Instance& inst : data_.instances) {
     n += sizeof(Instance) + bytes_of(inst.name) + bytes_of(inst.raw_category);
   }
+  for (const TexturedMesh& m : data_.render_meshes) {
+    n += sizeof(TexturedMesh) + bytes_of(m.positions) + bytes_of(m.uvs) + bytes_of(m.colors) +
+         bytes_of(m.indices);
+  }
+  for (const Texture& t : data_.textures) n += sizeof(Texture) + bytes_of(t.rgb);
   for (const Room& r : data_.rooms) n += sizeof(Room) + bytes_of(r.type);
   n += bytes_of(data_.levels) + bytes_of(mpcat40_by_id_) + bytes_of(all_positions_) +
        bytes_of(all_indices_);

@@ -37,6 +37,24 @@ struct Mesh {
   size_t triangle_count() const { return indices.size() / 3; }
 };
 
+// An image a render mesh samples: 8-bit sRGB, rows top to bottom (as decoded from the file).
+struct Texture {
+  int width = 0, height = 0;
+  std::vector<uint8_t> rgb;                // (height x width x 3)
+};
+
+// Geometry that is only seen: a scan's render mesh (MP3D's and HM3D's `<id>.glb`), drawn unlit
+// for colour and depth while the instance meshes give the ids. Each vertex takes its colour
+// from the texture at its uv (glTF's convention: (0, 0) the image's top left corner), or from
+// `colors` without a texture (grey without either).
+struct TexturedMesh {
+  std::vector<Eigen::Vector3f> positions;  // (nvert) world frame, metres
+  std::vector<Eigen::Vector2f> uvs;        // (nvert) with a texture, else empty
+  std::vector<Color3> colors;              // (nvert) or empty
+  std::vector<uint32_t> indices;           // (3 * ntri)
+  int texture = -1;                        // into SceneData::textures, -1 for none
+};
+
 // One row of the instance table.
 struct Instance {
   InstanceId id = 0;                  // see InstanceId
@@ -74,6 +92,14 @@ struct SceneData {
   // Closed, consistently wound geometry (generated houses) may be drawn with back faces
   // culled; scans (MP3D, HM3D) have open, mixed-winding surfaces and are drawn double-sided.
   bool closed_geometry = false;
+  // A scan's render mesh and its textures (empty for generated houses). When present, colour
+  // and depth are drawn from it, unlit, as habitat drew them; ids and categories from the
+  // instance meshes; the navmesh and the body are built from it.
+  std::vector<TexturedMesh> render_meshes;
+  std::vector<Texture> textures;
+  // What the loader could not do, one line each (a texture format it cannot decode), for
+  // whoever loads the scene to log.
+  std::vector<std::string> notes;
 };
 
 class Scene {
@@ -104,7 +130,8 @@ class Scene {
   // The level whose floor is the highest one at or below `y` + 0.5 m; 0 when there are none.
   int level_at(float y) const;
 
-  // The scene's whole geometry as one triangle soup (for physics and the navmesh).
+  // The scene's whole geometry as one triangle soup (for physics and the navmesh): the render
+  // meshes' where there are any, else the instance meshes'.
   const std::vector<Eigen::Vector3f>& all_positions() const { return all_positions_; }
   const std::vector<uint32_t>& all_indices() const { return all_indices_; }
 

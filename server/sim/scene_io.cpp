@@ -155,6 +155,10 @@ void check_writable(const SceneData& data, const fs::path& glb) {
     throw Error(at + ": cannot write " + std::to_string(data.instances.size()) +
                 " instances with " + std::to_string(data.meshes.size()) + " meshes");
   }
+  if (!data.render_meshes.empty()) {
+    throw Error(at + ": cannot write scene " + data.name + ": onav's scene files hold no textured "
+                "render mesh (load the scan from its own files instead)");
+  }
   std::unordered_set<InstanceId> ids;
   for (size_t i = 0; i < data.instances.size(); ++i) {
     const Instance& inst = data.instances[i];

@@ -55,7 +55,8 @@ std::condition_variable_any& load_finished() {
 
 }  // namespace
 
-std::shared_ptr<const Scene> load_scene(const fs::path& path, const NavMeshParams& params) {
+std::shared_ptr<const Scene> load_scene(const fs::path& path, const NavMeshParams& params,
+                                        const Log& log) {
   SceneData data;
   if (is_onav_scene(path)) {
     data = read_scene(path);
@@ -69,6 +70,7 @@ std::shared_ptr<const Scene> load_scene(const fs::path& path, const NavMeshParam
     throw Error(path.string() + ": not a scene onav can read (" + (exists ? "" : "no such file; ") +
                 "looked for " + looked_for(path) + ")");
   }
+  for (const std::string& note : data.notes) log.warning(note);
   return Scene::build(std::move(data), params, path.string());
 }
 

@@ -8,15 +8,18 @@
 #include <memory>
 #include <mutex>
 
+#include "common/log.h"
 #include "server/sim/navmesh_params.h"
 #include "server/sim/scene.h"
 
 namespace onav::sim {
 
-// Loads and builds the scene at `path`. Throws onav::Error naming the file and the problem,
-// including "not a scene onav can read" with what was looked for.
+// Loads and builds the scene at `path`; logs the loader's notes (SceneData::notes) as
+// warnings. Throws onav::Error naming the file and the problem, including "not a scene onav
+// can read" with what was looked for.
 std::shared_ptr<const Scene> load_scene(const std::filesystem::path& path,
-                                        const NavMeshParams& params = {});
+                                        const NavMeshParams& params = {},
+                                        const Log& log = Log::standard());
 
 // Scenes by canonical path; thread-safe. The cache keeps the scenes used last within
 // `max_bytes` (of Scene::bytes) and evicts the least recently used beyond it, so a split of

@@ -15,6 +15,7 @@
 #include "common/check.h"
 #include "common/categories.h"
 #include "server/sim/navmesh.h"
+#include "tests/support/textured_glb.h"
 
 namespace onav::sim {
 namespace {
@@ -164,7 +165,7 @@ class Hm3dTest : public ::testing::Test {
     basis_ = dir_ / "TEEsavR23oF.basis.glb";
     glb_ = dir_ / "TEEsavR23oF.semantic.glb";
     txt_ = dir_ / "TEEsavR23oF.semantic.txt";
-    // the render mesh must exist but is not read
+    // the Basis release's render mesh must exist but is not read
     write_file(basis_, "");
     write_glb(glb_, fixture());
     write_file(txt_, kAnnotations);
@@ -346,6 +347,36 @@ TEST_F(Hm3dTest, RefusesBadAnnotations) {
   expect_refused("TEEsavR23oF.semantic.txt", "line 4: colour AA0000 was already given on line 3");
   write_annotation_line("3,0000cc,", "65535,0000cc,");
   expect_refused("TEEsavR23oF.semantic.txt", "line 4: id 65535 is outside 0..65534");
+}
+
+TEST_F(Hm3dTest, WithOnlyTheBasisReleaseItRendersTheSemanticMeshAndSaysSo) {
+  const SceneData d = load_hm3d(basis_);
+  EXPECT_TRUE(d.render_meshes.empty());
+  ASSERT_EQ(d.notes.size(), 1u);
+  EXPECT_NE(d.notes[0].find("TEEsavR23oF.basis.glb"), std::string::npos) << d.notes[0];
+  EXPECT_NE(d.notes[0].find("Basis-compressed textures cannot be decoded"), std::string::npos) << d.notes[0];
+}
+
+TEST_F(Hm3dTest, ThePlainReleasesGlbIsTheRenderMeshInItsOwnFrame) {
+  // a y-up floor with a 2 x 2 texture, beside the semantic files
+  test::GlbPrimitive floor;
+  floor.positions = {{-2, 0, -2}, {-2, 0, 2}, {2, 0, 2}, {2, 0, -2}};
+  floor.uvs = {{0, 0}, {0, 1}, {1, 1}, {1, 0}};
+  floor.indices = {0, 1, 2, 0, 2, 3};
+  floor.image = 0;
+  const std::vector<uint8_t> rgb = {255, 0, 0, 0, 255, 0, 0, 0, 255, 255, 255, 255};
+  write_file(dir_ / "TEEsavR23oF.glb", test::textured_glb({floor}, {test::png_of(2, 2, rgb)}));
+  for (const fs::path& path : {basis_, dir_ / "TEEsavR23oF.glb"}) {
+    const SceneData d = load_hm3d(path);
+    EXPECT_TRUE(d.notes.empty());
+    ASSERT_EQ(d.render_meshes.size(), 1u);
+    ASSERT_EQ(d.textures.size(), 1u);
+    EXPECT_EQ(d.textures[0].rgb, rgb);
+    EXPECT_EQ(d.render_meshes[0].positions, floor.positions);  // not rotated
+    EXPECT_EQ(d.render_meshes[0].uvs, floor.uvs);
+    // the instances are still the semantic mesh's
+    EXPECT_NE(find(d, 2), nullptr);
+  }
 }
 
 TEST_F(Hm3dTest, RefusesAGlbAssimpCannotRead) {

@@ -3,15 +3,20 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <numbers>
 #include <string>
 #include <vector>
 
 #include "common/check.h"
 #include "common/categories.h"
+#include "common/log.h"
 #include "server/sim/navmesh.h"
+#include "server/sim/renderer.h"
+#include "tests/support/textured_glb.h"
 
 namespace onav::sim {
 namespace {
@@ -109,6 +114,32 @@ std::vector<PlyFace> fixture_faces() {
           {{8, 9, 10}, 5},   {{8, 10, 9}, -1}, {{9, 10, 8}, 77}};
 }
 
+// The render mesh, z-up as the semantic mesh: the 4 x 4 m floor, textured by quadrants (the
+// image's top left red, top right green, bottom left blue, bottom right white; u = (x + 2) / 4,
+// v = (y + 2) / 4, v down the image, repeating), 2 m longer in x than the semantic mesh's, and
+// an untextured 1 m square shelf 1.5 m above it that the semantic mesh lacks.
+const Color3 kRed(220, 20, 20), kGreen(20, 200, 20), kBlue(20, 20, 220), kWhite(250, 250, 250);
+constexpr int kTexture = 64;
+
+std::string render_glb() {
+  std::vector<uint8_t> rgb(3 * kTexture * kTexture);
+  for (int r = 0; r < kTexture; ++r) {
+    for (int c = 0; c < kTexture; ++c) {
+      const Color3 col = r < kTexture / 2 ? (c < kTexture / 2 ? kRed : kGreen) : (c < kTexture / 2 ? kBlue : kWhite);
+      std::copy(col.data(), col.data() + 3, &rgb[3 * static_cast<size_t>(r * kTexture + c)]);
+    }
+  }
+  test::GlbPrimitive floor;
+  floor.positions = {{-2, -2, 0}, {4, -2, 0}, {4, 2, 0}, {-2, 2, 0}};
+  for (const Eigen::Vector3f& p : floor.positions) floor.uvs.emplace_back((p.x() + 2) / 4, (p.y() + 2) / 4);
+  floor.indices = {0, 1, 2, 0, 2, 3};
+  floor.image = 0;
+  test::GlbPrimitive shelf;
+  shelf.positions = {{0.2f, 0.2f, 1.5f}, {1.2f, 0.2f, 1.5f}, {1.2f, 1.2f, 1.5f}, {0.2f, 1.2f, 1.5f}};
+  shelf.indices = {0, 1, 2, 0, 2, 3};
+  return test::textured_glb({floor, shelf}, {test::png_of(kTexture, kTexture, rgb)});
+}
+
 void write_file(const fs::path& p, const std::string& bytes) {
   std::ofstream out(p, std::ios::binary);
   out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
@@ -126,8 +157,7 @@ class Mp3dTest : public ::testing::Test {
     glb_ = dir_ / "test0001.glb";
     house_ = dir_ / "test0001.house";
     ply_ = dir_ / "test0001_semantic.ply";
-    // the loader checks that the render mesh exists but does not read it
-    write_file(glb_, "");
+    write_file(glb_, render_glb());
     write_file(house_, kHouse);
     write_file(ply_, ply_bytes(fixture_vertices(), fixture_faces()));
   }
@@ -247,6 +277,102 @@ TEST_F(Mp3dTest, RotatesToYUp) {
   ASSERT_EQ(chair.colors.size(), chair.positions.size());
   for (const Color3& col : chair.colors) EXPECT_EQ(col, Color3(200, 10, 10));
   EXPECT_TRUE(chair.normals.empty());
+}
+
+TEST_F(Mp3dTest, TheRenderMeshIsTheGlbWithItsTexture) {
+  const SceneData d = load_mp3d(glb_);
+  ASSERT_EQ(d.render_meshes.size(), 2u);
+  ASSERT_EQ(d.textures.size(), 1u);
+  EXPECT_EQ(d.textures[0].width, kTexture);
+  EXPECT_EQ(d.textures[0].height, kTexture);
+  // decoded rows top first: the first pixel is the top left quadrant's, the last the bottom right's
+  EXPECT_EQ(Color3(d.textures[0].rgb[0], d.textures[0].rgb[1], d.textures[0].rgb[2]), kRed);
+  const size_t last = d.textures[0].rgb.size() - 3;
+  EXPECT_EQ(Color3(d.textures[0].rgb[last], d.textures[0].rgb[last + 1], d.textures[0].rgb[last + 2]), kWhite);
+  // rotated to y-up like the semantic mesh, with glTF's texture coordinates
+  const TexturedMesh* floor = nullptr;
+  for (const TexturedMesh& m : d.render_meshes) floor = m.texture == 0 ? &m : floor;
+  ASSERT_NE(floor, nullptr);
+  ASSERT_EQ(floor->positions.size(), 4u);
+  ASSERT_EQ(floor->uvs.size(), 4u);
+  EXPECT_EQ(floor->indices.size(), 6u);
+  for (size_t v = 0; v < 4; ++v) {
+    const Eigen::Vector3f& p = floor->positions[v];
+    EXPECT_FLOAT_EQ(p.y(), 0);
+    EXPECT_NEAR(floor->uvs[v].x(), (p.x() + 2) / 4, 1e-6f);
+    EXPECT_NEAR(floor->uvs[v].y(), (-p.z() + 2) / 4, 1e-6f);
+  }
+}
+
+// Colour and depth come from the textured render mesh, unlit; ids from the semantic mesh over
+// a z-buffer of its own: seen from 2.5 m above, each floor quadrant shows its texture colour
+// exactly (not the semantic mesh's grey, not shaded), the shelf shows at 1 m depth in grey and
+// the ids under it are the floor's, which the semantic mesh has there.
+TEST_F(Mp3dTest, ColourAndDepthShowTheRenderMeshAndIdsTheSemanticMesh) {
+  const auto scene = Scene::build(load_mp3d(glb_), {}, glb_.string());
+  Renderer renderer({}, Log::silent());
+  CameraSpec cam;
+  cam.width = cam.height = 64;
+  cam.hfov = std::numbers::pi_v<float> / 2;
+  // looking straight down: image right is +x, image up is -z
+  Eigen::Isometry3f pose = Eigen::Isometry3f::Identity();
+  pose.translate(Eigen::Vector3f(0, 2.5f, 0));
+  pose.rotate(Eigen::AngleAxisf(-std::numbers::pi_v<float> / 2, Eigen::Vector3f::UnitX()));
+  Frame f;
+  renderer.render(*scene, pose, cam, kRgb | kDepth | kInstanceIds, &f);
+  // the pixel that sees world (x, z) at `depth` below the camera (the floor's by default)
+  auto at = [&](float x, float z, float depth = 2.5f) {
+    const int col = static_cast<int>(std::floor(32 + x / depth * 32));
+    const int row = static_cast<int>(std::floor(32 + z / depth * 32));
+    return static_cast<size_t>(row * 64 + col);
+  };
+  auto rgb = [&](size_t i) { return Color3(f.rgb[3 * i], f.rgb[3 * i + 1], f.rgb[3 * i + 2]); };
+  // the texture's top rows lie at y = -2 in MP3D's frame, z = +2 here
+  EXPECT_EQ(rgb(at(-1, 1)), kRed);
+  EXPECT_EQ(rgb(at(1, 1)), kGreen);
+  EXPECT_EQ(rgb(at(-1, -1)), kBlue);
+  EXPECT_EQ(rgb(at(1.5f, -0.3f)), kWhite);  // beside the shelf's image
+  for (const size_t i : {at(-1, 1), at(1, 1), at(-1, -1), at(1.5f, -0.3f)}) {
+    EXPECT_NEAR(f.depth[i], 2.5f, 1e-3f);
+    EXPECT_EQ(f.ids[i], 3u);
+  }
+  const size_t shelf = at(0.7f, -0.7f, 1.0f);
+  EXPECT_EQ(rgb(shelf), Color3(160, 160, 160));
+  EXPECT_NEAR(f.depth[shelf], 1.0f, 1e-3f);
+  EXPECT_EQ(f.ids[shelf], 3u);
+  // beyond the floor: nothing
+  EXPECT_EQ(f.ids[0], kNoInstance);
+  EXPECT_EQ(f.depth[0], 0.0f);
+  // categories take the semantic pass too; depth alone skips it and matches
+  Frame c;
+  renderer.render(*scene, pose, cam, kDepth | kCategories, &c);
+  EXPECT_EQ(c.categories[at(-1, 1)], mpcat40::kFloor);
+  EXPECT_EQ(c.depth, f.depth);
+  Frame d;
+  renderer.render(*scene, pose, cam, kDepth, &d);
+  EXPECT_EQ(d.depth, f.depth);
+}
+
+TEST_F(Mp3dTest, TheNavmeshIsBuiltFromTheRenderMesh) {
+  // the floor beyond x = 2 is the render mesh's alone: the navmesh has it
+  const auto scene = Scene::build(load_mp3d(glb_), {}, glb_.string());
+  NavQuery query(scene->navmesh());
+  EXPECT_TRUE(query.snap({3, 0, 0}, 0.1f, 0.1f).has_value());
+  EXPECT_TRUE(query.snap({-1, 0, 1}, 0.1f, 0.1f).has_value());
+  EXPECT_FALSE(query.snap({5, 0, 0}, 0.1f, 0.1f).has_value());
+}
+
+TEST_F(Mp3dTest, RefusesARenderMeshItCannotRead) {
+  write_file(glb_, "not a glb");
+  expect_refused("test0001.glb", "assimp cannot read it");
+  // a texture OpenCV cannot decode
+  test::GlbPrimitive floor;
+  floor.positions = {{-2, -2, 0}, {2, -2, 0}, {2, 2, 0}};
+  floor.uvs = {{0, 0}, {1, 0}, {1, 1}};
+  floor.indices = {0, 1, 2};
+  floor.image = 0;
+  write_file(glb_, test::textured_glb({floor}, {std::string("\x89PNG\r\n\x1a\n broken")}));
+  expect_refused("test0001.glb", "cannot be decoded by OpenCV");
 }
 
 TEST_F(Mp3dTest, LevelsAndRoomsFromTheHouse) {

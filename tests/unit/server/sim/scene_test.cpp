@@ -79,6 +79,47 @@ TEST(Scene, RefusesInconsistentData) {
   d.meshes[0].indices.clear();
   d.meshes[1].indices.clear();
   expect_refused(d, "no triangles");
+
+  // render meshes and their textures
+  auto with_render_mesh = [] {
+    SceneData r = room();
+    TexturedMesh m;
+    m.positions = {{0, 0, 0}, {1, 0, 0}, {0, 0, 1}};
+    m.uvs = {{0, 0}, {1, 0}, {0, 1}};
+    m.indices = {0, 1, 2};
+    m.texture = 0;
+    r.render_meshes.push_back(m);
+    r.textures.push_back({2, 1, std::vector<uint8_t>(6, 7)});
+    return r;
+  };
+  EXPECT_NO_THROW(Scene::build(with_render_mesh()));
+  d = with_render_mesh();
+  d.textures[0].rgb.pop_back();
+  expect_refused(d, "texture 0 is 2x1 but holds 5 bytes");
+  d = with_render_mesh();
+  d.render_meshes[0].texture = 1;
+  expect_refused(d, "render mesh 0 names texture 1 but the scene has 1");
+  d = with_render_mesh();
+  d.render_meshes[0].uvs.pop_back();
+  expect_refused(d, "render mesh 0: 2 texture coordinates for 3 vertices");
+  d = with_render_mesh();
+  d.render_meshes[0].indices[2] = 3;
+  expect_refused(d, "render mesh 0 has 3 vertices but index 3");
+}
+
+TEST(Scene, TheNavmeshAndTheBodyStandOnTheRenderMeshWhereThereIsOne) {
+  // the room's floor is 4 x 4 m; a render mesh of a 10 x 10 m floor replaces it for the
+  // navmesh and the triangle soup, not for the instances
+  SceneData d = room();
+  TexturedMesh big;
+  big.positions = {{-5, 0, -5}, {5, 0, -5}, {5, 0, 5}, {-5, 0, 5}};
+  big.indices = {0, 2, 1, 0, 3, 2};
+  d.render_meshes.push_back(big);
+  const auto scene = Scene::build(std::move(d));
+  EXPECT_EQ(scene->all_positions().size(), 4u);
+  EXPECT_EQ(scene->all_indices().size(), 6u);
+  EXPECT_EQ(scene->instances().size(), 2u);
+  EXPECT_GT(scene->bounds().max().x(), 4.9f);
 }
 
 TEST(Scene, LevelAtPicksTheFloorBelow) {
