@@ -125,8 +125,10 @@ rcConfig recast_config(const NavMeshParams& p) {
   cfg.minRegionArea = static_cast<int>(rcSqr(p.region_min_size));
   cfg.mergeRegionArea = static_cast<int>(rcSqr(p.region_merge_size));
   cfg.maxVertsPerPoly = p.verts_per_poly;
+  // one tile (habitat's build: no border; its size is the scene's grid, set by the caller) or
+  // tiles with Recast's border of the radius and 3 cells
   cfg.tileSize = p.tile_size;
-  cfg.borderSize = cfg.walkableRadius + 3;
+  cfg.borderSize = p.tile_size == 0 ? 0 : cfg.walkableRadius + 3;
   cfg.width = cfg.tileSize + 2 * cfg.borderSize;
   cfg.height = cfg.tileSize + 2 * cfg.borderSize;
   cfg.detailSampleDist = p.detail_sample_dist < 0.9f ? 0 : cfg.cs * p.detail_sample_dist;
@@ -145,8 +147,8 @@ void validate(const NavMeshParams& p) {
     fail("verts_per_poly must be in 3.." + std::to_string(DT_VERTS_PER_POLYGON) + ", got " +
          std::to_string(p.verts_per_poly));
   }
-  if (p.tile_size < 16 || p.tile_size > 4096) {
-    fail("tile_size must be in 16..4096 cells, got " + std::to_string(p.tile_size));
+  if (p.tile_size != 0 && (p.tile_size < 16 || p.tile_size > 4096)) {
+    fail("tile_size must be 0 (one tile) or in 16..4096 cells, got " + std::to_string(p.tile_size));
   }
 }
 
@@ -351,14 +353,20 @@ std::optional<TileData> build_tile(const rcConfig& base, const NavMeshParams& pa
                 std::to_string(tx) + ", " + std::to_string(ty) + "): " + log->last_error());
   };
   rcConfig cfg = base;
-  const float tcs = static_cast<float>(cfg.tileSize) * cfg.cs;
-  const float border = static_cast<float>(cfg.borderSize) * cfg.cs;
-  cfg.bmin[0] = bmin[0] + static_cast<float>(tx) * tcs - border;
-  cfg.bmin[1] = bmin[1];
-  cfg.bmin[2] = bmin[2] + static_cast<float>(ty) * tcs - border;
-  cfg.bmax[0] = bmin[0] + static_cast<float>(tx + 1) * tcs + border;
-  cfg.bmax[1] = bmax[1];
-  cfg.bmax[2] = bmin[2] + static_cast<float>(ty + 1) * tcs + border;
+  if (cfg.tileSize == 0) {
+    // the one tile: the scene's bounds, its grid (cfg.width and height) set by the caller
+    rcVcopy(cfg.bmin, bmin);
+    rcVcopy(cfg.bmax, bmax);
+  } else {
+    const float tcs = static_cast<float>(cfg.tileSize) * cfg.cs;
+    const float border = static_cast<float>(cfg.borderSize) * cfg.cs;
+    cfg.bmin[0] = bmin[0] + static_cast<float>(tx) * tcs - border;
+    cfg.bmin[1] = bmin[1];
+    cfg.bmin[2] = bmin[2] + static_cast<float>(ty) * tcs - border;
+    cfg.bmax[0] = bmin[0] + static_cast<float>(tx + 1) * tcs + border;
+    cfg.bmax[1] = bmax[1];
+    cfg.bmax[2] = bmin[2] + static_cast<float>(ty + 1) * tcs + border;
+  }
 
   // rasterize the tile's triangles (with their walkable marks) into a heightfield
   std::unique_ptr<rcHeightfield, HeightfieldDeleter> solid(rcAllocHeightfield());
@@ -406,7 +414,7 @@ std::optional<TileData> build_tile(const rcConfig& base, const NavMeshParams& pa
   if (pmesh->nverts >= 0xffff) {
     throw Error("navmesh: tile (" + std::to_string(tx) + ", " + std::to_string(ty) + ") has " +
                 std::to_string(pmesh->nverts) +
-                " vertices, more than Detour's 65535: use a smaller tile_size");
+                " vertices, more than Detour's 65535: build it in tiles (NavMeshParams::tile_size, e.g. 256)");
   }
   std::unique_ptr<rcPolyMeshDetail, PolyMeshDetailDeleter> dmesh(rcAllocPolyMeshDetail());
   if (!dmesh) return fail("allocate a detail mesh");
@@ -697,22 +705,35 @@ std::unique_ptr<NavMesh> NavMesh::build(std::span<const Eigen::Vector3f> positio
   rcMarkWalkableTriangles(&log, params.agent_max_slope_deg, verts, nverts, tris.data(), ntris,
                           areas.data());
 
-  // the tile grid
-  const rcConfig cfg = recast_config(params);
+  // the tile grid: one tile of the scene's whole grid, or tiles of tile_size cells
+  rcConfig cfg = recast_config(params);
   int gw = 0, gh = 0;
   rcCalcGridSize(bmin, bmax, cfg.cs, &gw, &gh);
-  const int tw = std::max(1, (gw + cfg.tileSize - 1) / cfg.tileSize);
-  const int th = std::max(1, (gh + cfg.tileSize - 1) / cfg.tileSize);
+  const bool one_tile = cfg.tileSize == 0;
+  if (one_tile) {
+    cfg.width = std::max(gw, 1);  // a scene flat in x or z still gets a grid
+    cfg.height = std::max(gh, 1);
+  }
+  const int tw = one_tile ? 1 : std::max(1, (gw + cfg.tileSize - 1) / cfg.tileSize);
+  const int th = one_tile ? 1 : std::max(1, (gh + cfg.tileSize - 1) / cfg.tileSize);
   constexpr int kMaxTiles = 1 << 14;
   if (static_cast<long long>(tw) * th > kMaxTiles) {
     throw Error("navmesh: the scene needs " + std::to_string(tw) + " x " + std::to_string(th) +
                 " tiles, more than " + std::to_string(kMaxTiles) + ": use a larger tile_size");
   }
 
-  // bin the triangles into the tiles their xz bounds (with the tile border) overlap
+  // bin the triangles into the tiles their xz bounds (with the tile border) overlap; the one
+  // tile takes them all
   const float tcs = static_cast<float>(cfg.tileSize) * cfg.cs;
   const float border = static_cast<float>(cfg.borderSize) * cfg.cs;
-  const TileBins bins = bin_triangles(verts, tris, bmin, tcs, border, tw, th);
+  TileBins bins;
+  if (one_tile) {
+    bins.start = {0, ntris};
+    bins.tris.resize(static_cast<size_t>(ntris));
+    std::iota(bins.tris.begin(), bins.tris.end(), 0);
+  } else {
+    bins = bin_triangles(verts, tris, bmin, tcs, border, tw, th);
+  }
 
   // build every tile from its bin
   std::vector<TileData> tiles;
@@ -744,8 +765,8 @@ std::unique_ptr<NavMesh> NavMesh::build(std::span<const Eigen::Vector3f> positio
   dtNavMeshParams np;
   std::memset(&np, 0, sizeof(np));
   rcVcopy(np.orig, bmin);
-  np.tileWidth = tcs;
-  np.tileHeight = tcs;
+  np.tileWidth = one_tile ? std::max(bmax[0] - bmin[0], cfg.cs) : tcs;
+  np.tileHeight = one_tile ? std::max(bmax[2] - bmin[2], cfg.cs) : tcs;
   np.maxTiles = tw * th;
   np.maxPolys = max_polys;
   if (dtStatusFailed(nav->init(&np))) {

@@ -18,7 +18,10 @@ struct NavMeshParams {
   int verts_per_poly = 6;
   float detail_sample_dist = 6.0f;     // cells
   float detail_sample_max_error = 1.0f;// cells
-  int tile_size = 256;                 // cells per tile edge; large scenes are built in tiles
+  // 0: one tile over the whole scene with no border, as habitat built its navmeshes; 16..4096:
+  // tiles of that many cells a side, for a scene too large for one tile (Detour holds at most
+  // 65,535 vertices a tile)
+  int tile_size = 0;
 };
 
 }  // namespace onav::sim

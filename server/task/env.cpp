@@ -147,23 +147,22 @@ void Environment::reset(std::shared_ptr<const sim::Scene> scene, const EpisodeSp
   cells_.clear();
   pitch_ = 0;
 
-  // the start, on the navmesh, turned about +y only
+  // The start, turned about +y only. Under habitat's motion it is the file's point exactly, as
+  // habitat placed its agent (its files hold navmesh points, and so do onav's); the body model
+  // (physics) stands on the scene's surface under it. Either way it must lie near the navmesh,
+  // and one more than 0.2 m off the navmesh's own point there is an anomaly.
   pose_.rotation = sim::yaw_rotation(sim::yaw_of(episode.start.rotation));
   const std::optional<Eigen::Vector3f> snapped = nav_->snap(episode.start.position, 0.5f, 1.0f);
-  if (!snapped) {
+  const std::optional<Eigen::Vector3f> on_nav =
+      snapped ? nav_->navmesh_point(*snapped) : std::nullopt;
+  if (!snapped || !on_nav) {
     throw Error(what + ": the start (" + std::to_string(episode.start.position.x()) + ", " +
                 std::to_string(episode.start.position.y()) + ", " +
                 std::to_string(episode.start.position.z()) + ") is not near the navmesh of " +
                 episode.scene_id);
   }
-  if ((*snapped - episode.start.position).norm() > kStartSnapTolerance) ++metrics_.anomalies;
-  pose_.position = *snapped;
-  // habitat's agent stands on the navmesh, at its polygon's height (no offset)
-  if (config_.rules.motion == Motion::kHabitat) {
-    if (const std::optional<Eigen::Vector3f> on_nav = nav_->navmesh_point(*snapped)) {
-      pose_.position = *on_nav;
-    }
-  }
+  if ((*on_nav - episode.start.position).norm() > kStartSnapTolerance) ++metrics_.anomalies;
+  pose_.position = config_.rules.motion == Motion::kHabitat ? episode.start.position : *snapped;
   episode_.start = pose_;
   goal_mpcat40_ = onav::goal_category_mpcat40(episode.goal_category);
   goals_ = nav_->prepare_goals(episode_.view_points);

@@ -93,9 +93,9 @@ class Environment {
 
   const TaskConfig& config() const { return config_; }
 
-  // Starts an episode: snaps the start onto the navmesh (an anomaly when it is off by more
-  // than 0.2 m; under habitat motion the agent then stands at the navmesh polygon's height
-  // there, under physics on the scene's surface), computes d0. Renders nothing: call observe() for the first observation.
+  // Starts an episode: under habitat motion at the file's start exactly, under physics on the
+  // scene's surface under it (an anomaly when the start lies more than 0.2 m from the
+  // navmesh's point there), computes d0. Renders nothing: call observe() for the first observation.
   // Throws onav::Error naming the episode when it cannot be played: its category is out of
   // range, it has no view points, its start is not near the navmesh, or no view point is
   // reachable (the environment then has no episode: done() is true).

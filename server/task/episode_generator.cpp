@@ -195,11 +195,14 @@ std::vector<Episode> generate_episodes(const sim::Scene& scene, const std::strin
   for (int k = 0; k < options.episodes; ++k) {
     const Category& category = *order[static_cast<size_t>(k) % order.size()];
     for (int attempt = 0; attempt < options.max_attempts_per_episode; ++attempt) {
-      // a start on the main island and a heading
-      const std::optional<Eigen::Vector3f> start = nav.random_point(&rng, island);
-      if (!start) break;
+      // a start on the main island and a heading; the file holds the navmesh's point there
+      // (habitat's files do, and reset plays it exactly), and the distances are from it
+      const std::optional<Eigen::Vector3f> surface = nav.random_point(&rng, island);
+      if (!surface) break;
       const float yaw = static_cast<float>((2 * uniform01(&rng) - 1) * kPi);
-      if (!clear_around(*start)) continue;
+      if (!clear_around(*surface)) continue;
+      const std::optional<Eigen::Vector3f> start = nav.navmesh_point(*surface);
+      if (!start) continue;
 
       // the distance filters, against the nearest view point of the category
       const float geodesic = nav.geodesic_distance(*start, category.points);

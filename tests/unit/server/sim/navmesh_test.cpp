@@ -421,7 +421,9 @@ TEST(NavMeshTest, RandomPointsLieOnTheRequestedIslandAndAreSeeded) {
 
 TEST(NavMeshTest, LargeFloorBuildsInTilesAndPathsCrossThem) {
   // 40 x 40 m = 800 x 800 cells: with 256-cell tiles (12.8 m) that is 4 x 4 tiles
-  const auto scene = make_scene({floor_mesh(0, 0, 40, 40)});
+  NavMeshParams tiled;
+  tiled.tile_size = 256;
+  const auto scene = make_scene({floor_mesh(0, 0, 40, 40)}, tiled);
   const NavMesh& navmesh = scene->navmesh();
   ASSERT_EQ(navmesh.island_count(), 1);
   EXPECT_NEAR(navmesh.island_area(0), 39.5f * 39.5f, 0.05f);
@@ -436,10 +438,10 @@ TEST(NavMeshTest, LargeFloorBuildsInTilesAndPathsCrossThem) {
     });
     EXPECT_TRUE(found) << "no vertex on the tile border x = " << border;
   }
-  NavMeshParams one_tile;
-  one_tile.tile_size = 1024;
-  const auto single = make_scene({floor_mesh(0, 0, 40, 40)}, one_tile);
+  // the default, habitat's one tile without a border, has fewer polygons and the same area
+  const auto single = make_scene({floor_mesh(0, 0, 40, 40)});
   EXPECT_LT(single->navmesh().polygon_count(), navmesh.polygon_count());
+  EXPECT_NEAR(single->navmesh().island_area(0), 39.5f * 39.5f, 0.05f);
 
   // a straight path across 3 x 3 tile borders is the straight line. Detour's A* picks the
   // corridor by polygon edge midpoints, so it may pass a tile corner beside the line (here

@@ -37,9 +37,19 @@ std::shared_ptr<const sim::Scene> room() {
   return sim::Scene::build(std::move(d));
 }
 
-// An episode starting at the origin facing -z, with the given view points, goal: chair.
+// Where an episode file puts a start over (x, z) of `scene`: the navmesh's point (habitat's
+// files, and onav's, hold navmesh points; reset plays them exactly).
+Eigen::Vector3f start_on(const sim::Scene& scene, float x, float z) {
+  const std::optional<Eigen::Vector3f> p = sim::NavQuery(scene.navmesh()).navmesh_point({x, 0, z});
+  ONAV_CHECK(p.has_value());
+  return *p;
+}
+
+// An episode starting at the origin of room() facing -z, with the given view points, goal: chair.
 EpisodeSpec episode(std::vector<Eigen::Vector3f> view_points) {
+  static const Eigen::Vector3f origin = start_on(*room(), 0, 0);
   EpisodeSpec e;
+  e.start.position = origin;
   e.episode_id = "e";
   e.scene_id = "room";
   e.goal_category = 0;
@@ -334,11 +344,11 @@ std::shared_ptr<const sim::Scene> wall_scene() {
   return sim::Scene::build(std::move(d), params);
 }
 
-// an episode on wall_scene() from (x, 0, 0) facing along `yaw` (-pi/2: +x)
-EpisodeSpec wall_episode(float x, float yaw) {
+// an episode on wall_scene() from (x, 0) facing along `yaw` (-pi/2: +x)
+EpisodeSpec wall_episode(const sim::Scene& scene, float x, float yaw) {
   EpisodeSpec e = episode({Eigen::Vector3f(-2, 0, 0)});
   e.scene_id = "wall";
-  e.start.position = Eigen::Vector3f(x, 0, 0);
+  e.start.position = start_on(scene, x, 0);
   e.start.rotation = sim::yaw_rotation(yaw);
   return e;
 }
@@ -351,7 +361,7 @@ TEST_F(EnvTest, HabitatMotionReachesANavmeshEdgeThePhysicsBodyCannot) {
   // habitat: 0.4 -> 0.65 -> 0.9 -> 0.95 (the boundary edge, collided) -> 0.95 (collided); the
   // body intersects the wall from x = 0.9 on
   Environment habitat(config_for(Mode::kChallenge), renderer_);
-  habitat.reset(scene, wall_episode(0.4f, -kPi / 2));
+  habitat.reset(scene, wall_episode(*scene, 0.4f, -kPi / 2));
   EXPECT_NEAR(habitat.pose().position.y(), kNavY, 1e-5f);
   const float xs[] = {0.65f, 0.9f, 0.95f, 0.95f};
   const bool collided[] = {false, false, true, true};
@@ -377,7 +387,7 @@ TEST_F(EnvTest, HabitatMotionReachesANavmeshEdgeThePhysicsBodyCannot) {
   TaskConfig c = config_for(Mode::kTrain);
   c.rules.motion = Motion::kPhysics;
   Environment physics(c, renderer_);
-  physics.reset(scene, wall_episode(0.4f, -kPi / 2));
+  physics.reset(scene, wall_episode(*scene, 0.4f, -kPi / 2));
   EXPECT_EQ(physics.pose().position.y(), 0.0f);
   for (int i = 0; i < 4; ++i) physics.step(Action::kMoveForward);
   EXPECT_NEAR(physics.pose().position.x(), 0.845f, 2e-3f);
@@ -385,6 +395,38 @@ TEST_F(EnvTest, HabitatMotionReachesANavmeshEdgeThePhysicsBodyCannot) {
   EXPECT_EQ(physics.pose().position.y(), 0.0f);
   EXPECT_EQ(physics.metrics().body_intersections, 0);
   for (const TraceStep& t : physics.trace()) EXPECT_FALSE(t.intersects);
+}
+
+// Under habitat's motion the agent starts at the file's point exactly, as habitat placed it;
+// under physics on the surface under it. A start far from the navmesh's point there is an
+// anomaly (still played); one nowhere near the navmesh cannot be played.
+TEST_F(EnvTest, ResetPlaysTheFilesStartExactly) {
+  Environment env(config_for(Mode::kChallenge), renderer_);
+  EpisodeSpec e = episode({Eigen::Vector3f(0, 0, -1.0f)});
+  e.start.position += Eigen::Vector3f(0.0123f, 0, -0.0045f);  // not a point onav would pick
+  env.reset(*scene_, e);
+  EXPECT_EQ(env.pose().position, e.start.position);
+  EXPECT_EQ(env.episode().start.position, e.start.position);
+  EXPECT_EQ(env.metrics().anomalies, 0);
+  EXPECT_NEAR(sim::camera_pose(env.pose(), 0).translation().y(), e.start.position.y() + 0.88f, 1e-6f);
+  // 0.3 m above the navmesh: played from there, counted
+  EpisodeSpec high = e;
+  high.start.position.y() += 0.3f;
+  env.reset(*scene_, high);
+  EXPECT_EQ(env.pose().position, high.start.position);
+  EXPECT_EQ(env.metrics().anomalies, 1);
+  // physics stands on the floor (y = 0) under the start
+  TaskConfig c = config_for(Mode::kTrain);
+  c.rules.motion = Motion::kPhysics;
+  Environment physics(c, renderer_);
+  physics.reset(*scene_, e);
+  EXPECT_NEAR(physics.pose().position.y(), 0.0f, 1e-5f);
+  EXPECT_NEAR(physics.pose().position.x(), e.start.position.x(), 1e-5f);
+  // nowhere near the navmesh
+  EpisodeSpec off = e;
+  off.start.position = Eigen::Vector3f(20, 0, 20);
+  EXPECT_THROW(env.reset(*scene_, off), Error);
+  EXPECT_TRUE(env.done());
 }
 
 TEST_F(EnvTest, AStartTheBodyOverlapsStillMoves) {
@@ -395,7 +437,7 @@ TEST_F(EnvTest, AStartTheBodyOverlapsStillMoves) {
     TaskConfig c = config_for(Mode::kTrain);
     c.rules.motion = motion;
     Environment env(c, renderer_);
-    env.reset(scene, wall_episode(0.9f, kPi / 2));
+    env.reset(scene, wall_episode(*scene, 0.9f, kPi / 2));
     const StepResult r = env.step(Action::kMoveForward);
     EXPECT_NEAR(env.pose().position.x(), 0.65f, 1e-4f) << motion_name(motion);
     EXPECT_FALSE(r.collided);
@@ -442,7 +484,7 @@ TEST_F(EnvTest, OnAFloorARampAndAStepTheAgentStandsAtTheNavmeshHeight) {
   Environment env(config_for(Mode::kChallenge), renderer_);
   EpisodeSpec e = episode({Eigen::Vector3f(5.5f, 0.65f, 0)});
   e.scene_id = "ramp";
-  e.start.position = Eigen::Vector3f(-1, 0, 0);
+  e.start.position = start_on(*scene, -1, 0);
   e.start.rotation = sim::yaw_rotation(-kPi / 2);  // facing +x
   env.reset(scene, e);
   const auto expect_on_navmesh = [&](const std::string& where) {
