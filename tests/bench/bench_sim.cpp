@@ -102,6 +102,40 @@ int run_sim(const Options& options) {
   }
   emit(suite, "render_vs_bare", fps_240 / bare_240, "ratio", "render_240x320_fps / bare_egl_240x320_fps");
 
+  // a scan's two passes: the same house with its geometry again as a textured render mesh
+  // (a 1024 x 1024 texture, planar x/z coordinates), colour and depth from it, ids from the
+  // instances, at the challenge's size, against the one lit pass above
+  {
+    sim::SceneData scan_data = scene->data();
+    sim::Texture texture{1024, 1024, std::vector<uint8_t>(size_t{3} << 20)};
+    for (size_t i = 0; i < texture.rgb.size(); ++i) texture.rgb[i] = static_cast<uint8_t>((i * 2654435761u) >> 24);
+    scan_data.textures.push_back(std::move(texture));
+    for (const sim::Mesh& m : scan_data.meshes) {
+      sim::TexturedMesh t;
+      t.positions = m.positions;
+      t.indices = m.indices;
+      t.texture = 0;
+      for (const Eigen::Vector3f& p : m.positions) t.uvs.emplace_back(p.x() / 4, p.z() / 4);
+      scan_data.render_meshes.push_back(std::move(t));
+    }
+    scan_data.closed_geometry = false;
+    const std::shared_ptr<const sim::Scene> scan = sim::Scene::build(std::move(scan_data));
+    sim::CameraSpec camera;
+    sim::Frame frame;
+    size_t k = 0;
+    auto fps_of = [&](const sim::Scene& s) {
+      k = 0;
+      return rate([&] {
+        renderer.render(s, sim::camera_pose(poses[k++ % poses.size()], 0), camera, sim::kAllOutputs, &frame);
+      }, budget);
+    };
+    const double lit = fps_of(*scene), two_pass = fps_of(*scan);
+    emit(suite, "render_scan_480x640_fps", two_pass, "fps",
+         "textured render mesh (colour, depth) + instances (ids): two passes");
+    emit(suite, "render_scan_vs_one_pass", two_pass / lit, "ratio",
+         "render_scan_480x640_fps / the house's one pass, the same run");
+  }
+
   // geodesic distance between random navigable points of the main island
   {
     std::mt19937_64 rng(options.seed + 1);
