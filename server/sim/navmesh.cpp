@@ -598,7 +598,6 @@ void index_polygons(NavMesh::Impl* m) {
   }
 }
 
-
 // x/z distance between a point and a segment
 float distance_to_segment(const Eigen::Vector2f& p, const Eigen::Vector2f& a, const Eigen::Vector2f& b) {
   const Eigen::Vector2f ab = b - a;

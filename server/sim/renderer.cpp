@@ -223,6 +223,23 @@ ReadFormat query_read_format(GLenum attachment, GLenum red, GLenum rgba, GLenum 
   return {rgba, type, false};
 }
 
+// a new VAO bound, with a new VBO of `vertices` and IBO of `indices` (static) bound in it;
+// the caller sets the attributes and unbinds the VAO
+template <class V>
+void bind_new_buffers(const std::vector<V>& vertices, const std::vector<uint32_t>& indices,
+                      GLuint* vao, GLuint* vbo, GLuint* ibo) {
+  glGenVertexArrays(1, vao);
+  glGenBuffers(1, vbo);
+  glGenBuffers(1, ibo);
+  glBindVertexArray(*vao);
+  glBindBuffer(GL_ARRAY_BUFFER, *vbo);
+  glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(vertices.size() * sizeof(V)), vertices.data(),
+               GL_STATIC_DRAW);
+  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, *ibo);
+  glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(indices.size() * sizeof(uint32_t)),
+               indices.data(), GL_STATIC_DRAW);
+}
+
 // the GL objects of one uploaded scene
 struct SceneGpu {
   // what the scene looked like at upload: a different scene at a recycled address differs
@@ -549,16 +566,7 @@ struct Renderer::Impl {
     }
 
     // one VBO, one IBO, one VAO
-    glGenVertexArrays(1, &gpu.vao);
-    glGenBuffers(1, &gpu.vbo);
-    glGenBuffers(1, &gpu.ibo);
-    glBindVertexArray(gpu.vao);
-    glBindBuffer(GL_ARRAY_BUFFER, gpu.vbo);
-    glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(vertices.size() * sizeof(Vertex)),
-                 vertices.data(), GL_STATIC_DRAW);
-    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, gpu.ibo);
-    glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(indices.size() * 4),
-                 indices.data(), GL_STATIC_DRAW);
+    bind_new_buffers(vertices, indices, &gpu.vao, &gpu.vbo, &gpu.ibo);
     const auto stride = static_cast<GLsizei>(sizeof(Vertex));
     glEnableVertexAttribArray(kPositionLoc);
     glVertexAttribPointer(kPositionLoc, 3, GL_FLOAT, GL_FALSE, stride,
@@ -637,16 +645,7 @@ struct Renderer::Impl {
       gpu->parts.push_back(part);
       for (uint32_t idx : m.indices) indices.push_back(base + idx);
     }
-    glGenVertexArrays(1, &gpu->textured_vao);
-    glGenBuffers(1, &gpu->textured_vbo);
-    glGenBuffers(1, &gpu->textured_ibo);
-    glBindVertexArray(gpu->textured_vao);
-    glBindBuffer(GL_ARRAY_BUFFER, gpu->textured_vbo);
-    glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(vertices.size() * sizeof(TexturedVertex)),
-                 vertices.data(), GL_STATIC_DRAW);
-    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, gpu->textured_ibo);
-    glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(indices.size() * 4), indices.data(),
-                 GL_STATIC_DRAW);
+    bind_new_buffers(vertices, indices, &gpu->textured_vao, &gpu->textured_vbo, &gpu->textured_ibo);
     const auto stride = static_cast<GLsizei>(sizeof(TexturedVertex));
     glEnableVertexAttribArray(kPositionLoc);
     glVertexAttribPointer(kPositionLoc, 3, GL_FLOAT, GL_FALSE, stride,

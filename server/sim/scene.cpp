@@ -19,6 +19,29 @@ std::string where(const std::string& source, const std::string& scene) {
   return source.empty() ? "scene " + scene : source;
 }
 
+// the checks every indexed mesh passes: whole triangles, per-vertex colours when any, indices
+// in range, finite positions
+void validate_geometry(const std::string& what, const std::vector<Eigen::Vector3f>& positions,
+                       const std::vector<uint32_t>& indices, const std::vector<Color3>& colors) {
+  if (indices.size() % 3 != 0) {
+    throw Error(what + ": " + std::to_string(indices.size()) + " indices, not a multiple of 3");
+  }
+  const size_t n = positions.size();
+  if (!colors.empty() && colors.size() != n) {
+    throw Error(what + ": " + std::to_string(colors.size()) + " colours for " + std::to_string(n) +
+                " vertices");
+  }
+  for (size_t k = 0; k < indices.size(); ++k) {
+    if (indices[k] >= n) {
+      throw Error(what + ": mesh has " + std::to_string(n) + " vertices but index " +
+                  std::to_string(indices[k]) + " (at " + std::to_string(k) + ")");
+    }
+  }
+  for (size_t v = 0; v < n; ++v) {
+    if (!positions[v].allFinite()) throw Error(what + ": vertex " + std::to_string(v) + " is not finite");
+  }
+}
+
 void validate(const SceneData& data, const std::string& source) {
   const std::string at = where(source, data.name);
   if (data.instances.size() != data.meshes.size()) {
@@ -45,30 +68,12 @@ void validate(const SceneData& data, const std::string& source) {
       throw Error(what + " is in room " + std::to_string(inst.room) + " but the scene has " +
                   std::to_string(data.rooms.size()));
     }
-    if (mesh.indices.size() % 3 != 0) {
-      throw Error(what + ": " + std::to_string(mesh.indices.size()) +
-                  " indices, not a multiple of 3");
-    }
     const size_t n = mesh.positions.size();
     if (!mesh.normals.empty() && mesh.normals.size() != n) {
       throw Error(what + ": " + std::to_string(mesh.normals.size()) + " normals for " +
                   std::to_string(n) + " vertices");
     }
-    if (!mesh.colors.empty() && mesh.colors.size() != n) {
-      throw Error(what + ": " + std::to_string(mesh.colors.size()) + " colours for " +
-                  std::to_string(n) + " vertices");
-    }
-    for (size_t k = 0; k < mesh.indices.size(); ++k) {
-      if (mesh.indices[k] >= n) {
-        throw Error(what + ": mesh has " + std::to_string(n) + " vertices but index " +
-                    std::to_string(mesh.indices[k]) + " (at " + std::to_string(k) + ")");
-      }
-    }
-    for (size_t v = 0; v < n; ++v) {
-      if (!mesh.positions[v].allFinite()) {
-        throw Error(what + ": vertex " + std::to_string(v) + " is not finite");
-      }
-    }
+    validate_geometry(what, mesh.positions, mesh.indices, mesh.colors);
   }
   for (size_t t = 0; t < data.textures.size(); ++t) {
     const Texture& tex = data.textures[t];
@@ -83,9 +88,6 @@ void validate(const SceneData& data, const std::string& source) {
     const TexturedMesh& mesh = data.render_meshes[r];
     const std::string what = at + ": render mesh " + std::to_string(r);
     const size_t n = mesh.positions.size();
-    if (mesh.indices.size() % 3 != 0) {
-      throw Error(what + ": " + std::to_string(mesh.indices.size()) + " indices, not a multiple of 3");
-    }
     if (mesh.texture < -1 || mesh.texture >= static_cast<int>(data.textures.size())) {
       throw Error(what + " names texture " + std::to_string(mesh.texture) + " but the scene has " +
                   std::to_string(data.textures.size()));
@@ -94,21 +96,7 @@ void validate(const SceneData& data, const std::string& source) {
       throw Error(what + ": " + std::to_string(mesh.uvs.size()) + " texture coordinates for " +
                   std::to_string(n) + " vertices");
     }
-    if (!mesh.colors.empty() && mesh.colors.size() != n) {
-      throw Error(what + ": " + std::to_string(mesh.colors.size()) + " colours for " +
-                  std::to_string(n) + " vertices");
-    }
-    for (size_t k = 0; k < mesh.indices.size(); ++k) {
-      if (mesh.indices[k] >= n) {
-        throw Error(what + " has " + std::to_string(n) + " vertices but index " +
-                    std::to_string(mesh.indices[k]) + " (at " + std::to_string(k) + ")");
-      }
-    }
-    for (size_t v = 0; v < n; ++v) {
-      if (!mesh.positions[v].allFinite()) {
-        throw Error(what + ": vertex " + std::to_string(v) + " is not finite");
-      }
-    }
+    validate_geometry(what, mesh.positions, mesh.indices, mesh.colors);
   }
   for (size_t r = 0; r < data.rooms.size(); ++r) {
     if (data.rooms[r].level < 0 || data.rooms[r].level >= static_cast<int>(data.levels.size())) {

@@ -223,6 +223,23 @@ TEST(NavMeshTest, GeodesicToSetIsMinOverSingleTargets) {
                                                       Eigen::Vector2f(1, 1)).norm(), 1e-3f);
 }
 
+// A goal's view points as the generator lays them: 7 x 7 points 0.15 m apart around each of
+// `centres` random navmesh points, those on the navmesh (on the scene's surface)
+std::vector<Eigen::Vector3f> dense_targets(const NavQuery& query, int centres, std::mt19937_64* rng) {
+  std::vector<Eigen::Vector3f> targets;
+  for (int c = 0; c < centres; ++c) {
+    const std::optional<Eigen::Vector3f> centre = query.random_point(rng);
+    ONAV_CHECK(centre.has_value());
+    for (int dx = -3; dx <= 3; ++dx) {
+      for (int dz = -3; dz <= 3; ++dz) {
+        const Eigen::Vector3f p = *centre + Eigen::Vector3f(0.15f * static_cast<float>(dx), 0, 0.15f * static_cast<float>(dz));
+        if (const std::optional<Eigen::Vector3f> s = query.snap(p, 0.05f, 0.5f)) targets.push_back(*s);
+      }
+    }
+  }
+  return targets;
+}
+
 // On a generated house (two storeys, stairs): a prepared set of dense targets (a goal's view
 // points, 7 x 7 at 0.15 m around each of 6 centres) gives exactly the minimum over its targets
 // asked one at a time. The prepared query skips points by the string-pulled length's
@@ -231,17 +248,7 @@ TEST(NavMeshTest, PreparedDenseTargetsGiveTheMinimumOverSingleTargetsOnAHouse) {
   const std::shared_ptr<const Scene> scene = Scene::build(generate_house(3));
   NavQuery query(scene->navmesh());
   std::mt19937_64 rng(5);
-  std::vector<Eigen::Vector3f> targets;
-  for (int c = 0; c < 6; ++c) {
-    const std::optional<Eigen::Vector3f> centre = query.random_point(&rng);
-    ASSERT_TRUE(centre.has_value());
-    for (int dx = -3; dx <= 3; ++dx) {
-      for (int dz = -3; dz <= 3; ++dz) {
-        const Eigen::Vector3f p = *centre + Eigen::Vector3f(0.15f * static_cast<float>(dx), 0, 0.15f * static_cast<float>(dz));
-        if (const std::optional<Eigen::Vector3f> s = query.snap(p, 0.05f, 0.5f)) targets.push_back(*s);
-      }
-    }
-  }
+  const std::vector<Eigen::Vector3f> targets = dense_targets(query, 6, &rng);
   ASSERT_GT(targets.size(), 150u);
   const NavGoals goals = query.prepare_goals(targets);
   int finite = 0;
@@ -661,17 +668,7 @@ TEST(NavMeshTest, HabitatGeodesicsLinkBoundChangesNoDistanceOnHouses) {
     const std::shared_ptr<const Scene> scene = Scene::build(generate_house(seed));
     NavQuery query(scene->navmesh());
     std::mt19937_64 rng(seed + 11);
-    std::vector<Eigen::Vector3f> targets;
-    for (int c = 0; c < 8; ++c) {
-      const std::optional<Eigen::Vector3f> centre = query.random_point(&rng);
-      ASSERT_TRUE(centre.has_value());
-      for (int dx = -3; dx <= 3; ++dx) {
-        for (int dz = -3; dz <= 3; ++dz) {
-          const Eigen::Vector3f p = *centre + Eigen::Vector3f(0.15f * static_cast<float>(dx), 0, 0.15f * static_cast<float>(dz));
-          if (const std::optional<Eigen::Vector3f> s = query.snap(p, 0.05f, 0.5f)) targets.push_back(*s);
-        }
-      }
-    }
+    const std::vector<Eigen::Vector3f> targets = dense_targets(query, 8, &rng);
     ASSERT_GT(targets.size(), 200u);
     const NavGoals goals = query.prepare_goals(targets);
     ASSERT_TRUE(goals.all_snap_habitat());

@@ -104,7 +104,7 @@ TEST(Scene, RefusesInconsistentData) {
   expect_refused(d, "render mesh 0: 2 texture coordinates for 3 vertices");
   d = with_render_mesh();
   d.render_meshes[0].indices[2] = 3;
-  expect_refused(d, "render mesh 0 has 3 vertices but index 3");
+  expect_refused(d, "render mesh 0: mesh has 3 vertices but index 3");
 }
 
 TEST(Scene, TheNavmeshAndTheBodyStandOnTheRenderMeshWhereThereIsOne) {
