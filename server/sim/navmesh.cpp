@@ -61,6 +61,9 @@ constexpr float kApproxPrecision = 1e-5f;
 // how far a link-graph lower bound must exceed the best path before a target is skipped
 // (float sums over hundreds of edges, and Detour's funnel tolerances), metres
 constexpr float kLinkBoundMargin = 0.01f;
+// the link graph's pieces of an edge: at most this long, at most this many
+constexpr float kLinkPiece = 0.5f;  // metres
+constexpr int kMaxLinkPieces = 8;
 
 // collects Recast's error messages so that exceptions can quote them
 class RecastLog : public rcContext {
@@ -632,9 +635,15 @@ void build_link_graph(NavMesh::Impl* m) {
       if (!link.ref || link.edge >= poly->vertCount) continue;
       const float* va = &tile->verts[3 * poly->verts[link.edge]];
       const float* vb = &tile->verts[3 * poly->verts[(link.edge + 1) % poly->vertCount]];
-      m->link_to.push_back(m->global_index(link.ref));
-      m->link_a.emplace_back(va[0], va[2]);
-      m->link_b.emplace_back(vb[0], vb[2]);
+      // the edge in pieces: a path crosses one of them, and the distances between pieces
+      // bound a path through a large polygon far tighter than those between whole edges
+      const Eigen::Vector2f a(va[0], va[2]), b(vb[0], vb[2]);
+      const int pieces = std::clamp(static_cast<int>(std::ceil((b - a).norm() / kLinkPiece)), 1, kMaxLinkPieces);
+      for (int i = 0; i < pieces; ++i) {
+        m->link_to.push_back(m->global_index(link.ref));
+        m->link_a.push_back(a + (b - a) * (static_cast<float>(i) / static_cast<float>(pieces)));
+        m->link_b.push_back(a + (b - a) * (static_cast<float>(i + 1) / static_cast<float>(pieces)));
+      }
     }
   }
   m->link_begin[npoly] = static_cast<int>(m->link_to.size());
@@ -977,6 +986,8 @@ struct NavQuery::Impl {
   std::vector<dtPolyRef> habitat_corridor = std::vector<dtPolyRef>(kHabitatMaxPolys);
   std::vector<float> habitat_straight = std::vector<float>(3 * kHabitatMaxPolys);
   std::vector<std::pair<float, size_t>> habitat_order;
+  std::vector<std::pair<float, size_t>> habitat_candidates;  // (lower bound, position in order)
+  std::vector<float> habitat_length;                         // (target) its path this query
 
   // Lower bounds from one start over the link graph (NavMesh::Impl::link_to), Dijkstra's
   // search up to a limit: bounds[n] is valid where stamps[n] == search_id; nodes beyond the
@@ -1191,6 +1202,7 @@ struct NavGoals::Impl {
     Eigen::Vector2f end;        // x/z of where a straight path to it ends: requested put on
                                 // its polygon (Detour's closestPointOnPolyBoundary)
     int poly = -1;              // global index of ref
+    bool regular = false;       // the straight paths end at `requested` itself
   };
   std::vector<HabitatTarget> habitat;
   bool habitat_all = true;      // every target snapped
@@ -1286,11 +1298,13 @@ NavGoals NavQuery::prepare_goals(std::span<const Eigen::Vector3f> targets) const
       continue;
     }
     float end[3];
-    if (dtStatusFailed(impl_->query->closestPointOnPolyBoundary(h.ref, h.requested.data(), end))) {
-      dtVcopy(end, h.requested.data());
-    }
+    const bool clamped = dtStatusSucceed(impl_->query->closestPointOnPolyBoundary(h.ref, h.requested.data(), end));
+    if (!clamped) dtVcopy(end, h.requested.data());
     h.end = Eigen::Vector2f(end[0], end[2]);
     h.poly = m.global_index(h.ref);
+    // a straight path to it ends at the requested point itself: the straight line to it
+    // bounds every path there
+    h.regular = clamped && Eigen::Vector3f(end[0], end[1], end[2]) == h.requested;
   }
   NavGoals goals;
   goals.impl_ = std::move(impl);
@@ -1381,52 +1395,36 @@ float NavQuery::habitat_geodesic(const Eigen::Vector3f& from, const NavGoals& go
   for (size_t i = 0; i < targets.size(); ++i) order.emplace_back((targets[i].requested - start).norm(), i);
   std::sort(order.begin(), order.end());
 
-  // Once a path is found, a second bound skips more: the link graph's, from where the straight
-  // paths start (Detour's closestPointOnPolyBoundary). It never exceeds the length of a path
-  // Detour strings along any corridor, so a target it skips could not have lowered the best
-  // (nor changed which later targets habitat's bound skips): the distance stays habitat's.
-  Eigen::Vector2f from_xz(start.x(), start.z());
+  // the straight paths start where Detour puts `start` on its polygon
   float clamped[3];
-  if (dtStatusSucceed(impl_->query->closestPointOnPolyBoundary(ra, start.data(), clamped))) {
-    from_xz = Eigen::Vector2f(clamped[0], clamped[2]);
+  if (dtStatusFailed(impl_->query->closestPointOnPolyBoundary(ra, start.data(), clamped))) {
+    dtVcopy(clamped, start.data());
   }
-  bool searched = false;
+  const Eigen::Vector2f from_xz(clamped[0], clamped[2]);
 
-  float best = kInf;
   dtNavMeshQuery& q = *impl_->habitat_query;
-  for (const auto& [bound, i] : order) {
-    if (bound > best) continue;
-    const NavGoals::Impl::HabitatTarget& t = targets[i];
-
-    // the same point at both ends (Eigen's isApprox): a path of length 0
+  // the same point at both ends (Eigen's isApprox): a path of length 0
+  auto same_point = [&](const NavGoals::Impl::HabitatTarget& t) {
     const float d2 = (start_on_poly - t.snapped).squaredNorm();
-    if (d2 <= kApproxPrecision * kApproxPrecision *
-                  std::min(start_on_poly.squaredNorm(), t.snapped.squaredNorm())) {
-      best = std::min(best, 0.0f);
-      continue;
-    }
-    if (m.island_of(ra) != t.island) continue;
-    if (link_bound && std::isfinite(best)) {
-      if (!searched) {
-        impl_->search_bounds(m.global_index(ra), from_xz, best + kLinkBoundMargin);
-        searched = true;
-      }
-      if (impl_->bound_to(t.poly, t.end) > best + kLinkBoundMargin) continue;
-    }
-    // the corridor between the snapped points: complete, within the limits, or nothing
+    return d2 <= kApproxPrecision * kApproxPrecision *
+                     std::min(start_on_poly.squaredNorm(), t.snapped.squaredNorm());
+  };
+  // habitat's path to one target: the corridor between the snapped points (complete, within
+  // the limits, or nothing), then the straight path between the requested points; +inf when
+  // either fails
+  auto length_to = [&](const NavGoals::Impl::HabitatTarget& t) {
     int n = 0;
     if (q.findPath(ra, t.ref, start_on_poly.data(), t.snapped.data(), &impl_->filter,
                    impl_->habitat_corridor.data(), &n, kHabitatMaxPolys) != DT_SUCCESS ||
         n == 0) {
-      continue;
+      return kInf;
     }
-    // the straight path between the requested points
     int ns = 0;
     if (q.findStraightPath(start.data(), t.requested.data(), impl_->habitat_corridor.data(), n,
                            impl_->habitat_straight.data(), nullptr, nullptr, &ns,
                            kHabitatMaxPolys) != DT_SUCCESS ||
         ns == 0) {
-      continue;
+      return kInf;
     }
     float length = 0;
     for (int k = 0; k + 1 < ns; ++k) {
@@ -1434,7 +1432,102 @@ float NavQuery::habitat_geodesic(const Eigen::Vector3f& from, const NavGoals& go
                  Eigen::Vector3f(&impl_->habitat_straight[static_cast<size_t>(3 * k)]))
                     .norm();
     }
-    best = std::min(best, length);
+    return length;
+  };
+  const int island = m.island_of(ra);
+
+  // A target is regular when its straight paths end at its requested point (it lies over its
+  // polygon, as view points mostly do) and the start lies over its own: then the straight line
+  // bounds every path to it, so whether habitat's loop searches it or skips it never changes
+  // the result. Habitat's answer is then the shortest path of all regular targets, found in any
+  // order (here nearest lower bound first: the larger of the straight line and the link
+  // graph's), with the irregular targets (a view point on a polygon's edge, whose path ends at
+  // the edge's height) played in habitat's order against what habitat's best was when it met
+  // them. Far fewer corridors; the same distance.
+  const bool start_regular = Eigen::Vector3f(clamped[0], clamped[1], clamped[2]) == start;
+  if (link_bound && start_regular) {
+    const size_t n = order.size();
+    std::vector<float>& length = impl_->habitat_length;  // (target) its path, NaN until searched
+    length.assign(targets.size(), std::numeric_limits<float>::quiet_NaN());
+    auto path_of = [&](size_t i) {
+      if (std::isnan(length[i])) {
+        const NavGoals::Impl::HabitatTarget& t = targets[i];
+        length[i] = same_point(t) ? 0.0f : t.island == island ? length_to(t) : kInf;
+      }
+      return length[i];
+    };
+    // a first path, from the nearest regular target on the start's island in habitat's order:
+    // the link graph's search reaches that far
+    float limit = kInf;
+    for (size_t k = 0; k < n && !std::isfinite(limit); ++k) {
+      const size_t i = order[k].second;
+      if (targets[i].regular && targets[i].island == island) limit = path_of(i);
+    }
+    if (std::isfinite(limit)) {
+      impl_->search_bounds(m.global_index(ra), from_xz, limit + kLinkBoundMargin);
+      // every regular target by its lower bound (beyond the search: at least its limit)
+      std::vector<std::pair<float, size_t>>& regular = impl_->habitat_candidates;  // (bound, k)
+      regular.clear();
+      for (size_t k = 0; k < n; ++k) {
+        const size_t i = order[k].second;
+        const NavGoals::Impl::HabitatTarget& t = targets[i];
+        if (!t.regular) continue;
+        const float link = t.island == island ? impl_->bound_to(t.poly, t.end) : kInf;
+        const float bound = same_point(t) ? 0.0f : std::max(order[k].first, std::min(link, limit));
+        regular.emplace_back(bound, k);
+      }
+      std::sort(regular.begin(), regular.end());
+      // the shortest of them all
+      float best_regular = kInf;
+      for (const auto& [bound, k] : regular) {
+        if (bound > best_regular + kLinkBoundMargin) break;
+        best_regular = std::min(best_regular, path_of(order[k].second));
+      }
+      // whether a regular target before position `before` in habitat's order has a path
+      // shorter than `than`
+      auto shorter_before = [&](size_t before, float than) {
+        for (const auto& [bound, k] : regular) {
+          if (bound > than + kLinkBoundMargin) return false;
+          if (k < before && path_of(order[k].second) < than) return true;
+        }
+        return false;
+      };
+      // the irregular ones as habitat's loop meets them: searched unless their straight line
+      // exceeds its best then, the shortest of the searched irregular ones and of every regular
+      // one before
+      float best_irregular = kInf;
+      for (size_t k = 0; k < n; ++k) {
+        const auto& [e, i] = order[k];
+        if (targets[i].regular || e > best_irregular) continue;
+        if (e > best_regular && shorter_before(k, e)) continue;
+        best_irregular = std::min(best_irregular, path_of(i));
+      }
+      return std::min(best_regular, best_irregular);
+    }
+  }
+
+  // Otherwise habitat's loop as written, in its order; once a path is found it also skips a
+  // target by the link graph's bound. That bound never exceeds the length of a path Detour
+  // strings along any corridor, so a target it skips could not have lowered the best (nor
+  // changed which later targets habitat's straight-line bound skips).
+  bool searched = false;
+  float best = kInf;
+  for (const auto& [bound, i] : order) {
+    if (bound > best) continue;
+    const NavGoals::Impl::HabitatTarget& t = targets[i];
+    if (same_point(t)) {
+      best = std::min(best, 0.0f);
+      continue;
+    }
+    if (island != t.island) continue;
+    if (link_bound && std::isfinite(best)) {
+      if (!searched) {
+        impl_->search_bounds(m.global_index(ra), from_xz, best + kLinkBoundMargin);
+        searched = true;
+      }
+      if (impl_->bound_to(t.poly, t.end) > best + kLinkBoundMargin) continue;
+    }
+    best = std::min(best, length_to(t));
   }
   return best;
 }
