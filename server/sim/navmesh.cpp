@@ -1465,18 +1465,24 @@ float NavQuery::habitat_geodesic(const Eigen::Vector3f& from, const NavGoals& go
     }
     if (std::isfinite(limit)) {
       impl_->search_bounds(m.global_index(ra), from_xz, limit + kLinkBoundMargin);
-      // every regular target by its lower bound (beyond the search: at least its limit)
+      // the regular targets by their lower bound (beyond the search: at least its limit), those
+      // up to the first path (no shorter one lies beyond), all of them only when an irregular
+      // target needs it
       std::vector<std::pair<float, size_t>>& regular = impl_->habitat_candidates;  // (bound, k)
-      regular.clear();
-      for (size_t k = 0; k < n; ++k) {
-        const size_t i = order[k].second;
-        const NavGoals::Impl::HabitatTarget& t = targets[i];
-        if (!t.regular) continue;
-        const float link = t.island == island ? impl_->bound_to(t.poly, t.end) : kInf;
-        const float bound = same_point(t) ? 0.0f : std::max(order[k].first, std::min(link, limit));
-        regular.emplace_back(bound, k);
-      }
-      std::sort(regular.begin(), regular.end());
+      auto collect = [&](bool all) {
+        regular.clear();
+        for (size_t k = 0; k < n; ++k) {
+          const size_t i = order[k].second;
+          const NavGoals::Impl::HabitatTarget& t = targets[i];
+          if (!t.regular || (!all && order[k].first > limit + kLinkBoundMargin)) continue;
+          const float link = t.island == island ? impl_->bound_to(t.poly, t.end) : kInf;
+          const float bound = same_point(t) ? 0.0f : std::max(order[k].first, std::min(link, limit));
+          if (all || bound <= limit + kLinkBoundMargin) regular.emplace_back(bound, k);
+        }
+        std::sort(regular.begin(), regular.end());
+      };
+      collect(false);
+      bool collected_all = false;
       // the shortest of them all
       float best_regular = kInf;
       for (const auto& [bound, k] : regular) {
@@ -1486,6 +1492,10 @@ float NavQuery::habitat_geodesic(const Eigen::Vector3f& from, const NavGoals& go
       // whether a regular target before position `before` in habitat's order has a path
       // shorter than `than`
       auto shorter_before = [&](size_t before, float than) {
+        if (than > limit && !collected_all) {
+          collect(true);
+          collected_all = true;
+        }
         for (const auto& [bound, k] : regular) {
           if (bound > than + kLinkBoundMargin) return false;
           if (k < before && path_of(order[k].second) < than) return true;
