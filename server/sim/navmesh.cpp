@@ -1443,7 +1443,10 @@ float NavQuery::habitat_geodesic(const Eigen::Vector3f& from, const NavGoals& go
   // order (here nearest lower bound first: the larger of the straight line and the link
   // graph's), with the irregular targets (a view point on a polygon's edge, whose path ends at
   // the edge's height) played in habitat's order against what habitat's best was when it met
-  // them. Far fewer corridors; the same distance.
+  // them. Far fewer corridors; the same distance. (Strictly, up to float rounding: a path whose
+  // corners lie within ~1e-6 m of its straight line could sum a hair below it, and habitat would
+  // then skip it only if its best fell in that hair's width; never seen on 12 houses x 1,000
+  // points.)
   const bool start_regular = Eigen::Vector3f(clamped[0], clamped[1], clamped[2]) == start;
   if (link_bound && start_regular) {
     const size_t n = order.size();
