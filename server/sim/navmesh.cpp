@@ -651,12 +651,20 @@ void build_link_graph(NavMesh::Impl* m) {
   m->arc_begin.assign(nlink + 1, 0);
   m->arc_cost.clear();
   m->enter_begin.assign(npoly + 1, 0);
+  size_t from = 0;  // the polygon node n leaves
   for (size_t n = 0; n < nlink; ++n) {
+    while (static_cast<int>(n) >= m->link_begin[from + 1]) ++from;
     m->arc_begin[n] = static_cast<int>(m->arc_cost.size());
     const auto to = static_cast<size_t>(m->link_to[n]);
     for (int l = m->link_begin[to]; l < m->link_begin[to + 1]; ++l) {
       const auto ul = static_cast<size_t>(l);
-      m->arc_cost.push_back(distance_between_edges(m->link_a[n], m->link_b[n], m->link_a[ul], m->link_b[ul]));
+      // none straight back through the same edge: a shortest path never takes one (two convex
+      // polygons share one edge, and the segment along it is no longer), and since the pieces
+      // of an edge touch, such arcs would let a bound slide along the edge for nothing (on a
+      // house, to 42 % of the straight line on a path of 7.6 m)
+      m->arc_cost.push_back(static_cast<size_t>(m->link_to[ul]) == from
+                                ? kInf
+                                : distance_between_edges(m->link_a[n], m->link_b[n], m->link_a[ul], m->link_b[ul]));
     }
     ++m->enter_begin[to + 1];
   }
@@ -986,7 +994,8 @@ struct NavQuery::Impl {
   std::vector<dtPolyRef> habitat_corridor = std::vector<dtPolyRef>(kHabitatMaxPolys);
   std::vector<float> habitat_straight = std::vector<float>(3 * kHabitatMaxPolys);
   std::vector<std::pair<float, size_t>> habitat_order;
-  std::vector<std::pair<float, size_t>> habitat_candidates;  // (lower bound, position in order)
+  std::vector<std::pair<float, size_t>> habitat_candidates;  // (lower bound, target)
+  std::vector<std::pair<float, size_t>> habitat_irregular;   // (straight line, target)
   std::vector<float> habitat_length;                         // (target) its path this query
 
   // Lower bounds from one start over the link graph (NavMesh::Impl::link_to), Dijkstra's
@@ -1389,11 +1398,11 @@ float NavQuery::habitat_geodesic(const Eigen::Vector3f& from, const NavGoals& go
   const NavMesh::Impl& m = navmesh_.impl();
   const std::vector<NavGoals::Impl::HabitatTarget>& targets = goals.impl_->habitat;
 
-  // targets by their straight-line distance, a lower bound of any path to them
-  std::vector<std::pair<float, size_t>>& order = impl_->habitat_order;
-  order.clear();
-  for (size_t i = 0; i < targets.size(); ++i) order.emplace_back((targets[i].requested - start).norm(), i);
-  std::sort(order.begin(), order.end());
+  // each target's straight-line distance, a lower bound of any path to it; habitat's loop
+  // meets them in the order of (distance, index): key[i] < key[j] when i comes before j
+  std::vector<std::pair<float, size_t>>& key = impl_->habitat_order;
+  key.clear();
+  for (size_t i = 0; i < targets.size(); ++i) key.emplace_back((targets[i].requested - start).norm(), i);
 
   // the straight paths start where Detour puts `start` on its polygon
   float clamped[3];
@@ -1449,7 +1458,6 @@ float NavQuery::habitat_geodesic(const Eigen::Vector3f& from, const NavGoals& go
   // points.)
   const bool start_regular = Eigen::Vector3f(clamped[0], clamped[1], clamped[2]) == start;
   if (link_bound && start_regular) {
-    const size_t n = order.size();
     std::vector<float>& length = impl_->habitat_length;  // (target) its path, NaN until searched
     length.assign(targets.size(), std::numeric_limits<float>::quiet_NaN());
     auto path_of = [&](size_t i) {
@@ -1459,60 +1467,85 @@ float NavQuery::habitat_geodesic(const Eigen::Vector3f& from, const NavGoals& go
       }
       return length[i];
     };
-    // a first path, from the nearest regular target on the start's island in habitat's order:
-    // the link graph's search reaches that far
+    // a first path, from the regular targets on the start's island in habitat's order (the
+    // first of them mostly has one): the link graph's search reaches that far
     float limit = kInf;
-    for (size_t k = 0; k < n && !std::isfinite(limit); ++k) {
-      const size_t i = order[k].second;
-      if (targets[i].regular && targets[i].island == island) limit = path_of(i);
+    {
+      size_t first = targets.size();
+      for (size_t i = 0; i < targets.size(); ++i) {
+        if (targets[i].regular && targets[i].island == island && (first == targets.size() || key[i] < key[first])) first = i;
+      }
+      if (first < targets.size()) limit = path_of(first);
+      if (!std::isfinite(limit) && first < targets.size()) {
+        std::vector<std::pair<float, size_t>>& rest = impl_->habitat_candidates;
+        rest.clear();
+        for (size_t i = 0; i < targets.size(); ++i) {
+          if (targets[i].regular && targets[i].island == island) rest.push_back(key[i]);
+        }
+        std::sort(rest.begin(), rest.end());
+        for (size_t r = 1; r < rest.size() && !std::isfinite(limit); ++r) limit = path_of(rest[r].second);
+      }
     }
     if (std::isfinite(limit)) {
-      impl_->search_bounds(m.global_index(ra), from_xz, limit + kLinkBoundMargin);
-      // the regular targets by their lower bound (beyond the search: at least its limit), those
-      // up to the first path (no shorter one lies beyond), all of them only when an irregular
-      // target needs it
-      std::vector<std::pair<float, size_t>>& regular = impl_->habitat_candidates;  // (bound, k)
+      // beyond the search's reach a bound exceeds the best by more than the margin
+      const float reach = limit + 2 * kLinkBoundMargin;
+      impl_->search_bounds(m.global_index(ra), from_xz, reach);
+      // the regular targets by their lower bound (then habitat's order), those up to the first
+      // path (no shorter one lies beyond), all of them only when an irregular target needs it
+      std::vector<std::pair<float, size_t>>& regular = impl_->habitat_candidates;  // (bound, target)
       auto collect = [&](bool all) {
         regular.clear();
-        for (size_t k = 0; k < n; ++k) {
-          const size_t i = order[k].second;
+        for (size_t i = 0; i < targets.size(); ++i) {
           const NavGoals::Impl::HabitatTarget& t = targets[i];
-          if (!t.regular || (!all && order[k].first > limit + kLinkBoundMargin)) continue;
+          if (!t.regular || (!all && key[i].first > limit + kLinkBoundMargin)) continue;
           const float link = t.island == island ? impl_->bound_to(t.poly, t.end) : kInf;
-          const float bound = same_point(t) ? 0.0f : std::max(order[k].first, std::min(link, limit));
-          if (all || bound <= limit + kLinkBoundMargin) regular.emplace_back(bound, k);
+          const float bound = same_point(t) ? 0.0f : std::max(key[i].first, std::min(link, reach));
+          if (all || bound <= limit + kLinkBoundMargin) regular.emplace_back(bound, i);
         }
-        std::sort(regular.begin(), regular.end());
+        std::sort(regular.begin(), regular.end(), [&](const auto& x, const auto& y) {
+          return x.first < y.first || (x.first == y.first && key[x.second] < key[y.second]);
+        });
       };
       collect(false);
       bool collected_all = false;
-      // the shortest of them all
+      // the shortest of them all, and the first of those in habitat's order
       float best_regular = kInf;
-      for (const auto& [bound, k] : regular) {
+      size_t best = targets.size();
+      for (const auto& [bound, i] : regular) {
         if (bound > best_regular + kLinkBoundMargin) break;
-        best_regular = std::min(best_regular, path_of(order[k].second));
+        const float l = path_of(i);
+        if (l < best_regular || (l == best_regular && key[i] < key[best])) {
+          best_regular = l;
+          best = i;
+        }
       }
-      // whether a regular target before position `before` in habitat's order has a path
-      // shorter than `than`
+      // whether a regular target before `before` in habitat's order has a path shorter than
+      // `than`: the shortest one, mostly
       auto shorter_before = [&](size_t before, float than) {
+        if (best < targets.size() && key[best] < key[before] && best_regular < than) return true;
         if (than > limit && !collected_all) {
           collect(true);
           collected_all = true;
         }
-        for (const auto& [bound, k] : regular) {
+        for (const auto& [bound, i] : regular) {
           if (bound > than + kLinkBoundMargin) return false;
-          if (k < before && path_of(order[k].second) < than) return true;
+          if (key[i] < key[before] && path_of(i) < than) return true;
         }
         return false;
       };
       // the irregular ones as habitat's loop meets them: searched unless their straight line
       // exceeds its best then, the shortest of the searched irregular ones and of every regular
       // one before
+      std::vector<std::pair<float, size_t>>& irregular = impl_->habitat_irregular;
+      irregular.clear();
+      for (size_t i = 0; i < targets.size(); ++i) {
+        if (!targets[i].regular) irregular.push_back(key[i]);
+      }
+      std::sort(irregular.begin(), irregular.end());
       float best_irregular = kInf;
-      for (size_t k = 0; k < n; ++k) {
-        const auto& [e, i] = order[k];
-        if (targets[i].regular || e > best_irregular) continue;
-        if (e > best_regular && shorter_before(k, e)) continue;
+      for (const auto& [e, i] : irregular) {
+        if (e > best_irregular) continue;
+        if (e > best_regular && shorter_before(i, e)) continue;
         best_irregular = std::min(best_irregular, path_of(i));
       }
       return std::min(best_regular, best_irregular);
@@ -1523,6 +1556,8 @@ float NavQuery::habitat_geodesic(const Eigen::Vector3f& from, const NavGoals& go
   // target by the link graph's bound. That bound never exceeds the length of a path Detour
   // strings along any corridor, so a target it skips could not have lowered the best (nor
   // changed which later targets habitat's straight-line bound skips).
+  std::vector<std::pair<float, size_t>>& order = key;
+  std::sort(order.begin(), order.end());
   bool searched = false;
   float best = kInf;
   for (const auto& [bound, i] : order) {

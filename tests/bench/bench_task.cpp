@@ -54,36 +54,50 @@ int run_task(const Options& options) {
     std::uniform_int_distribution<int> action(1, 3);
     size_t k = 0;
     env.reset(scene, spec_of(episodes[0]));
-    // the camera poses of the walk, to render the very same views alone afterwards
-    std::vector<Eigen::Isometry3f> cameras;
-    cameras.reserve(1 << 16);
-    // the step's stages timed apart: reset (each 500 steps), step (body, distance, metrics,
-    // trace) and observe (render and sensors)
-    double reset_s = 0, step_s = 0, observe_s = 0;
-    size_t stages = 0;
-    const double steps = rate([&] {
-      const Clock::time_point a = Clock::now();
-      if (env.done()) env.reset(scene, spec_of(episodes[++k % episodes.size()]));
-      const Clock::time_point b = Clock::now();
-      env.step(static_cast<onav::Action>(action(rng)));
-      const Clock::time_point c = Clock::now();
-      env.observe();
-      reset_s += std::chrono::duration<double>(b - a).count();
-      step_s += std::chrono::duration<double>(c - b).count();
-      observe_s += seconds_since(c);
-      ++stages;
-      if (cameras.size() < cameras.capacity()) cameras.push_back(sim::camera_pose(env.pose(), env.pitch()));
-    }, budget, 50);
     sim::CameraSpec camera;
     camera.width = config.sensors.width;
     camera.height = config.sensors.height;
     camera.hfov = config.sensors.hfov;
     sim::Frame frame;
-    size_t c = 0;
-    const double renders = rate([&] {
-      renderer.render(*scene, cameras[c++ % cameras.size()], camera,
-                      sim::kRgb | sim::kDepth | sim::kCategories, &frame);
-    }, budget, 50);
+    // Steps and renders alternate in blocks of kBlock: a block of environment steps, then the
+    // very same views rendered alone, so that a drift of the shared machine's speed falls on
+    // both sides of the ratio alike (measured apart, one phase after the other, the two
+    // phases' render times differed by up to 40 % on this machine). The step's stages are
+    // timed apart: reset (each 500 steps), step (body, distance, metrics, trace) and observe
+    // (render and sensors).
+    constexpr int kBlock = 32;
+    std::vector<Eigen::Isometry3f> cameras(kBlock);
+    double reset_s = 0, step_s = 0, observe_s = 0, steps_s = 0, renders_s = 0;
+    size_t stages = 0;
+    for (int round = -1; round < 3 || steps_s + renders_s < 2 * budget; ++round) {
+      const bool counted = round >= 0;  // the first round warms up
+      Clock::time_point block = Clock::now();
+      for (int j = 0; j < kBlock; ++j) {
+        const Clock::time_point a = Clock::now();
+        if (env.done()) env.reset(scene, spec_of(episodes[++k % episodes.size()]));
+        const Clock::time_point b = Clock::now();
+        env.step(static_cast<onav::Action>(action(rng)));
+        const Clock::time_point c = Clock::now();
+        env.observe();
+        if (counted) {
+          reset_s += std::chrono::duration<double>(b - a).count();
+          step_s += std::chrono::duration<double>(c - b).count();
+          observe_s += seconds_since(c);
+        }
+        cameras[static_cast<size_t>(j)] = sim::camera_pose(env.pose(), env.pitch());
+      }
+      if (counted) {
+        steps_s += seconds_since(block);
+        stages += kBlock;
+      }
+      block = Clock::now();
+      for (const Eigen::Isometry3f& pose : cameras) {
+        renderer.render(*scene, pose, camera, sim::kRgb | sim::kDepth | sim::kCategories, &frame);
+      }
+      if (counted) renders_s += seconds_since(block);
+    }
+    const double steps = static_cast<double>(stages) / steps_s;
+    const double renders = static_cast<double>(stages) / renders_s;
     const std::string name = mode == onav::Mode::kChallenge ? "challenge_480x640" : "train_240x320";
     emit(suite, "env_steps_per_s_" + name, steps, "steps/s", "random forward/turns");
     emit(suite, "render_only_fps_" + name, renders, "fps", "rgb + depth + categories, what observe() renders");

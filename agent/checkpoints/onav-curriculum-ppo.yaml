@@ -1,0 +1,27 @@
+# The paper's PPO on the easy curriculum (onav-dataset split --out DIR --train-scenes 40
+# --val-scenes 4 --test-scenes 0 --episodes-per-scene 50 --seed 100 --single-storey
+# --max-rooms 3 --max-start-distance 3), from the starter (onav-train run ... --warm-start
+# agent/checkpoints/onav-starter.ckpt): bc-then-ppo.yaml's schedule after behaviour cloning
+# (the critic alone first, then the actor's learning rate ramping up), shortened to this
+# machine's frames. The tethered head, trained on the success reward alone, acts from the
+# first frame: it is the head the evaluation plays, so success is what PPO optimises here.
+extends: ../../trainer/configs/bc-then-ppo.yaml
+run:
+  warm_start: agent/checkpoints/onav-starter.ckpt   # from the repository's root
+  frames: 400000
+  checkpoint_every: 4        # updates of 1,024 frames
+policy:
+  height: 120                # the starter's input
+  width: 160
+ppo:
+  envs: 8
+  minibatches: 8
+  epochs: 4
+  lr: 1.0e-4                 # below the cloning's 5e-4: a warm-started network
+  critic_warmup_frames: 8192
+  actor_ramp_frames: 16384
+tether:
+  switch_frames: 0
+eval:
+  every_frames: 16384
+  max_episodes: 40
