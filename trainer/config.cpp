@@ -334,7 +334,7 @@ void validate(const TrainConfig& c, const std::function<void(const std::string&,
     fail("eval.head", "'tether' needs a tethered policy (policy.tethered: true)");
 }
 
-TrainConfig from_entries(const Entries& entries, const std::string& source) {
+TrainConfig from_entries(const Entries& entries, const std::string& source, const std::string& warm_start = "") {
   TrainConfig c;
   c.source = source;
   std::set<std::string> known;
@@ -352,6 +352,7 @@ TrainConfig from_entries(const Entries& entries, const std::string& source) {
   for (const auto& [key, entry] : entries) {
     if (!known.count(key)) throw Error(where(entry) + ": unknown key '" + key + "'");
   }
+  if (!warm_start.empty()) c.warm_start = warm_start;
   validate(c, [&](const std::string& key, const std::string& reason) {
     const auto it = entries.find(key);
     throw Error((it == entries.end() ? source : where(it->second)) + ": key '" + key + "': " + reason);
@@ -376,11 +377,11 @@ bool AuxConfig::enabled(const std::string& name) const {
   return std::find(tasks.begin(), tasks.end(), name) != tasks.end();
 }
 
-TrainConfig load_config(const std::string& path) {
+TrainConfig load_config(const std::string& path, const std::string& warm_start) {
   Entries entries;
   std::vector<std::string> seen;
   load_chain(path, &seen, &entries);
-  return from_entries(entries, path);
+  return from_entries(entries, path, warm_start);
 }
 
 namespace {

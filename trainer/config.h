@@ -138,7 +138,9 @@ struct TrainConfig {
 
 // Reads a configuration and everything it extends. Throws onav::Error naming the file and
 // key on any problem.
-TrainConfig load_config(const std::string& path);
+// warm_start, when not empty, replaces run.warm_start before the checks (onav-train run
+// --warm-start), so that a configuration that needs one (bc-then-ppo.yaml) can take it there.
+TrainConfig load_config(const std::string& path, const std::string& warm_start = "");
 
 // The effective configuration as YAML (what RUN_DIR/config.yaml holds: read back by
 // load_config, it gives the same configuration) and as JSON (the checkpoint's "training").

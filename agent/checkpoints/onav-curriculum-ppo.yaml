@@ -7,7 +7,6 @@
 # first frame: it is the head the evaluation plays, so success is what PPO optimises here.
 extends: ../../trainer/configs/bc-then-ppo.yaml
 run:
-  warm_start: agent/checkpoints/onav-starter.ckpt   # from the repository's root
   frames: 400000
   checkpoint_every: 4        # updates of 1,024 frames
 policy:
@@ -23,5 +22,5 @@ ppo:
 tether:
   switch_frames: 0
 eval:
-  every_frames: 16384
+  every_frames: 32768        # each costs ~5 min on this machine (40 episodes, many to 500 steps)
   max_episodes: 40

@@ -227,7 +227,7 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (app.got_subcommand(run)) {
-      onav::trainer::TrainConfig config = onav::trainer::load_config(config_path);
+      onav::trainer::TrainConfig config = onav::trainer::load_config(config_path, warm_start);
       const int n = threads > 0 ? threads : config.threads;
       // libgomp reads its wait policy at load: re-execute with it set when more than one
       // thread runs (onav-agent does the same)

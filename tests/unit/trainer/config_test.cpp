@@ -58,6 +58,8 @@ TEST_F(ConfigTest, EveryShippedConfigurationLoadsOrIsRefusedByName) {
     }
   }
   EXPECT_GE(loaded, 11);
+  // the warm start that bc-then-ppo.yaml needs, given as onav-train run --warm-start gives it
+  EXPECT_EQ(load_config(kConfigs / "bc-then-ppo.yaml", "bc.ckpt").warm_start, "bc.ckpt");
   const TrainConfig t = load_config(kConfigs / "tether-6.yaml");
   EXPECT_TRUE(t.policy.tethered);
   EXPECT_EQ(t.aux.cpca_long.k, 32);
