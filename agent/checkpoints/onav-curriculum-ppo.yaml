@@ -3,8 +3,10 @@
 # --max-rooms 3 --max-start-distance 3), from the starter (onav-train run ... --warm-start
 # agent/checkpoints/onav-starter.ckpt): bc-then-ppo.yaml's schedule after behaviour cloning
 # (the critic alone first, then the actor's learning rate ramping up), shortened to this
-# machine's frames. The tethered head, trained on the success reward alone, acts from the
-# first frame: it is the head the evaluation plays, so success is what PPO optimises here.
+# machine's frames. The behaviour head acts, on the shaped reward (the distance's decrease,
+# success 2.5, slack, exploration), and the evaluation plays it: with the tethered head acting
+# on the success reward alone, 30 k frames only raised its entropy (0.74 to 1.17) and lowered
+# its success (README).
 extends: ../../trainer/configs/bc-then-ppo.yaml
 run:
   frames: 400000
@@ -19,8 +21,7 @@ ppo:
   lr: 1.0e-4                 # below the cloning's 5e-4: a warm-started network
   critic_warmup_frames: 8192
   actor_ramp_frames: 16384
-tether:
-  switch_frames: 0
 eval:
   every_frames: 32768        # each costs ~5 min on this machine (40 episodes, many to 500 steps)
   max_episodes: 40
+  head: act

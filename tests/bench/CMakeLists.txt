@@ -49,7 +49,7 @@ endif()
 
 # The learn suite: one PPO update of the trainer's default configuration (onav_trainer).
 if(TARGET onav-bench AND TARGET onav_trainer)
-  target_sources(onav-bench PRIVATE bench_learn.cpp)
+  target_sources(onav-bench PRIVATE bench_learn.cpp bench_curriculum.cpp)
   target_link_libraries(onav-bench PRIVATE onav_trainer)
   target_compile_definitions(onav-bench PRIVATE ONAV_BENCH_LEARN=1)
 endif()

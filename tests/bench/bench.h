@@ -19,6 +19,11 @@ namespace onav::bench {
 struct Options {
   bool quick = false;   // finish in well under a minute
   uint64_t seed = 1;
+  // learn --curriculum (bench_curriculum.cpp): a training run on an easy curriculum
+  std::string curriculum;  // the split's directory
+  std::string config, out, warm_start;
+  int64_t frames = -1;
+  bool resume = false;
 };
 
 // Prints one result line (and flushes, so a killed run keeps what it measured).
@@ -41,6 +46,7 @@ int run_dds(const Options& options);
 int run_policy(const Options& options);  // bench_policy.cpp, built with ONAV_BENCH_POLICY
 int run_train(const Options& options);   // bench_train.cpp, built with ONAV_BENCH_TRAIN
 int run_learn(const Options& options);   // bench_learn.cpp, built with ONAV_BENCH_LEARN
+int run_curriculum(const Options& options);  // bench_curriculum.cpp: learn --curriculum
 
 // Multiply-accumulates of one policy step (one frame through the network), from the layout:
 // convolutions, linears, GRUs; norms, pooling and activations left out (bench_policy.cpp).

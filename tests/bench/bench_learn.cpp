@@ -261,6 +261,7 @@ void profile(const std::function<void()>& body) {
 }  // namespace
 
 int run_learn(const Options& options) {
+  if (!options.curriculum.empty()) return run_curriculum(options);  // bench_curriculum.cpp
   constexpr int kThreads = 2;  // onav-train's default on this machine
   policy::configure_cpu_threads(kThreads);
   if (!policy::openmp_waits_passively())

@@ -50,6 +50,15 @@ int main(int argc, char** argv) {
     CLI::App* sub = app.add_subcommand(name, "the " + name + " suite");
     sub->add_flag("--quick", options.quick, "a short run (under a minute)");
     sub->add_option("--seed", options.seed, "the seed of the generated scene and poses");
+    if (name == "learn") {
+      sub->add_option("--curriculum", options.curriculum,
+                      "train on this easy curriculum's split instead (hours): success against frames");
+      sub->add_option("--config", options.config, "--curriculum: the training configuration");
+      sub->add_option("--out", options.out, "--curriculum: the run directory");
+      sub->add_option("--warm-start", options.warm_start, "--curriculum: a checkpoint to start from");
+      sub->add_option("--frames", options.frames, "--curriculum: overrides run.frames");
+      sub->add_flag("--resume", options.resume, "--curriculum: continue the run directory's run");
+    }
   }
   CLI11_PARSE(app, argc, argv);
   try {

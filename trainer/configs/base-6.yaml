@@ -68,7 +68,7 @@ bc:                          # behaviour cloning from the A* oracle instead of P
   inflection_weight: 1.0     # weight of a step whose label differs from the previous one
   demos: ""                  # a file of onav-train demos to replay instead of the live oracle
 eval:                        # the paper's protocol: val in gt mode, sampled actions, best.ckpt by SPL
-  every_frames: 4000000      # frames between evaluations on SPLIT/objectnav/val (and one at the end); 0: never
+  every_frames: 4000000      # frames between evaluations on SPLIT/objectnav/val (at each multiple); 0: never
   max_episodes: -1           # the first N val episodes (all when < 0)
   max_steps: 500             # the challenge's step limit
   head: auto                 # auto (the tethered head when there is one), act or tether
