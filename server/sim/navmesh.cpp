@@ -1514,7 +1514,7 @@ float NavQuery::habitat_geodesic(const Eigen::Vector3f& from, const NavGoals& go
       for (const auto& [bound, i] : regular) {
         if (bound > best_regular + kLinkBoundMargin) break;
         const float l = path_of(i);
-        if (l < best_regular || (l == best_regular && key[i] < key[best])) {
+        if (l < best_regular || (l == best_regular && best < targets.size() && key[i] < key[best])) {
           best_regular = l;
           best = i;
         }
