@@ -1401,6 +1401,10 @@ float NavQuery::habitat_geodesic(const Eigen::Vector3f& from, const NavGoals& go
   // each target's straight-line distance, a lower bound of any path to it; habitat's loop
   // meets them in the order of (distance, index): key[i] < key[j] when i comes before j
   std::vector<std::pair<float, size_t>>& key = impl_->habitat_order;
+  // room for every target in each buffer, so that a step after an episode's first query (its
+  // reset's) allocates nothing whichever branch it takes
+  for (auto* buffer : {&key, &impl_->habitat_candidates, &impl_->habitat_irregular}) buffer->reserve(targets.size());
+  impl_->habitat_length.reserve(targets.size());
   key.clear();
   for (size_t i = 0; i < targets.size(); ++i) key.emplace_back((targets[i].requested - start).norm(), i);
 
