@@ -61,8 +61,9 @@ int run_task(const Options& options) {
     sim::Frame frame;
     // Steps and renders alternate in blocks of kBlock: a block of environment steps, then the
     // very same views rendered alone, so that a drift of the shared machine's speed falls on
-    // both sides of the ratio alike (measured apart, one phase after the other, the two
-    // phases' render times differed by up to 40 % on this machine). The step's stages are
+    // both sides of the ratio alike (on this shared machine a 480x640 render alone took 2.6 to
+    // 4.2 ms in consecutive runs, so two phases timed one after the other did not compare). The
+    // step's stages are
     // timed apart: reset (each 500 steps), step (body, distance, metrics, trace) and observe
     // (render and sensors).
     constexpr int kBlock = 32;
