@@ -62,10 +62,9 @@ int run_task(const Options& options) {
     // Steps and renders alternate in blocks of kBlock: a block of environment steps, then the
     // very same views rendered alone, so that a drift of the shared machine's speed falls on
     // both sides of the ratio alike (on this shared machine a 480x640 render alone took 2.6 to
-    // 4.2 ms in consecutive runs, so two phases timed one after the other did not compare). The
-    // step's stages are
-    // timed apart: reset (each 500 steps), step (body, distance, metrics, trace) and observe
-    // (render and sensors).
+    // 4.2 ms in consecutive runs, so two phases timed one after the other did not compare).
+    // The step's stages are timed apart: reset (each 500 steps), step (body, distance,
+    // metrics, trace) and observe (render and sensors).
     constexpr int kBlock = 32;
     std::vector<Eigen::Isometry3f> cameras(kBlock);
     double reset_s = 0, step_s = 0, observe_s = 0, steps_s = 0, renders_s = 0;
