@@ -651,22 +651,22 @@ void build_link_graph(NavMesh::Impl* m) {
   m->arc_begin.assign(nlink + 1, 0);
   m->arc_cost.clear();
   m->enter_begin.assign(npoly + 1, 0);
-  size_t from = 0;  // the polygon node n leaves
-  for (size_t n = 0; n < nlink; ++n) {
-    while (static_cast<int>(n) >= m->link_begin[from + 1]) ++from;
-    m->arc_begin[n] = static_cast<int>(m->arc_cost.size());
-    const auto to = static_cast<size_t>(m->link_to[n]);
-    for (int l = m->link_begin[to]; l < m->link_begin[to + 1]; ++l) {
-      const auto ul = static_cast<size_t>(l);
-      // none straight back through the same edge: a shortest path never takes one (two convex
-      // polygons share one edge, and the segment along it is no longer), and since the pieces
-      // of an edge touch, such arcs would let a bound slide along the edge for nothing (on a
-      // house, to 42 % of the straight line on a path of 7.6 m)
-      m->arc_cost.push_back(static_cast<size_t>(m->link_to[ul]) == from
-                                ? kInf
-                                : distance_between_edges(m->link_a[n], m->link_b[n], m->link_a[ul], m->link_b[ul]));
+  for (size_t from = 0; from < npoly; ++from) {  // the polygon node n leaves
+    for (auto n = static_cast<size_t>(m->link_begin[from]); n < static_cast<size_t>(m->link_begin[from + 1]); ++n) {
+      m->arc_begin[n] = static_cast<int>(m->arc_cost.size());
+      const auto to = static_cast<size_t>(m->link_to[n]);
+      for (int l = m->link_begin[to]; l < m->link_begin[to + 1]; ++l) {
+        const auto ul = static_cast<size_t>(l);
+        // none straight back through the same edge: a shortest path never takes one (two
+        // convex polygons share one edge, and the segment along it is no longer), and since
+        // the pieces of an edge touch, such arcs would let a bound slide along the edge for
+        // nothing (on a house, to 42 % of the straight line on a path of 7.6 m)
+        m->arc_cost.push_back(static_cast<size_t>(m->link_to[ul]) == from
+                                  ? kInf
+                                  : distance_between_edges(m->link_a[n], m->link_b[n], m->link_a[ul], m->link_b[ul]));
+      }
+      ++m->enter_begin[to + 1];
     }
-    ++m->enter_begin[to + 1];
   }
   m->arc_begin[nlink] = static_cast<int>(m->arc_cost.size());
   std::partial_sum(m->enter_begin.begin(), m->enter_begin.end(), m->enter_begin.begin());
@@ -993,7 +993,7 @@ struct NavQuery::Impl {
   std::unique_ptr<dtNavMeshQuery, QueryDeleter> habitat_query;
   std::vector<dtPolyRef> habitat_corridor = std::vector<dtPolyRef>(kHabitatMaxPolys);
   std::vector<float> habitat_straight = std::vector<float>(3 * kHabitatMaxPolys);
-  std::vector<std::pair<float, size_t>> habitat_order;
+  std::vector<std::pair<float, size_t>> habitat_keys;        // (straight line, target), sorted only by the fallback
   std::vector<std::pair<float, size_t>> habitat_candidates;  // (lower bound, target)
   std::vector<std::pair<float, size_t>> habitat_irregular;   // (straight line, target)
   std::vector<float> habitat_length;                         // (target) its path this query
@@ -1400,7 +1400,7 @@ float NavQuery::habitat_geodesic(const Eigen::Vector3f& from, const NavGoals& go
 
   // each target's straight-line distance, a lower bound of any path to it; habitat's loop
   // meets them in the order of (distance, index): key[i] < key[j] when i comes before j
-  std::vector<std::pair<float, size_t>>& key = impl_->habitat_order;
+  std::vector<std::pair<float, size_t>>& key = impl_->habitat_keys;
   // room for every target in each buffer, so that a step after an episode's first query (its
   // reset's) allocates nothing whichever branch it takes
   for (auto* buffer : {&key, &impl_->habitat_candidates, &impl_->habitat_irregular}) buffer->reserve(targets.size());
