@@ -195,6 +195,7 @@ const std::vector<Field>& fields() {
     ONAV_FIELD(double, "reward.exploration_scale", reward.exploration_scale, "number");
     ONAV_FIELD(double, "reward.exploration_decay", reward.exploration_decay, "number");
     ONAV_FIELD(double, "reward.success", reward.success, "number");
+    ONAV_FIELD(double, "reward.distance", reward.distance, "number");
     ONAV_FIELD(double, "reward.voxel_size", reward.voxel_size, "number");
     ONAV_FIELD(double, "reward.cell_size", reward.cell_size, "number");
     {
@@ -295,6 +296,9 @@ void validate(const TrainConfig& c, const std::function<void(const std::string&,
     if (t.p <= 0 || t.p > 1) fail("aux." + name + ".p", "must be in (0, 1]");
   }
   if (c.aux.dropout < 0 || c.aux.dropout >= 1) fail("aux.dropout", "must be in [0, 1)");
+  if (!(c.reward.distance >= 0)) fail("reward.distance", "must be a non-negative number (0: off)");
+  if (!c.reward.shaped && c.reward.distance != 0)
+    fail("reward.distance", "the sparse reward (reward.shaped: false) pays success only; drop the distance term");
   if (!c.reward.shaped && c.warm_start.empty())
     fail("run.warm_start", "sparse-reward fine-tuning starts from a trained checkpoint: name it");
   if (!c.reward.shaped && c.policy.tethered)
@@ -398,6 +402,7 @@ const std::vector<std::pair<std::string, std::string>>& later_keys() {
       {"eval.every_frames", "0"},        {"eval.max_episodes", "-1"},      // 9ac2b7f: no evaluation
       {"eval.max_steps", "500"},         {"eval.head", "auto"},
       {"run.segmenter", "\"\""},                                          // predicted semantics
+      {"reward.distance", "0"},                                           // the paper's reward
   };
   return kLater;
 }

@@ -24,6 +24,9 @@ struct RewardConfig {
   double exploration_scale = 0.25;
   double exploration_decay = 0.995;  // bonus at step t: scale * decay^(t + 1) / v
   double success = 2.5;
+  // habitat's ObjectNav reward measure, beyond the paper: distance * (distance_to_goal before
+  // the action - after it), metres; 0 = off (the paper's reward). Head 0 only, shaped only.
+  double distance = 0;
   double voxel_size = 2.5;        // metres, 3-D cubes of the exploration reward
   double cell_size = 0.5;         // metres, 3-D cells of the mini coverage
   VoxelRounding rounding = VoxelRounding::kFloor;

@@ -31,7 +31,7 @@ int EpisodeCoverage::visit(const std::array<float, 3>& gps) {
   return voxel_visits_;
 }
 
-StepReward step_reward(const RewardConfig& c, int t, int v, bool success) {
+StepReward step_reward(const RewardConfig& c, int t, int v, bool success, float before, float after) {
   ONAV_CHECK(t >= 1 && v >= 1);
   StepReward r;
   r.success = success ? static_cast<float>(c.success) : 0.0f;
@@ -39,8 +39,10 @@ StepReward step_reward(const RewardConfig& c, int t, int v, bool success) {
     r.slack = static_cast<float>(c.slack);
     if (c.exploration)
       r.exploration = static_cast<float>(c.exploration_scale * std::pow(c.exploration_decay, t + 1) / v);
+    if (c.distance != 0 && std::isfinite(before) && std::isfinite(after))
+      r.distance = static_cast<float>(c.distance * (static_cast<double>(before) - after));
   }
-  r.act = r.slack + r.exploration + r.success;
+  r.act = r.slack + r.exploration + r.success + r.distance;
   r.tether = r.success;
   return r;
 }

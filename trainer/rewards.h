@@ -41,11 +41,12 @@ class EpisodeCoverage {
 struct StepReward {
   float act = 0;          // head 0 (or the single head): slack + exploration + success
   float tether = 0;       // head 1: success only
-  float slack = 0, exploration = 0, success = 0;  // the parts of `act`
+  float slack = 0, exploration = 0, success = 0, distance = 0;  // the parts of `act`
 };
 
 // v: the voxel's visits after the action (reset included); success: STOP within the success
-// distance.
-StepReward step_reward(const RewardConfig& config, int t, int v, bool success);
+// distance; before, after: distance_to_goal before and after the action, metres (the distance
+// term is 0 where either is +inf).
+StepReward step_reward(const RewardConfig& config, int t, int v, bool success, float before = 0, float after = 0);
 
 }  // namespace onav::trainer

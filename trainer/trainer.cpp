@@ -511,7 +511,7 @@ class Trainer {
     const double teacher_s0 = env_->teacher_seconds();
     int64_t teacher_steps = 0;
     double act_s = 0;
-    double slack = 0, exploration = 0, success_reward = 0;
+    double slack = 0, exploration = 0, success_reward = 0, distance_reward = 0;
     net_->eval();
     ro.hidden0 = hidden_.clone();
     for (int64_t s = 0; s < t; ++s) {
@@ -558,6 +558,7 @@ class Trainer {
         slack += st.reward.slack;
         exploration += st.reward.exploration;
         success_reward += st.reward.success;
+        distance_reward += st.reward.distance;
       }
       observe(s + 1);
       // DD-PPO's straggler pre-emption: with at least a quarter of the rollout, stop once more
@@ -685,6 +686,7 @@ class Trainer {
     m["reward_slack"] = slack / steps;
     m["reward_exploration"] = exploration / steps;
     m["reward_success"] = success_reward / steps;
+    m["reward_distance"] = distance_reward / steps;
     m["episodes"] = done.size();
     m["rollout_steps"] = t;  // this worker's (DD-PPO pre-empts stragglers)
     m["workers"] = workers_->size();

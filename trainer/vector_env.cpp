@@ -254,6 +254,7 @@ EnvStep VectorEnv::step(int i, int action) {
   Impl::Slot& s = m.slots.at(static_cast<size_t>(i));
   ONAV_CHECK(s.observed);
   const Clock::time_point t0 = Clock::now();
+  const float before = s.env->metrics().distance_to_goal;
   const task::StepResult r = s.env->step(static_cast<Action>(action));
   s.actions.push_back(action);
   const int t = static_cast<int>(s.actions.size());
@@ -274,7 +275,7 @@ EnvStep VectorEnv::step(int i, int action) {
   out.done = r.done;
   // v from the position after the action (the environment's 3-D episode-frame gps)
   const int v = s.coverage.visit(gps_now(*s.env));
-  out.reward = step_reward(m.config.reward, t, v, out.success);
+  out.reward = step_reward(m.config.reward, t, v, out.success, before, s.env->metrics().distance_to_goal);
   s.reward += out.reward.act;
   s.first = false;
   s.observed = false;

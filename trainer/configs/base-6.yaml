@@ -29,6 +29,7 @@ reward:
   exploration_scale: 0.25
   exploration_decay: 0.995
   success: 2.5
+  distance: 0                # beyond the paper: habitat's ObjectNav reward, this x the decrease of distance_to_goal (m)
   voxel_size: 2.5
   cell_size: 0.5
   voxel_rounding: floor      # the release truncates toward zero

@@ -115,6 +115,7 @@ TEST_F(ConfigTest, AnEffectiveConfigurationWrittenBeforeLaterKeysGetsTheirEarlie
   old["run"].remove("segmenter");
   old["ppo"].remove("critic_warmup_frames");
   old["ppo"].remove("actor_ramp_frames");
+  old["reward"].remove("distance");
   YAML::Emitter e;
   e << old;
   const TrainConfig c = config_from_yaml(e.c_str(), "old.ckpt");
@@ -125,6 +126,7 @@ TEST_F(ConfigTest, AnEffectiveConfigurationWrittenBeforeLaterKeysGetsTheirEarlie
   EXPECT_EQ(c.ppo.critic_warmup_frames, 0);
   EXPECT_EQ(c.segmenter, "");
   EXPECT_EQ(c.semantics, "ground_truth");
+  EXPECT_EQ(c.reward.distance, 0);  // the paper's reward
 
   // a key that was always there is still required, and a configuration file gets no default
   YAML::Node cut = YAML::Clone(root);
@@ -150,6 +152,23 @@ TEST_F(ConfigTest, PredictedSemanticsNeedASegmenterAndOnlyThey) {
       write("ok.yaml", "extends: base-6.yaml\nrun:\n  semantics: predicted\n  segmenter: seg.ckpt\n");
   EXPECT_EQ(error_of(ok), "");
   EXPECT_EQ(load_config(ok).segmenter, "seg.ckpt");
+}
+
+// reward.distance (habitat's reward measure, beyond the paper): off in the paper's
+// configurations, a non-negative scale, and not on the sparse reward
+TEST_F(ConfigTest, TheDistanceRewardIsAScaleOnTheShapedRewardOnly) {
+  EXPECT_EQ(load_config(kConfigs / "tether-6.yaml").reward.distance, 0);
+  const std::string on = write("on.yaml", "extends: base-6.yaml\nreward:\n  distance: 1.0\n");
+  EXPECT_EQ(load_config(on).reward.distance, 1.0);
+  const std::string negative = write("negative.yaml", "extends: base-6.yaml\nreward:\n  distance: -1\n");
+  EXPECT_NE(error_of(negative).find("negative.yaml:3: key 'reward.distance': must be a non-negative number"),
+            std::string::npos)
+      << error_of(negative);
+  const std::string sparse = write(
+      "sparse.yaml", "extends: base-6.yaml\nrun:\n  warm_start: a.ckpt\npolicy:\n  tethered: false\nreward:\n  shaped: false\n  distance: 1.0\n");
+  EXPECT_NE(error_of(sparse).find("key 'reward.distance': the sparse reward (reward.shaped: false) pays success only"),
+            std::string::npos)
+      << error_of(sparse);
 }
 
 }  // namespace

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 
 namespace onav::trainer {
 namespace {
@@ -66,6 +67,29 @@ TEST(Rewards, SparseAndNoExploration) {
   RewardConfig no_explore;
   no_explore.exploration = false;
   EXPECT_FLOAT_EQ(step_reward(no_explore, 1, 1, false).act, -1e-4f);
+}
+
+// habitat's reward measure (reward.distance): the decrease of distance_to_goal, scaled, on head
+// 0 only; nothing where a distance is +inf; never on the sparse reward
+TEST(Rewards, TheDistanceTermPaysTheDecreaseOfTheDistanceToTheGoal) {
+  RewardConfig c;
+  c.exploration = false;
+  EXPECT_FLOAT_EQ(step_reward(c, 1, 1, false, 3.0f, 2.75f).distance, 0.0f);  // off by default
+  c.distance = 1.0;
+  StepReward r = step_reward(c, 1, 1, false, 3.0f, 2.75f);
+  EXPECT_FLOAT_EQ(r.distance, 0.25f);
+  EXPECT_FLOAT_EQ(r.act, static_cast<float>(-1e-4 + 0.25));
+  EXPECT_FLOAT_EQ(r.tether, 0.0f);
+  c.distance = 2.0;
+  EXPECT_FLOAT_EQ(step_reward(c, 2, 1, false, 2.75f, 3.0f).distance, -0.5f);  // moving away costs
+  r = step_reward(c, 3, 1, true, 0.05f, 0.05f);  // STOP: no move, the success only
+  EXPECT_FLOAT_EQ(r.distance, 0.0f);
+  EXPECT_FLOAT_EQ(r.act, static_cast<float>(-1e-4 + 2.5));
+  const float inf = std::numeric_limits<float>::infinity();
+  EXPECT_FLOAT_EQ(step_reward(c, 4, 1, false, inf, 2.0f).distance, 0.0f);
+  EXPECT_FLOAT_EQ(step_reward(c, 4, 1, false, 2.0f, inf).distance, 0.0f);
+  c.shaped = false;
+  EXPECT_FLOAT_EQ(step_reward(c, 1, 1, false, 3.0f, 2.75f).act, 0.0f);
 }
 
 }  // namespace

@@ -171,6 +171,34 @@ TEST_F(RunTest, TheTeachersActionsPlayEachEpisodeToSuccess) {
   EXPECT_EQ(successes, 2);
 }
 
+// reward.distance: each step pays the decrease of the environment's distance_to_goal, so the
+// oracle's episode, from at least 1 m (the split's minimum) to under the 0.1 m of success, earns
+// at least 0.9 in all; a turn earns nothing, a forward step at most its 0.25 m
+TEST_F(RunTest, TheDistanceRewardPaysTheOraclesEpisodeItsDistance) {
+  TrainConfig c = tiny();
+  c.max_episode_steps = 500;
+  c.reward.distance = 1.0;
+  VectorEnv env(c, c.split, c.seed, 0, Log::silent());
+  env.start();
+  double total = 0;
+  bool done = false;
+  for (int t = 0; t < 500 && !done; ++t) {
+    const int a = env.teacher_action(0);
+    const EnvStep st = env.step(0, a);
+    env.observe(0);
+    if (a == static_cast<int>(Action::kTurnLeft) || a == static_cast<int>(Action::kTurnRight) ||
+        a == static_cast<int>(Action::kStop))
+      EXPECT_EQ(st.reward.distance, 0.0f) << "step " << t << " action " << a;
+    EXPECT_LE(std::abs(st.reward.distance), 0.25f + 1e-4f) << "step " << t;
+    EXPECT_FLOAT_EQ(st.reward.act, st.reward.slack + st.reward.exploration + st.reward.success + st.reward.distance);
+    total += st.reward.distance;
+    done = st.done;
+    if (done) EXPECT_TRUE(st.success);
+  }
+  ASSERT_TRUE(done);
+  EXPECT_GE(total, 0.9);
+}
+
 TEST_F(RunTest, BehaviourCloningLearnsTheTeachersLabelsAndResumesExactly) {
   TrainConfig c = tiny();
   c.bc.enabled = true;
