@@ -3,8 +3,8 @@
 # --max-rooms 3 --max-start-distance 3), from the starter (onav-train run ... --warm-start
 # agent/checkpoints/onav-starter.ckpt): bc-then-ppo.yaml's schedule after behaviour cloning
 # (the critic alone first, then the actor's learning rate ramping up), shortened to this
-# machine's frames. The behaviour head acts, on the shaped reward (the distance's decrease,
-# success 2.5, slack, exploration), and the evaluation plays it: with the tethered head acting
+# machine's frames. The behaviour head acts, on the paper's shaped reward (slack, exploration,
+# success 2.5), and the evaluation plays it: with the tethered head acting
 # on the success reward alone, 30 k frames only raised its entropy (0.74 to 1.17) and lowered
 # its success (README).
 extends: ../../trainer/configs/bc-then-ppo.yaml
