@@ -86,6 +86,12 @@ TEST_F(DistributedTrainTest, TwoWorkersTrainOneRunWithTheSameWeights) {
     events += e.path().filename().string().rfind("events.out.tfevents.", 0) == 0;
   EXPECT_EQ(events, 1);
   EXPECT_TRUE(fs::exists(dir() / "run" / "checkpoints" / "ckpt.2.ckpt"));
+
+  // onav-train plot draws the run's curves (gnuplot), titled by the run directory's name only
+  Process plot(ONAV_TRAIN_BIN, {"plot", (dir() / "run").string() + "/"}, dir() / "plot.log");
+  ASSERT_EQ(plot.wait(60), 0) << read(dir() / "plot.log");
+  EXPECT_GT(fs::file_size(dir() / "run" / "curves.png"), 1000u);
+  EXPECT_NE(read(dir() / "run" / "curves.gp").find("title 'run'\n"), std::string::npos) << read(dir() / "run" / "curves.gp");
 }
 
 TEST_F(DistributedTrainTest, ASignalToEitherWorkerStopsBoth) {

@@ -45,7 +45,7 @@ int plot(const std::string& run_dir, std::string out) {
   const fs::path table = fs::path(run_dir) / "curves.tsv";
   const std::vector<std::string> columns = {"frames", "episode_success", "episode_spl", "loss_value", "loss_policy",
                                             "entropy", "reward_exploration", "frames_per_s",
-                                            "eval_success", "eval_spl"};
+                                            "eval_success", "eval_spl", "reward_distance"};
   {
     std::ofstream t(table);
     std::string line;
@@ -69,15 +69,22 @@ int plot(const std::string& run_dir, std::string out) {
     std::ofstream g(script);
     g << "set terminal pngcairo size 1400,900 noenhanced\n";
     g << "set output '" << out << "'\n";
-    g << "set datafile missing 'NaN'\nset multiplot layout 2,3 title '" << run_dir << "'\nset xlabel 'frames'\n";
+    // the title: the run directory's name (its full path says where it was, not what it is)
+    fs::path name = fs::path(run_dir).lexically_normal();
+    if (name.filename().empty()) name = name.parent_path();  // "RUN/"
+    g << "set datafile missing 'NaN'\nset multiplot layout 2,3 title '" << name.filename().string()
+      << "'\nset xlabel 'frames'\n";
     const std::vector<std::pair<int, std::string>> panels = {{2, "success"}, {3, "SPL"},         {4, "value loss"},
-                                                             {5, "policy loss"}, {6, "entropy"}, {7, "exploration reward"}};
-    // success and SPL: the training episodes' and, as points, the evaluations' on val
-    const std::map<int, int> val = {{2, 9}, {3, 10}};
+                                                             {5, "policy loss"}, {6, "entropy"}, {7, "reward a step"}};
+    // success and SPL: the training episodes' and, as points, the evaluations' on val; the reward
+    // panel: exploration and, where the run has it (reward.distance), the distance term
+    const std::map<int, std::pair<int, std::string>> second = {
+        {2, {9, "with linespoints title 'val'"}}, {3, {10, "with linespoints title 'val'"}}, {7, {11, "with lines title 'distance'"}}};
     for (const auto& [col, title] : panels) {
+      const auto it = second.find(col);
       g << "set title '" << title << "'\nplot '" << table.string() << "' using 1:" << col << " with lines "
-        << (val.count(col) ? "title 'train'" : "notitle");
-      if (val.count(col)) g << ", '' using 1:" << val.at(col) << " with linespoints title 'val'";
+        << (it == second.end() ? "notitle" : col == 7 ? "title 'exploration'" : "title 'train'");
+      if (it != second.end()) g << ", '' using 1:" << it->second.first << " " << it->second.second;
       g << "\n";
     }
     g << "unset multiplot\n";
