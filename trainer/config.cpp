@@ -182,6 +182,7 @@ const std::vector<Field>& fields() {
     ONAV_FIELD(bool, "policy.auxiliary_beliefs", policy.auxiliary_beliefs, "boolean");
     f.push_back(list_field("policy.beliefs", [](TrainConfig& c) -> std::vector<std::string>& { return c.policy.beliefs; }));
     ONAV_FIELD(bool, "policy.sge", policy.sge, "boolean");
+    ONAV_FIELD(bool, "policy.goal_mask", policy.goal_mask, "boolean");
     ONAV_FIELD(int, "policy.belief_size", policy.belief_size, "integer");
     ONAV_FIELD(int, "policy.single_belief_size", policy.single_belief_size, "integer");
     ONAV_FIELD(int, "policy.height", policy.height, "integer");
@@ -403,6 +404,7 @@ const std::vector<std::pair<std::string, std::string>>& later_keys() {
       {"eval.max_steps", "500"},         {"eval.head", "auto"},
       {"run.segmenter", "\"\""},                                          // predicted semantics
       {"reward.distance", "0"},                                           // the paper's reward
+      {"policy.goal_mask", "false"},                                      // the paper's 8 channels
   };
   return kLater;
 }

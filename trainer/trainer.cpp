@@ -319,14 +319,26 @@ class Trainer {
     if (!latest_checkpoint(options_.out).empty())
       throw Error(options_.out + ": the run directory already holds checkpoints; use --resume or another --out");
     if (!config_.warm_start.empty()) {
+      // a network without the goal mask warm-starts one with it (its channel from zero)
+      policy::PolicyNet from = net_;
+      if (net_->options().goal_mask) {
+        policy::PolicyOptions have = policy::read_checkpoint_info(config_.warm_start).policy;
+        if (!have.goal_mask) {
+          policy::PolicyOptions widened = have;
+          widened.goal_mask = true;
+          if (policy::differences(widened, net_->options()).empty()) from = policy::PolicyNet(have);
+        }
+      }
       const policy::CheckpointInfo info =
-          policy::load_checkpoint(config_.warm_start, net_, nullptr, [&](torch::serialize::InputArchive* a) {
+          policy::load_checkpoint(config_.warm_start, from, nullptr, [&](torch::serialize::InputArchive* a) {
             torch::serialize::InputArchive nested;
             if (!aux_->tasks().empty() && a->try_read("auxiliary", nested)) aux_->load(nested);
           });
+      if (from.get() != net_.get()) policy::widen_to_goal_mask(*from, *net_);
       counters_.frames = info.frames;
       counters_.warm_frames = info.frames;
-      log_.info("warm start from " + config_.warm_start + " (" + std::to_string(info.frames) + " frames)");
+      log_.info("warm start from " + config_.warm_start + " (" + std::to_string(info.frames) + " frames" +
+                (from.get() != net_.get() ? "; the goal-mask channel added, its weights zero)" : ")"));
     }
     env_->start();
     hidden_ = net_->initial_hidden(config_.ppo.envs);

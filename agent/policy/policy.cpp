@@ -39,6 +39,7 @@ std::string to_json(const PolicyOptions& o) {
                   {"auxiliary_beliefs", o.auxiliary_beliefs},
                   {"beliefs", o.beliefs},
                   {"sge", o.sge},
+                  {"goal_mask", o.goal_mask},
                   {"belief_size", o.belief_size},
                   {"single_belief_size", o.single_belief_size},
                   {"height", o.height},
@@ -75,6 +76,8 @@ PolicyOptions policy_options_from_json(const std::string& text, const std::strin
   get("height", &o.height);
   get("width", &o.width);
   get("dropout", &o.dropout);
+  // checkpoints written before goal_mask existed have the paper's 8 channels
+  if (j.contains("goal_mask")) get("goal_mask", &o.goal_mask);
   // checkpoints written before depth_scale existed fed the normalised depth as it is
   if (j.contains("depth_scale")) get("depth_scale", &o.depth_scale);
   else o.depth_scale = 1.0;
@@ -105,6 +108,7 @@ std::vector<std::string> differences(const PolicyOptions& a, const PolicyOptions
     d.push_back("auxiliary_beliefs: " + flag(a.auxiliary_beliefs) + " vs " + flag(b.auxiliary_beliefs));
   if (a.beliefs != b.beliefs) d.push_back("beliefs: " + join(a.beliefs) + " vs " + join(b.beliefs));
   if (a.sge != b.sge) d.push_back("sge: " + flag(a.sge) + " vs " + flag(b.sge));
+  if (a.goal_mask != b.goal_mask) d.push_back("goal_mask: " + flag(a.goal_mask) + " vs " + flag(b.goal_mask));
   if (a.belief_size != b.belief_size) d.push_back("belief_size: " + num(a.belief_size) + " vs " + num(b.belief_size));
   if (a.single_belief_size != b.single_belief_size)
     d.push_back("single_belief_size: " + num(a.single_belief_size) + " vs " + num(b.single_belief_size));
@@ -131,9 +135,9 @@ std::string describe(const PolicyOptions& o) {
                 o.sge ? "on" : "off", o.height, o.width, o.depth_scale);
   s += line;
   std::snprintf(line, sizeof line,
-                "visual: [r,g,b,d] running mean/var, semantic Embedding(42, 4), input 8 x %d x %d, "
+                "visual: [r,g,b,d] running mean/var, semantic Embedding(42, 4)%s, input %d x %d x %d, "
                 "avg-pool (2,3), half-width ResNet-18 (GroupNorm 16), compression conv 256->128, fc -> %d\n",
-                o.height, o.width, o.belief_size);
+                o.goal_mask ? ", goal mask" : "", o.goal_mask ? 9 : 8, o.height, o.width, o.belief_size);
   s += line;
   std::snprintf(line, sizeof line, "step embedding %d = vision %d | goal 32 | gps 3 | compass 1%s\n",
                 o.step_embedding_size(), o.belief_size, o.sge ? " | SGE 1" : "");

@@ -24,6 +24,10 @@ struct PolicyOptions {
   std::vector<std::string> beliefs = all_beliefs();  // a non-empty subset of all_beliefs(),
                                                      // in that order
   bool sge = true;               // the SGE scalar in the step embedding
+  bool goal_mask = false;        // beyond the paper: a 9th visual channel, each pre-pool window's
+                                 // fraction of goal-category pixels (where the goal is, not only
+                                 // how much of it: the paper's network must learn which of 42
+                                 // embedded classes the goal id names)
   int belief_size = 196;         // each belief's GRU hidden size (and the visual embedding's)
   int single_belief_size = 512;  // the GRU's hidden size without auxiliary beliefs
   int height = 240, width = 320; // frame size the network is built for (pixels)

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <utility>
 
+#include "common/categories.h"
 #include "common/check.h"
 
 namespace onav::policy {
@@ -86,6 +87,23 @@ Frame frame_of(const PolicyInput& input) {
     f.classes = c.to(torch::kUInt8).reshape({f.n, f.h, f.w}).contiguous();
   }
   return f;
+}
+
+// the goal-mask channel (PolicyOptions::goal_mask): each pre-pool window's fraction of pixels of
+// the row's goal category, pooled as the other channels are (one column of zero padding each
+// side, every window divided by 6); goal (N) int64 goal categories 0..20
+torch::Tensor goal_mask_pooled(const Frame& f, const torch::Tensor& goal) {
+  static const torch::Tensor kMpcat40 = [] {
+    torch::Tensor t = torch::empty({kNumGoalCategories}, torch::kUInt8);
+    for (int i = 0; i < kNumGoalCategories; ++i) t[i] = goal_category_mpcat40(i);
+    return t;
+  }();
+  const torch::Tensor g = goal.to(torch::kInt64).reshape({f.n});
+  ONAV_CHECK_MSG(f.n == 0 || (g.min().item<int64_t>() >= 0 && g.max().item<int64_t>() < kNumGoalCategories),
+                 "goal category out of range (0..20)");
+  const torch::Tensor mask = f.classes.eq(kMpcat40.index_select(0, g).view({f.n, 1, 1})).to(torch::kFloat32);
+  return torch::avg_pool2d(mask.unsqueeze(1), {kPoolH, kPoolW}, {kPoolH, kPoolW}, {0, kPadW}, /*ceil_mode=*/false,
+                           /*count_include_pad=*/true);
 }
 
 // the normalised value of one rgb sample: (x / 255 - mean) / std, as the tensors computed it
@@ -385,7 +403,7 @@ torch::Tensor ResNetImpl::forward(const torch::Tensor& x) {
 
 VisualEncoderImpl::VisualEncoderImpl(const PolicyOptions& options) {
   constexpr int64_t kBase = 32, kGroups = 16, kCompressed = 128;
-  backbone_ = register_module("backbone", ResNet(8, kBase, kGroups));
+  backbone_ = register_module("backbone", ResNet(options.goal_mask ? 9 : 8, kBase, kGroups));
   compression_ = register_module(
       "compression", nn::Sequential(conv(kBase * 8, kCompressed, 3, 1, 1), nn::GroupNorm(1, kCompressed), nn::ReLU()));
 
@@ -496,8 +514,10 @@ PolicyOutput PolicyNetImpl::forward_sequence(const PolicyInput& input, const tor
   const torch::Tensor norm =
       torch::cat({running_stats->mean.index_select(0, drgb_order),
                   torch::sqrt(torch::clamp_min(running_stats->var, 1e-2)).index_select(0, drgb_order)});
-  out.visual = visual_->forward_pooled(PrePool::apply(semantic_embedding_->weight, frame.rgb, frame.depth,
-                                                      frame.classes, norm, options_.depth_scale));
+  torch::Tensor pooled =
+      PrePool::apply(semantic_embedding_->weight, frame.rgb, frame.depth, frame.classes, norm, options_.depth_scale);
+  if (options_.goal_mask) pooled = torch::cat({pooled, goal_mask_pooled(frame, input.goal)}, 1);
+  out.visual = visual_->forward_pooled(pooled);
 
   // the step embedding
   std::vector<torch::Tensor> parts = {out.visual, goal_embedding_(input.goal.to(torch::kInt64)),
@@ -581,6 +601,33 @@ int64_t count_trainable(const torch::nn::Module& module) {
     if (p.requires_grad()) n += p.numel();
   }
   return n;
+}
+
+void widen_to_goal_mask(PolicyNetImpl& from, PolicyNetImpl& to) {
+  PolicyOptions widened = from.options();
+  widened.goal_mask = true;
+  std::string diff;
+  for (const std::string& d : differences(widened, to.options())) diff += (diff.empty() ? "" : "; ") + d;
+  if (from.options().goal_mask || !to.options().goal_mask || !diff.empty())
+    throw Error("widen_to_goal_mask: the networks differ by more than the goal mask (" +
+                (diff.empty() ? std::string("goal_mask must be false in the source, true in the target") : diff) + ")");
+  torch::NoGradGuard no_grad;
+  const auto source = from.named_parameters(), source_buffers = from.named_buffers();
+  auto copy = [](const std::string& key, const torch::Tensor* found, torch::Tensor dst) {
+    if (!found) throw Error("widen_to_goal_mask: the source network has no '" + key + "'");
+    const torch::Tensor& src = *found;
+    if (src.sizes() == dst.sizes()) {
+      dst.copy_(src);
+    } else {
+      // the stem convolution: (out, 8, k, k) -> (out, 9, k, k), the mask's weights zero
+      ONAV_CHECK_MSG(key == "visual.backbone.stem_conv.weight" && dst.dim() == 4 && dst.size(1) == src.size(1) + 1,
+                     "widen_to_goal_mask: unexpected shape change at " + key);
+      dst.zero_();
+      dst.slice(1, 0, src.size(1)).copy_(src);
+    }
+  };
+  for (auto& p : to.named_parameters()) copy(p.key(), source.find(p.key()), p.value());
+  for (auto& b : to.named_buffers()) copy(b.key(), source_buffers.find(b.key()), b.value());
 }
 
 }  // namespace onav::policy

@@ -172,4 +172,10 @@ PolicyNet make_policy_net(const PolicyOptions& options, uint64_t seed);
 // Trainable parameters (requires_grad) of a module and its children.
 int64_t count_trainable(const torch::nn::Module& module);
 
+// Warm-starts a goal-mask network from one without (PolicyOptions::goal_mask false in `from`,
+// true in `to`, every other option equal): every tensor is copied, and the stem's new input
+// channel starts at zero, so `to` computes what `from` did until it learns to use the mask.
+// Throws onav::Error naming the difference when the options are not so.
+void widen_to_goal_mask(PolicyNetImpl& from, PolicyNetImpl& to);
+
 }  // namespace onav::policy

@@ -16,6 +16,7 @@ policy:
   auxiliary_beliefs: true
   beliefs: [cpca_short, cpca_long, pbl, gid, adp, coverage]
   sge: true
+  goal_mask: false           # beyond the paper: a 9th visual channel, where the goal category's pixels are
   belief_size: 196
   single_belief_size: 512
   height: 240

@@ -314,6 +314,38 @@ TEST_F(RunTest, TheCriticWarmsUpAloneAfterAWarmStart) {
   EXPECT_DOUBLE_EQ(lr[5], rl.ppo.lr);
 }
 
+// policy.goal_mask warm-starts from a checkpoint of the paper's 8 channels: the stem's first 8
+// input channels are the checkpoint's, the mask's start at zero (the actor's group is held at
+// learning rate 0 during the critic's warm-up, so the run's checkpoint still shows them so)
+TEST_F(RunTest, AGoalMaskRunWarmStartsFromThePapersChannels) {
+  const TrainConfig paper = tiny();
+  const RunSummary base = train(paper, options("mask-base", 8), Log::silent());
+  TrainConfig masked = tiny();
+  masked.policy.goal_mask = true;
+  masked.warm_start = base.last_checkpoint;
+  masked.ppo.critic_warmup_frames = 1000;
+  const RunSummary run = train(masked, options("mask-run", 16), Log::silent());
+  EXPECT_EQ(run.frames, 16);
+  const policy::PolicyNet a = policy::load_policy(base.last_checkpoint), b = policy::load_policy(run.last_checkpoint);
+  EXPECT_TRUE(b->options().goal_mask);
+  const torch::Tensor wa = a->named_parameters()["visual.backbone.stem_conv.weight"];
+  const torch::Tensor wb = b->named_parameters()["visual.backbone.stem_conv.weight"];
+  ASSERT_EQ(wb.size(1), 9);
+  EXPECT_TRUE(torch::equal(wb.slice(1, 0, 8), wa));
+  EXPECT_EQ(wb.select(1, 8).abs().max().item<float>(), 0.0f);
+  EXPECT_TRUE(torch::equal(a->named_parameters()["goal_embedding.weight"], b->named_parameters()["goal_embedding.weight"]));
+
+  // any other difference is still refused by the checkpoint's loader, by name
+  TrainConfig four = masked;
+  four.policy.num_actions = 4;
+  try {
+    train(four, options("mask-four", 16), Log::silent());
+    ADD_FAILURE() << "warm-started across another difference";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("num_actions: 6 vs 4"), std::string::npos) << e.what();
+  }
+}
+
 TEST_F(RunTest, TheCheckpointIsWhatOnavAgentPlays) {
   const TrainConfig c = tiny();
   const RunSummary s = train(c, options("agent", 8), Log::silent());

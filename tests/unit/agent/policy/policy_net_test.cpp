@@ -266,5 +266,90 @@ TEST_F(PolicyNetTest, OptionsRoundTripThroughJson) {
   EXPECT_EQ(differences(four, PolicyOptions{})[0], "num_actions: 4 vs 6");
 }
 
+// goal_mask (beyond the paper): a 9th input channel, where the goal category's pixels are. With
+// the semantic embedding zeroed, the paper's 8 channels cannot tell a frame with goal pixels
+// from one without; the mask channel can, and only through its own stem weights.
+TEST_F(PolicyNetTest, TheGoalMaskChannelSeesWhereTheGoalIs) {
+  for (const auto& [h, w] : {std::pair<int, int>{120, 160}, {240, 320}}) {
+    PolicyOptions o;
+    o.height = h, o.width = w;
+    o.goal_mask = true;
+    PolicyNet net = make_policy_net(o, 5);
+    net->eval();
+    EXPECT_EQ(net->named_parameters()["visual.backbone.stem_conv.weight"].size(1), 9);
+    {
+      torch::NoGradGuard no_grad;
+      net->named_parameters()["semantic_embedding.weight"].zero_();
+    }
+    PolicyInput without = make_input(o, 1, 3);
+    without.goal = torch::tensor({0}, torch::kInt64);                    // chair: mpcat40 3
+    without.semantic = torch::full({1, h, w}, 1, torch::kInt64);          // int64 ids - 1: wall (1)... all
+    PolicyInput with = without;
+    with.semantic = without.semantic.clone();
+    with.semantic.slice(1, h / 4, h / 2).slice(2, w / 4, w / 2).fill_(2);  // mpcat40 3 - 1: chair
+    const torch::Tensor h0 = net->initial_hidden(1), m = torch::zeros({1, 1});
+    EXPECT_FALSE(torch::equal(net->forward(with, h0, m).logits[0], net->forward(without, h0, m).logits[0])) << h;
+    // another goal (table, mpcat40 5): those pixels are not its
+    PolicyInput other = with, other_without = without;
+    other.goal = other_without.goal = torch::tensor({1}, torch::kInt64);
+    EXPECT_TRUE(torch::equal(net->forward(other, h0, m).logits[0], net->forward(other_without, h0, m).logits[0])) << h;
+    // the mask's weights at zero: blind to it again
+    {
+      torch::NoGradGuard no_grad;
+      net->named_parameters()["visual.backbone.stem_conv.weight"].select(1, 8).zero_();
+    }
+    EXPECT_TRUE(torch::equal(net->forward(with, h0, m).logits[0], net->forward(without, h0, m).logits[0])) << h;
+  }
+  PolicyOptions o;
+  o.goal_mask = true;
+  EXPECT_TRUE(policy_options_from_json(to_json(o), "t").goal_mask);
+  EXPECT_EQ(differences(o, PolicyOptions{}), std::vector<std::string>{"goal_mask: true vs false"});
+  // a checkpoint written before the option has the paper's channels
+  std::string old = to_json(PolicyOptions{});
+  old.erase(old.find(",\"goal_mask\":false"), std::string(",\"goal_mask\":false").size());
+  EXPECT_EQ(old.find("goal_mask"), std::string::npos) << old;
+  EXPECT_FALSE(policy_options_from_json(old, "t").goal_mask);
+}
+
+// A goal-mask network warm-started from one without computes what that one did: its mask
+// channel starts at zero, every other weight and statistic copied.
+TEST_F(PolicyNetTest, WideningToTheGoalMaskKeepsTheFunction) {
+  PolicyOptions paper;
+  paper.height = 120, paper.width = 160;
+  paper.tethered = true;
+  PolicyOptions masked = paper;
+  masked.goal_mask = true;
+  PolicyNet from = make_policy_net(paper, 8), to = make_policy_net(masked, 9);
+  {
+    torch::NoGradGuard no_grad;
+    from->running_stats->mean.uniform_(0.2, 0.6);  // statistics as a trained network has them
+  }
+  widen_to_goal_mask(*from, *to);
+  from->eval();
+  to->eval();
+  PolicyInput in = make_input(paper, 2, 4);
+  in.semantic.slice(1, 0, 60).fill_(2);  // goal pixels for a chair goal
+  in.goal = torch::tensor({0, 0}, torch::kInt64);
+  const torch::Tensor h0 = torch::randn({2, 6, 196}), m = torch::ones({2, 1});
+  const PolicyOutput a = from->forward(in, h0, m), b = to->forward(in, h0, m);
+  for (size_t k = 0; k < a.logits.size(); ++k) {
+    EXPECT_TRUE(torch::allclose(a.logits[k], b.logits[k], 1e-5, 1e-6)) << k;
+    EXPECT_TRUE(torch::allclose(a.values[k], b.values[k], 1e-5, 1e-6)) << k;
+  }
+  EXPECT_EQ(to->named_parameters()["visual.backbone.stem_conv.weight"].select(1, 8).abs().max().item<float>(), 0.0f);
+
+  // anything else different is refused by name
+  PolicyOptions four = masked;
+  four.num_actions = 4;
+  PolicyNet other = make_policy_net(four, 1);
+  try {
+    widen_to_goal_mask(*from, *other);
+    ADD_FAILURE() << "widened across another difference";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("num_actions: 6 vs 4"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(widen_to_goal_mask(*to, *to), Error);  // already masked
+}
+
 }  // namespace
 }  // namespace onav::policy
