@@ -137,7 +137,7 @@ std::string describe(const PolicyOptions& o) {
   std::snprintf(line, sizeof line,
                 "visual: [r,g,b,d] running mean/var, semantic Embedding(42, 4)%s, input %d x %d x %d, "
                 "avg-pool (2,3), half-width ResNet-18 (GroupNorm 16), compression conv 256->128, fc -> %d\n",
-                o.goal_mask ? ", goal mask" : "", o.goal_mask ? 9 : 8, o.height, o.width, o.belief_size);
+                o.goal_mask ? ", goal mask" : "", o.visual_channels(), o.height, o.width, o.belief_size);
   s += line;
   std::snprintf(line, sizeof line, "step embedding %d = vision %d | goal 32 | gps 3 | compass 1%s\n",
                 o.step_embedding_size(), o.belief_size, o.sge ? " | SGE 1" : "");

@@ -40,6 +40,8 @@ struct PolicyOptions {
   int num_beliefs() const { return auxiliary_beliefs ? static_cast<int>(beliefs.size()) : 1; }
   // Hidden size of each belief: belief_size, or single_belief_size without auxiliary beliefs.
   int hidden_size() const { return auxiliary_beliefs ? belief_size : single_belief_size; }
+  // Channels of the CNN's input: depth, rgb, the semantic embedding's 4 (+ the goal mask).
+  int visual_channels() const { return 8 + (goal_mask ? 1 : 0); }
   // Width of the per-step embedding: vision + goal 32 + gps 3 + compass 1 (+ SGE 1).
   int step_embedding_size() const { return belief_size + 32 + 3 + 1 + (sge ? 1 : 0); }
 };

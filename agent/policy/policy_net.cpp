@@ -403,7 +403,7 @@ torch::Tensor ResNetImpl::forward(const torch::Tensor& x) {
 
 VisualEncoderImpl::VisualEncoderImpl(const PolicyOptions& options) {
   constexpr int64_t kBase = 32, kGroups = 16, kCompressed = 128;
-  backbone_ = register_module("backbone", ResNet(options.goal_mask ? 9 : 8, kBase, kGroups));
+  backbone_ = register_module("backbone", ResNet(options.visual_channels(), kBase, kGroups));
   compression_ = register_module(
       "compression", nn::Sequential(conv(kBase * 8, kCompressed, 3, 1, 1), nn::GroupNorm(1, kCompressed), nn::ReLU()));
 
