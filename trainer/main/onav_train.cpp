@@ -18,7 +18,6 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <map>
 #include <nlohmann/json.hpp>
 
 #include "agent/policy/threads.h"
@@ -74,17 +73,23 @@ int plot(const std::string& run_dir, std::string out) {
     if (name.filename().empty()) name = name.parent_path();  // "RUN/"
     g << "set datafile missing 'NaN'\nset multiplot layout 2,3 title '" << name.filename().string()
       << "'\nset xlabel 'frames'\n";
-    const std::vector<std::pair<int, std::string>> panels = {{2, "success"}, {3, "SPL"},         {4, "value loss"},
-                                                             {5, "policy loss"}, {6, "entropy"}, {7, "reward a step"}};
-    // success and SPL: the training episodes' and, as points, the evaluations' on val; the reward
-    // panel: exploration and, where the run has it (reward.distance), the distance term
-    const std::map<int, std::pair<int, std::string>> second = {
-        {2, {9, "with linespoints title 'val'"}}, {3, {10, "with linespoints title 'val'"}}, {7, {11, "with lines title 'distance'"}}};
-    for (const auto& [col, title] : panels) {
-      const auto it = second.find(col);
-      g << "set title '" << title << "'\nplot '" << table.string() << "' using 1:" << col << " with lines "
-        << (it == second.end() ? "notitle" : col == 7 ? "title 'exploration'" : "title 'train'");
-      if (it != second.end()) g << ", '' using 1:" << it->second.first << " " << it->second.second;
+    // each panel: a column of the table as lines, and for some a second series beside it (the
+    // evaluations' success and SPL on val as points; the distance term where a run has it)
+    struct Panel {
+      int col;
+      const char *title, *first;
+      int second;
+      const char* second_style;
+    };
+    const std::vector<Panel> panels = {{2, "success", "title 'train'", 9, "linespoints title 'val'"},
+                                       {3, "SPL", "title 'train'", 10, "linespoints title 'val'"},
+                                       {4, "value loss", "notitle", 0, ""},
+                                       {5, "policy loss", "notitle", 0, ""},
+                                       {6, "entropy", "notitle", 0, ""},
+                                       {7, "reward a step", "title 'exploration'", 11, "lines title 'distance'"}};
+    for (const Panel& p : panels) {
+      g << "set title '" << p.title << "'\nplot '" << table.string() << "' using 1:" << p.col << " with lines " << p.first;
+      if (p.second) g << ", '' using 1:" << p.second << " with " << p.second_style;
       g << "\n";
     }
     g << "unset multiplot\n";
