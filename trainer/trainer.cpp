@@ -319,22 +319,25 @@ class Trainer {
     if (!latest_checkpoint(options_.out).empty())
       throw Error(options_.out + ": the run directory already holds checkpoints; use --resume or another --out");
     if (!config_.warm_start.empty()) {
-      // a network without the goal mask warm-starts one with it (its channel from zero)
+      // a network without the goal mask warm-starts one with it (its channel from zero);
+      // widen_to_goal_mask refuses, by name, any other difference
       policy::PolicyNet from = net_;
       if (net_->options().goal_mask) {
-        policy::PolicyOptions have = policy::read_checkpoint_info(config_.warm_start).policy;
-        if (!have.goal_mask) {
-          policy::PolicyOptions widened = have;
-          widened.goal_mask = true;
-          if (policy::differences(widened, net_->options()).empty()) from = policy::PolicyNet(have);
-        }
+        const policy::PolicyOptions have = policy::read_checkpoint_info(config_.warm_start).policy;
+        if (!have.goal_mask) from = policy::PolicyNet(have);
       }
       const policy::CheckpointInfo info =
           policy::load_checkpoint(config_.warm_start, from, nullptr, [&](torch::serialize::InputArchive* a) {
             torch::serialize::InputArchive nested;
             if (!aux_->tasks().empty() && a->try_read("auxiliary", nested)) aux_->load(nested);
           });
-      if (from.get() != net_.get()) policy::widen_to_goal_mask(*from, *net_);
+      if (from.get() != net_.get()) {
+        try {
+          policy::widen_to_goal_mask(*from, *net_);
+        } catch (const Error& e) {
+          throw Error(config_.warm_start + ": cannot warm-start this network: " + e.what());
+        }
+      }
       counters_.frames = info.frames;
       counters_.warm_frames = info.frames;
       log_.info("warm start from " + config_.warm_start + " (" + std::to_string(info.frames) + " frames" +
