@@ -259,6 +259,7 @@ const std::vector<Field>& fields() {
     ONAV_FIELD(int64_t, "eval.every_frames", eval.every_frames, "integer");
     ONAV_FIELD(int, "eval.max_episodes", eval.max_episodes, "integer");
     ONAV_FIELD(int, "eval.max_steps", eval.max_steps, "integer");
+    ONAV_FIELD(bool, "eval.greedy", eval.greedy, "boolean");
     f.push_back(choice_field("eval.head", [](TrainConfig& c) -> std::string& { return c.eval.head; },
                              {"auto", "act", "tether"}));
 #undef ONAV_FIELD
@@ -405,6 +406,7 @@ const std::vector<std::pair<std::string, std::string>>& later_keys() {
       {"run.segmenter", "\"\""},                                          // predicted semantics
       {"reward.distance", "0"},                                           // the paper's reward
       {"policy.goal_mask", "false"},                                      // the paper's 8 channels
+      {"eval.greedy", "false"},                                           // the paper's sampling
   };
   return kLater;
 }

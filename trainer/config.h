@@ -112,6 +112,7 @@ struct EvalConfig {
   int max_episodes = -1;           // the split's first N val episodes (all when < 0)
   int max_steps = 500;             // the challenge's step limit (lower only to test)
   std::string head = "auto";       // the head that plays (PolicyAgent: auto, act, tether)
+  bool greedy = false;             // argmax actions instead of the paper's sampled ones
 };
 
 struct TrainConfig {

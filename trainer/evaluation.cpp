@@ -82,13 +82,13 @@ EvalResult evaluate(const std::string& checkpoint, const fs::path& split, const 
   service::Run run(options, log);
 
   // the agent over the checkpoint's weights: ground-truth or the segmenter's semantics, sampled
-  // actions
+  // actions as the paper's (or their argmax, eval.greedy)
   policy::PolicyAgentOptions agent_options;
   agent_options.checkpoint = checkpoint;
   agent_options.semantics = predicted ? policy::Semantics::kSegmenter : policy::Semantics::kGroundTruth;
   if (predicted) agent_options.segmenter = config.segmenter;
   agent_options.head = policy::head_from_name(config.eval.head);
-  agent_options.greedy = false;
+  agent_options.greedy = config.eval.greedy;
   agent_options.seed = config.seed;
   policy::PolicyAgent agent(agent_options);
 

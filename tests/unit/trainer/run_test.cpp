@@ -447,6 +447,41 @@ TEST_F(RunTest, ASignalStopsAnEvaluationAndItResumes) {
   EXPECT_TRUE(evaluated(run, 8));
 }
 
+// each episode's steps, path length and final distance in an evaluation's episodes.jsonl
+std::vector<std::string> episode_outcomes(const fs::path& eval) {
+  std::vector<std::string> v;
+  std::ifstream in(eval / "episodes.jsonl");
+  for (std::string line; std::getline(in, line);) {
+    const nlohmann::json m = nlohmann::json::parse(line).at("metrics");
+    v.push_back(m.at("steps").dump() + " " + m.at("path_length").dump() + " " + m.at("distance_to_goal").dump());
+  }
+  return v;
+}
+
+// eval.greedy: the argmax action, the same episodes whatever the seed; the paper's sampling
+// (the default) plays other episodes under other seeds
+TEST_F(RunTest, AGreedyEvaluationIgnoresTheSeedASampledOneDoesNot) {
+  TrainConfig c = tiny();
+  c.eval.max_episodes = 2;
+  c.eval.max_steps = 12;
+  const RunSummary s = train(c, options("greedy", 8), Log::silent());
+  const auto outcomes = [&](bool greedy, uint64_t seed) {
+    TrainConfig e = c;
+    e.eval.greedy = greedy;
+    e.seed = seed;
+    const fs::path run = *dir_ / ("greedy-" + std::to_string(greedy) + "-" + std::to_string(seed));
+    const EvalResult r = evaluate(s.last_checkpoint, c.split, run, 8, e, Log::silent());
+    EXPECT_EQ(r.episodes, 2u);
+    return episode_outcomes(eval_dir(run, 8));
+  };
+  const std::vector<std::string> greedy = outcomes(true, 1);
+  ASSERT_EQ(greedy.size(), 2u);
+  EXPECT_EQ(outcomes(true, 2), greedy);
+  int differ = 0;
+  for (const uint64_t seed : {1, 2, 3}) differ += outcomes(false, seed) != greedy;
+  EXPECT_GT(differ, 0) << "sampled evaluations under 3 seeds all played the greedy episodes";
+}
+
 // the sge_mean of each update in RUN_DIR/metrics.jsonl
 std::vector<double> sge_means(const fs::path& run) {
   std::vector<double> v;
