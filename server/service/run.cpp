@@ -8,15 +8,9 @@
 #include "server/task/evaluation.h"
 #include "server/task/failure.h"
 
-#ifndef ONAV_VERSION
-#define ONAV_VERSION "unknown"
-#endif
-
 namespace onav::service {
 
 namespace fs = std::filesystem;
-
-const char* version() { return ONAV_VERSION; }
 
 Run::Run(const RunOptions& options, const Log& log) : options_(options), log_(&log) {
   task::check(options_.config);

@@ -17,3 +17,9 @@ onav_test(step_alloc_test SOURCE step_alloc_test.cpp DEPS onav_service onav_task
 if(TARGET step_alloc_test)
   target_compile_definitions(step_alloc_test PRIVATE ONAV_TEST_CACHE_DIR="${CMAKE_CURRENT_BINARY_DIR}/step_alloc_test-data")
 endif()
+# the version names the commit at build time
+onav_test(version_test SOURCE version_test.cpp DEPS onav_service_run)
+if(TARGET version_test)
+  target_compile_definitions(version_test PRIVATE ONAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                             ONAV_PROJECT_VERSION="${PROJECT_VERSION}")
+endif()
