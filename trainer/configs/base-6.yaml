@@ -74,4 +74,4 @@ eval:                        # the paper's protocol: val in gt mode, sampled act
   max_episodes: -1           # the first N val episodes (all when < 0)
   max_steps: 500             # the challenge's step limit
   head: auto                 # auto (the tethered head when there is one), act or tether
-  greedy: false              # true: the argmax action (habitat-baselines' deterministic eval), not sampled
+  greedy: false              # true: the argmax action instead of a sampled one
