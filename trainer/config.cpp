@@ -253,6 +253,7 @@ const std::vector<Field>& fields() {
 
     ONAV_FIELD(bool, "bc.enabled", bc.enabled, "boolean");
     ONAV_FIELD(double, "bc.teacher_forcing", bc.teacher_forcing, "number");
+    ONAV_FIELD(int, "bc.look_around", bc.look_around, "integer");
     ONAV_FIELD(double, "bc.inflection_weight", bc.inflection_weight, "number");
     ONAV_FIELD(std::string, "bc.demos", bc.demos, "path");
 
@@ -330,6 +331,11 @@ void validate(const TrainConfig& c, const std::function<void(const std::string&,
   if (!c.bc.demos.empty() && c.bc.teacher_forcing != 1)
     fail("bc.demos", "recorded demonstrations are replayed as they were: bc.teacher_forcing must be 1 (DAgger "
                      "needs the live oracle: leave bc.demos empty)");
+  if (c.bc.look_around < 0) fail("bc.look_around", "must not be negative (0: the oracle labels every step)");
+  if (c.bc.look_around > 0 && !c.bc.enabled)
+    fail("bc.look_around", "labels behaviour cloning's steps: it needs bc.enabled");
+  if (c.bc.look_around > 0 && !c.bc.demos.empty())
+    fail("bc.look_around", "recorded demonstrations are labelled by their recorded actions: leave bc.demos empty");
   if (c.bc.enabled && (p.critic_warmup_frames > 0 || p.actor_ramp_frames > 0))
     fail("bc.enabled", "behaviour cloning trains no critic: the critic warm-up belongs to the RL run after it");
   if (c.tether.switch_frames < 0) fail("tether.switch_frames", "must not be negative");
@@ -407,6 +413,7 @@ const std::vector<std::pair<std::string, std::string>>& later_keys() {
       {"reward.distance", "0"},                                           // the paper's reward
       {"policy.goal_mask", "false"},                                      // the paper's 8 channels
       {"eval.greedy", "false"},                                           // the paper's sampling
+      {"bc.look_around", "0"},                                            // the plain oracle
   };
   return kLater;
 }

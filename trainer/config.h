@@ -97,6 +97,10 @@ struct BcConfig {
   bool enabled = false;
   double teacher_forcing = 1.0;   // in [0, 1]
   double inflection_weight = 1.0; // >= 1 (1: every step alike)
+  // the label of an episode's first N steps is TURN_LEFT while no goal pixel has been in view
+  // (12: a full turn at 30 degrees), then the oracle's: the shortest-path oracle knows where
+  // the goal is before it is seen, which no policy can imitate from its frames; 0: off
+  int look_around = 0;
   // a file written by `onav-train demos`: the environments replay its episodes (drawn from it)
   // and the label is the recorded action, each step checked against the recorded pose; needs
   // teacher_forcing 1. Empty: the live oracle labels.

@@ -148,6 +148,7 @@ struct VectorEnv::Impl {
     std::vector<int> actions;   // of the current episode
     bool first = true;
     float sge = 0;
+    bool goal_seen = false;     // a goal pixel has been in view this episode (bc.look_around)
     float reward = 0;           // the current episode's acting return
     bool observed = false;
   };
@@ -197,6 +198,7 @@ struct VectorEnv::Impl {
     s.first = true;
     s.reward = 0;
     s.observed = false;
+    s.goal_seen = false;
     // the reset position is the episode's first visit
     s.coverage.reset(gps_now(*s.env));
     s.oracle->reset(SessionInfo{}, EpisodeInfo{}, Observation{});
@@ -298,6 +300,7 @@ const Observation& VectorEnv::observe(int i) {
   size_t n = 0;
   for (const int32_t c : o.semantic) n += c == goal;
   s.sge = o.semantic.empty() ? 0.0f : static_cast<float>(static_cast<double>(n) / static_cast<double>(o.semantic.size()));
+  s.goal_seen = s.goal_seen || n > 0;
   s.observed = true;
   m.render_s += seconds_since(t0);
   return o;
@@ -313,6 +316,10 @@ int VectorEnv::teacher_action(int i) {
                   std::to_string(d.actions.size()) + " recorded actions");
     return d.actions[s.actions.size()];
   }
+  // bc.look_around: an episode's first steps turn in place while no goal pixel has been in view,
+  // as an agent that sees only its frames must; then the oracle
+  if (static_cast<int>(s.actions.size()) < m.config.bc.look_around && !s.goal_seen)
+    return static_cast<int>(Action::kTurnLeft);
   const Clock::time_point t0 = Clock::now();
   const int a = static_cast<int>(s.oracle->act(Observation{}));
   m.teacher_s += seconds_since(t0);
@@ -333,7 +340,12 @@ std::vector<EpisodeRecord> VectorEnv::take_finished() {
 std::string VectorEnv::state() const {
   nlohmann::json j = nlohmann::json::array();
   for (const Impl::Slot& s : impl_->slots)
-    j.push_back({{"stream", s.stream}, {"episode", s.episode}, {"demo", s.demo}, {"actions", s.actions}, {"reward", s.reward}});
+    j.push_back({{"stream", s.stream},
+                 {"episode", s.episode},
+                 {"demo", s.demo},
+                 {"actions", s.actions},
+                 {"reward", s.reward},
+                 {"goal_seen", s.goal_seen}});
   return j.dump();
 }
 
@@ -368,6 +380,8 @@ void VectorEnv::restore(const std::string& state) {
     s.reward = j[i].at("reward").get<float>();
     s.observed = false;
     observe(static_cast<int>(i));
+    // the replay rendered only the start and the last step: what was in view between is saved
+    s.goal_seen = s.goal_seen || j[i].value("goal_seen", false);
   }
 }
 

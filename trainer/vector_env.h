@@ -73,7 +73,8 @@ class VectorEnv {
   const Observation& observe(int i);
   // The A* oracle's action in environment i's current state (server/task/oracle.h): behaviour
   // cloning's label. It plans once per episode and again whenever the executed actions left
-  // its plan. Renders nothing.
+  // its plan. With bc.look_around N, the episode's first N steps are TURN_LEFT until a goal
+  // pixel has been in view (in an observation observe() rendered). Renders nothing.
   int teacher_action(int i);
 
   // Of environment i's current observation: SGE (the goal category's pixel fraction), v (its

@@ -122,7 +122,9 @@ TEST_F(ConfigTest, AnEffectiveConfigurationWrittenBeforeLaterKeysGetsTheirEarlie
   EXPECT_FALSE(c.bc.enabled);
   EXPECT_EQ(c.bc.teacher_forcing, 1.0);
   EXPECT_EQ(c.bc.demos, "");
+  EXPECT_EQ(c.bc.look_around, 0);     // the plain oracle labels every step
   EXPECT_EQ(c.eval.every_frames, 0);  // there was no evaluation
+  EXPECT_FALSE(c.eval.greedy);        // the paper's sampled actions
   EXPECT_EQ(c.ppo.critic_warmup_frames, 0);
   EXPECT_EQ(c.segmenter, "");
   EXPECT_EQ(c.semantics, "ground_truth");
@@ -169,6 +171,24 @@ TEST_F(ConfigTest, TheDistanceRewardIsAScaleOnTheShapedRewardOnly) {
   EXPECT_NE(error_of(sparse).find("key 'reward.distance': the sparse reward (reward.shaped: false) pays success only"),
             std::string::npos)
       << error_of(sparse);
+}
+
+TEST_F(ConfigTest, LookingAroundLabelsBehaviourCloningsLiveOracleOnly) {
+  EXPECT_EQ(load_config(kConfigs / "bc-oracle.yaml").bc.look_around, 0);
+  const std::string on = write("look.yaml", "extends: base-6.yaml\nbc:\n  enabled: true\n  look_around: 12\n");
+  EXPECT_EQ(load_config(on).bc.look_around, 12);
+  const std::string negative = write("look-negative.yaml", "extends: base-6.yaml\nbc:\n  enabled: true\n  look_around: -1\n");
+  EXPECT_NE(error_of(negative).find("key 'bc.look_around': must not be negative"), std::string::npos)
+      << error_of(negative);
+  const std::string ppo = write("look-ppo.yaml", "extends: base-6.yaml\nbc:\n  look_around: 12\n");
+  EXPECT_NE(error_of(ppo).find("key 'bc.look_around': labels behaviour cloning's steps: it needs bc.enabled"),
+            std::string::npos)
+      << error_of(ppo);
+  const std::string demos =
+      write("look-demos.yaml", "extends: base-6.yaml\nbc:\n  enabled: true\n  look_around: 12\n  demos: d.jsonl\n");
+  EXPECT_NE(error_of(demos).find("key 'bc.look_around': recorded demonstrations are labelled by their recorded actions"),
+            std::string::npos)
+      << error_of(demos);
 }
 
 }  // namespace

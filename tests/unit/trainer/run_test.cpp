@@ -171,6 +171,69 @@ TEST_F(RunTest, TheTeachersActionsPlayEachEpisodeToSuccess) {
   EXPECT_EQ(successes, 2);
 }
 
+// bc.look_around: while no goal pixel has been in view, an episode's first 12 labels turn left
+// (a full turn); then the oracle's, which still plays every episode to success. A restored
+// environment remembers what its episode has seen.
+TEST_F(RunTest, TheLookAroundTeacherTurnsUntilAGoalPixelHasBeenInView) {
+  TrainConfig c = tiny();
+  c.max_episode_steps = 500;
+  c.bc.look_around = 12;
+  {
+    VectorEnv env(c, c.split, c.seed, 0, Log::silent());
+    env.start();
+    int successes = 0, looked = 0, t = 0;
+    bool seen = false;
+    for (int step = 0; step < 6000 && successes < 4; ++step) {
+      seen = seen || env.sge(0) > 0;
+      const int a = env.teacher_action(0);
+      if (!seen && t < 12) {
+        ASSERT_EQ(a, static_cast<int>(Action::kTurnLeft)) << "episode " << successes << " step " << t;
+        ++looked;
+      }
+      const EnvStep st = env.step(0, a);
+      env.observe(0);
+      ++t;
+      if (st.done) {
+        ASSERT_TRUE(st.success) << "episode " << successes << " failed after looking around";
+        ++successes;
+        seen = false;
+        t = 0;
+      }
+    }
+    EXPECT_EQ(successes, 4);
+    EXPECT_GT(looked, 0) << "every episode started with its goal in view: nothing tested";
+  }
+
+  // an environment that saw its goal and turned it out of view again, saved and restored: its
+  // labels go on as the oracle's, not as a fresh look-around
+  for (uint64_t seed = c.seed; seed < c.seed + 20; ++seed) {
+    VectorEnv a(c, c.split, seed, 0, Log::silent());
+    a.start();
+    if (a.sge(0) > 0) continue;  // in view from the start: the labels never turn for it
+    int t = 0;
+    bool seen = false;
+    // turn until the goal has come into view and gone out of it again
+    for (; t < 10 && !(seen && a.sge(0) == 0); ++t) {
+      seen = seen || a.sge(0) > 0;
+      a.step(0, static_cast<int>(Action::kTurnLeft));
+      a.observe(0);
+    }
+    if (!(seen && a.sge(0) == 0)) continue;
+    VectorEnv b(c, c.split, seed, 0, Log::silent());
+    b.restore(a.state());
+    for (; t < 12; ++t) {
+      const int x = a.teacher_action(0), y = b.teacher_action(0);
+      ASSERT_EQ(x, y) << "seed " << seed << " step " << t;
+      a.step(0, x);
+      b.step(0, y);
+      a.observe(0);
+      b.observe(0);
+    }
+    return;
+  }
+  FAIL() << "no start out of view of its goal, turned to see it and away, in 20 seeds";
+}
+
 // reward.distance: each step pays the decrease of the environment's distance_to_goal, so the
 // oracle's episode, from at least 1 m (the split's minimum) to under the 0.1 m of success, earns
 // at least 0.9 in all; a turn earns nothing, a forward step at most its 0.25 m
