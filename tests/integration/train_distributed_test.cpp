@@ -92,6 +92,25 @@ TEST_F(DistributedTrainTest, TwoWorkersTrainOneRunWithTheSameWeights) {
   ASSERT_EQ(plot.wait(60), 0) << read(dir() / "plot.log");
   EXPECT_GT(fs::file_size(dir() / "run" / "curves.png"), 1000u);
   EXPECT_NE(read(dir() / "run" / "curves.gp").find("title 'run'\n"), std::string::npos) << read(dir() / "run" / "curves.gp");
+  EXPECT_NE(read(dir() / "run" / "curves.gp").find("set xlabel 'frames'\n"), std::string::npos);
+}
+
+// a long run's six-digit frame counts would overlap as tick labels: its x axis is in thousands
+TEST(TrainPlotTest, ALongRunsFramesArePlottedInThousands) {
+  onav::testing::TempDir tmp("plot");
+  {
+    std::ofstream m(tmp.path() / "metrics.jsonl");
+    for (int u = 1; u <= 3; ++u)
+      m << nlohmann::json{{"frames", 400000 + 1024 * u}, {"episode_success", 0.5}, {"episode_spl", 0.4},
+                          {"loss_value", 0.0}, {"loss_policy", 0.8}, {"entropy", 0.7}, {"reward_exploration", 0.03}}.dump() << "\n";
+  }
+  Process plot(ONAV_TRAIN_BIN, {"plot", tmp.path().string()}, tmp.path() / "plot.log");
+  ASSERT_EQ(plot.wait(60), 0) << read(tmp.path() / "plot.log");
+  EXPECT_GT(fs::file_size(tmp.path() / "curves.png"), 1000u);
+  const std::string gp = read(tmp.path() / "curves.gp");
+  EXPECT_NE(gp.find("set xlabel 'thousand frames'\n"), std::string::npos) << gp;
+  EXPECT_NE(gp.find("using ($1/1000):2 with lines"), std::string::npos) << gp;
+  EXPECT_EQ(gp.find("using 1:"), std::string::npos) << gp;
 }
 
 TEST_F(DistributedTrainTest, ASignalToEitherWorkerStopsBoth) {

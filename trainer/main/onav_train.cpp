@@ -42,6 +42,7 @@ int plot(const std::string& run_dir, std::string out) {
   if (!in) throw onav::Error(metrics.string() + ": no metrics to plot");
   if (out.empty()) out = (fs::path(run_dir) / "curves.png").string();
   const fs::path table = fs::path(run_dir) / "curves.tsv";
+  std::pair<const char*, const char*> x_axis;  // the x column (gnuplot's using) and its label
   const std::vector<std::string> columns = {"frames", "episode_success", "episode_spl", "loss_value", "loss_policy",
                                             "entropy", "reward_exploration", "frames_per_s",
                                             "eval_success", "eval_spl", "reward_distance"};
@@ -49,6 +50,7 @@ int plot(const std::string& run_dir, std::string out) {
     std::ofstream t(table);
     std::string line;
     int rows = 0;
+    double last_frames = 0;
     while (std::getline(in, line)) {
       if (line.empty()) continue;
       const nlohmann::json j = nlohmann::json::parse(line);
@@ -60,8 +62,11 @@ int plot(const std::string& run_dir, std::string out) {
       }
       t << "\n";
       ++rows;
+      if (const auto f = j.find("frames"); f != j.end() && f->is_number()) last_frames = f->get<double>();
     }
     if (rows == 0) throw onav::Error(metrics.string() + ": no updates to plot");
+    // six-digit frame counts overlap as tick labels on a third of the width: thousands instead
+    x_axis = last_frames >= 10000 ? std::pair{"($1/1000)", "thousand frames"} : std::pair{"1", "frames"};
   }
   const fs::path script = fs::path(run_dir) / "curves.gp";
   {
@@ -72,7 +77,7 @@ int plot(const std::string& run_dir, std::string out) {
     fs::path name = fs::path(run_dir).lexically_normal();
     if (name.filename().empty()) name = name.parent_path();  // "RUN/"
     g << "set datafile missing 'NaN'\nset multiplot layout 2,3 title '" << name.filename().string()
-      << "'\nset xlabel 'frames'\n";
+      << "'\nset xlabel '" << x_axis.second << "'\n";
     // each panel: a column of the table as lines, and for some a second series beside it (the
     // evaluations' success and SPL on val as points; the distance term where a run has it)
     struct Panel {
@@ -88,8 +93,9 @@ int plot(const std::string& run_dir, std::string out) {
                                        {6, "entropy", "notitle", 0, ""},
                                        {7, "reward a step", "title 'exploration'", 11, "lines title 'distance'"}};
     for (const Panel& p : panels) {
-      g << "set title '" << p.title << "'\nplot '" << table.string() << "' using 1:" << p.col << " with lines " << p.first;
-      if (p.second) g << ", '' using 1:" << p.second << " with " << p.second_style;
+      g << "set title '" << p.title << "'\nplot '" << table.string() << "' using " << x_axis.first << ":" << p.col
+        << " with lines " << p.first;
+      if (p.second) g << ", '' using " << x_axis.first << ":" << p.second << " with " << p.second_style;
       g << "\n";
     }
     g << "unset multiplot\n";
