@@ -261,6 +261,8 @@ const std::vector<Field>& fields() {
     ONAV_FIELD(int, "eval.max_episodes", eval.max_episodes, "integer");
     ONAV_FIELD(int, "eval.max_steps", eval.max_steps, "integer");
     ONAV_FIELD(bool, "eval.greedy", eval.greedy, "boolean");
+    f.push_back(choice_field("eval.episodes", [](TrainConfig& c) -> std::string& { return c.eval.episodes; },
+                             {"val", "train"}));
     f.push_back(choice_field("eval.head", [](TrainConfig& c) -> std::string& { return c.eval.head; },
                              {"auto", "act", "tether"}));
 #undef ONAV_FIELD
@@ -414,6 +416,7 @@ const std::vector<std::pair<std::string, std::string>>& later_keys() {
       {"policy.goal_mask", "false"},                                      // the paper's 8 channels
       {"eval.greedy", "false"},                                           // the paper's sampling
       {"bc.look_around", "0"},                                            // the plain oracle
+      {"eval.episodes", "val"},                                           // the protocol's
   };
   return kLater;
 }

@@ -117,6 +117,10 @@ struct EvalConfig {
   int max_steps = 500;             // the challenge's step limit (lower only to test)
   std::string head = "auto";       // the head that plays (PolicyAgent: auto, act, tether)
   bool greedy = false;             // argmax actions instead of the paper's sampled ones
+  // the split's episodes played: "val" (the protocol), or "train" (SPLIT/objectnav/train: the
+  // policy alone on episodes it trained on, which tells underfitting from overfitting; such an
+  // evaluation keeps no best.ckpt)
+  std::string episodes = "val";
 };
 
 struct TrainConfig {

@@ -12,6 +12,7 @@
 #include "common/file.h"
 #include "server/service/run.h"
 #include "server/sim/renderer.h"
+#include "server/task/dataset.h"
 #include "server/task/env.h"
 #include "server/task/rules.h"
 
@@ -45,15 +46,32 @@ class GlobalGeneratorGuard {
   torch::Tensor state_;
 };
 
+// eval.episodes: train with eval.max_episodes N: the split's train episodes are grouped by
+// scene, so its first N would be one or two houses; instead N spread evenly over the file
+// (the i-th at floor(i * n / N)), written into the evaluation's directory, where a resumed
+// evaluation finds the same. Returns the episode file the run plays whole.
+fs::path train_sample(const fs::path& file, const fs::path& run_dir, int max_episodes) {
+  if (max_episodes < 0) return file;
+  task::Dataset d = task::read_dataset(file);
+  const size_t n = d.episodes.size(), want = static_cast<size_t>(max_episodes);
+  if (n <= want) return file;
+  std::vector<task::Episode> spread;
+  for (size_t i = 0; i < want; ++i) spread.push_back(d.episodes[i * n / want]);
+  d.episodes = std::move(spread);
+  const fs::path sample = run_dir / "train-episodes.json.gz";
+  task::write_dataset(d, sample);
+  return sample;
+}
+
 }  // namespace
 
-fs::path val_episodes(const fs::path& split) {
-  const fs::path val = split / "objectnav" / "val" / "val.json.gz";
-  if (!fs::is_regular_file(val))
-    throw Error(split.string() + ": no val episodes to evaluate on (" + val.string() +
-                " is missing): make the split with val scenes (onav-dataset split --val-scenes N), "
-                "or turn evaluation off (eval.every_frames: 0)");
-  return val;
+fs::path evaluation_episodes(const fs::path& split, const std::string& which) {
+  const fs::path file = split / "objectnav" / which / (which + ".json.gz");
+  if (!fs::is_regular_file(file))
+    throw Error(split.string() + ": no " + which + " episodes to evaluate on (" + file.string() +
+                " is missing): make the split with " + which + " scenes (onav-dataset split --" + which +
+                "-scenes N), or turn evaluation off (eval.every_frames: 0)");
+  return file;
 }
 
 fs::path eval_dir(const fs::path& run_dir, int64_t frames) { return run_dir / "eval" / std::to_string(frames); }
@@ -71,7 +89,7 @@ EvalResult evaluate(const std::string& checkpoint, const fs::path& split, const 
   // with predicted semantics challenge mode, the agent's segmenter giving its semantics
   const bool predicted = config.semantics == "predicted";
   service::RunOptions options;
-  options.split = val_episodes(split);
+  options.split = evaluation_episodes(split, config.eval.episodes);
   options.scenes = split / "scenes";
   options.run_dir = eval_dir(run_dir, frames);
   options.config = task::config_for(predicted ? Mode::kChallenge : Mode::kGt);
@@ -79,6 +97,10 @@ EvalResult evaluate(const std::string& checkpoint, const fs::path& split, const 
   options.config.rules.max_steps = config.eval.max_steps;
   options.max_episodes = config.eval.max_episodes;
   fs::create_directories(options.run_dir);
+  if (config.eval.episodes == "train") {
+    options.split = train_sample(options.split, options.run_dir, options.max_episodes);
+    options.max_episodes = -1;
+  }
   service::Run run(options, log);
 
   // the agent over the checkpoint's weights: ground-truth or the segmenter's semantics, sampled

@@ -17,10 +17,10 @@
 
 namespace onav::trainer {
 
-// The val episodes of a split directory written by `onav-dataset split`:
-// SPLIT/objectnav/val/val.json.gz. Throws onav::Error naming the missing file and the two ways
-// out (a split with val scenes, or eval.every_frames: 0).
-std::filesystem::path val_episodes(const std::filesystem::path& split);
+// The episodes an evaluation plays (eval.episodes: "val" or "train") of a split directory
+// written by `onav-dataset split`: SPLIT/objectnav/<which>/<which>.json.gz. Throws onav::Error
+// naming the missing file and the ways out (a split with such scenes, or eval.every_frames: 0).
+std::filesystem::path evaluation_episodes(const std::filesystem::path& split, const std::string& which);
 
 // RUN_DIR/eval/<frames>: the run directory of the evaluation of the weights after `frames`.
 std::filesystem::path eval_dir(const std::filesystem::path& run_dir, int64_t frames);
@@ -36,8 +36,8 @@ struct EvalResult {
   bool complete = true;           // false: stopped by `stop` before every episode was played
 };
 
-// Plays `checkpoint` (a policy or trainer checkpoint) on `split`'s val episodes (the first
-// config.eval.max_episodes) in gt mode (with run.semantics: predicted, in challenge mode with
+// Plays `checkpoint` (a policy or trainer checkpoint) on `split`'s val episodes (or its train
+// episodes, config.eval.episodes; the first config.eval.max_episodes) in gt mode (with run.semantics: predicted, in challenge mode with
 // the configuration's segmenter giving the semantics), the action space and head of the configuration,
 // sampled from config.seed's per-episode streams, with config.eval.max_steps; into
 // eval_dir(run_dir, frames), resuming what a run stopped there left, then writes results.json.

@@ -443,8 +443,8 @@ class Trainer {
     return path;
   }
 
-  // plays `checkpoint` (the weights at counters_.frames) on val, keeps best.ckpt, adds the
-  // scores to the update's metrics line when given
+  // plays `checkpoint` (the weights at counters_.frames) on val (or train: eval.episodes),
+  // keeps best.ckpt (on val only), adds the scores to the update's metrics line when given
   void evaluate_now(const std::string& checkpoint, json* line) {
     const EvalResult r = evaluate(checkpoint, config_.split, options_.out, counters_.frames, config_, log_, options_.stop);
     if (!r.complete) {
@@ -452,14 +452,16 @@ class Trainer {
       log_.info("eval at " + std::to_string(r.frames) + " frames stopped by a signal; --resume finishes it");
       return;
     }
-    const bool best = keep_best(r, checkpoint, options_.out);
+    const bool on_val = config_.eval.episodes == "val";
+    const bool best = on_val && keep_best(r, checkpoint, options_.out);
     char text[256];
-    std::snprintf(text, sizeof text, "eval at %lld frames: %zu val episodes, success %.3f, spl %.3f%s (%.0f s)",
-                  static_cast<long long>(r.frames), r.episodes, r.success, r.spl, best ? ", the best so far" : "",
-                  r.seconds);
+    std::snprintf(text, sizeof text, "eval at %lld frames: %zu %s episodes, success %.3f, spl %.3f%s (%.0f s)",
+                  static_cast<long long>(r.frames), r.episodes, config_.eval.episodes.c_str(), r.success, r.spl,
+                  best ? ", the best so far" : "", r.seconds);
     log_.info(text);
     if (!line) return;
     (*line)["eval_episodes"] = r.episodes;
+    (*line)["eval_split"] = config_.eval.episodes;
     (*line)["eval_success"] = r.success;
     (*line)["eval_spl"] = r.spl;
     (*line)["eval_softspl"] = r.softspl;
@@ -753,7 +755,7 @@ RunSummary train(const TrainConfig& config_in, const RunOptions& options, const 
   if (!options.warm_start.empty()) config.warm_start = options.warm_start;
   if (config.split.empty()) throw Error(config.source + ": no split (run.split is empty and no --split given)");
   if (options.out.empty()) throw Error("no run directory (--out)");
-  if (config.eval.every_frames > 0) val_episodes(config.split);  // refused before any work
+  if (config.eval.every_frames > 0) evaluation_episodes(config.split, config.eval.episodes);  // refused before any work
   policy::configure_cpu_threads(config.threads);
   Trainer trainer(config, options, log);
   return trainer.run();

@@ -3,7 +3,8 @@
 // curriculum, a split made by `onav-dataset split --single-storey --max-rooms 3
 // --max-start-distance 3` (small single-storey houses, starts within 3 m of the goal), and
 // prints from the run's metrics its in-run evaluations on the curriculum's val episodes: success
-// against frames and wall time, the best, and whether it reached the goal of 80 %. Hours on a
+// against frames and wall time, the best, and whether it reached the goal of 80 % (with
+// eval.episodes: train, the same on its train episodes, and no goal). Hours on a
 // 2-core machine, so not a CI test; --resume continues an interrupted run, and an interrupted
 // run (Ctrl-C ends it after the update in progress) still prints what it measured.
 #include <atomic>
@@ -39,6 +40,10 @@ int run_curriculum(const Options& options) {
   if (config.eval.every_frames <= 0) {
     throw Error(options.config + ": eval.every_frames is 0: the curriculum's success is measured by the in-run evaluations");
   }
+  // eval.episodes: train measures the policy alone on its own training episodes (a diagnosis);
+  // the goal is on val
+  const std::string on = config.eval.episodes;
+  const std::string metric = "curriculum_" + on + "_success";
   trainer::RunOptions run;
   run.out = options.out;
   run.split = options.curriculum;
@@ -60,7 +65,7 @@ int run_curriculum(const Options& options) {
     if (r.complete) {
       final_success = r.success;
       final_note = "frames " + std::to_string(r.frames) + " (the end), " + std::to_string(r.episodes) +
-                   " val episodes, SPL " + std::to_string(r.spl);
+                   " " + on + " episodes, SPL " + std::to_string(r.spl);
     }
   }
 
@@ -82,9 +87,9 @@ int run_curriculum(const Options& options) {
     if (!m.contains("eval_success")) continue;
     const double success = m["eval_success"].get<double>();
     const int64_t frames = m.value("frames", int64_t{0});
-    emit("learn", "curriculum_val_success", success, "fraction",
+    emit("learn", metric, success, "fraction",
          "frames " + std::to_string(frames) + ", wall " + std::to_string(static_cast<int64_t>(wall)) + " s, " +
-             std::to_string(m.value("eval_episodes", 0)) + " val episodes, SPL " +
+             std::to_string(m.value("eval_episodes", 0)) + " " + on + " episodes, SPL " +
              std::to_string(m.value("eval_spl", 0.0)));
     if (success > best) {
       best = success;
@@ -92,7 +97,7 @@ int run_curriculum(const Options& options) {
     }
   }
   if (final_success >= 0) {
-    emit("learn", "curriculum_val_success", final_success, "fraction", final_note);
+    emit("learn", metric, final_success, "fraction", final_note);
     if (final_success > best) {
       best = final_success;
       best_frames = summary.frames;
@@ -102,9 +107,9 @@ int run_curriculum(const Options& options) {
     std::fprintf(stderr, "onav-bench learn: %s holds no evaluation yet\n", metrics.c_str());
     return 1;
   }
-  emit("learn", "curriculum_best_val_success", best, "fraction",
+  emit("learn", "curriculum_best_" + on + "_success", best, "fraction",
        "at " + std::to_string(best_frames) + " frames; " + std::to_string(summary.frames) + " frames in all");
-  emit("learn", "curriculum_goal_met", best >= kGoal ? 1 : 0, "bool", "best val success >= 0.80");
+  if (on == "val") emit("learn", "curriculum_goal_met", best >= kGoal ? 1 : 0, "bool", "best val success >= 0.80");
   return 0;
 }
 

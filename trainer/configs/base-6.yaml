@@ -76,3 +76,4 @@ eval:                        # the paper's protocol: val in gt mode, sampled act
   max_steps: 500             # the challenge's step limit
   head: auto                 # auto (the tethered head when there is one), act or tether
   greedy: false              # true: the argmax action instead of a sampled one
+  episodes: val              # val, or train (SPLIT/objectnav/train: no best.ckpt)

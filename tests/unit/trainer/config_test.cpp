@@ -125,6 +125,7 @@ TEST_F(ConfigTest, AnEffectiveConfigurationWrittenBeforeLaterKeysGetsTheirEarlie
   EXPECT_EQ(c.bc.look_around, 0);     // the plain oracle labels every step
   EXPECT_EQ(c.eval.every_frames, 0);  // there was no evaluation
   EXPECT_FALSE(c.eval.greedy);        // the paper's sampled actions
+  EXPECT_EQ(c.eval.episodes, "val");  // the protocol's episodes
   EXPECT_EQ(c.ppo.critic_warmup_frames, 0);
   EXPECT_EQ(c.segmenter, "");
   EXPECT_EQ(c.semantics, "ground_truth");
@@ -138,6 +139,16 @@ TEST_F(ConfigTest, AnEffectiveConfigurationWrittenBeforeLaterKeysGetsTheirEarlie
   EXPECT_THROW(config_from_yaml(e2.c_str(), "cut.ckpt"), Error);
   const std::string file = write("old.yaml", e.c_str());
   EXPECT_NE(error_of(file).find("key 'run.segmenter' is missing"), std::string::npos) << error_of(file);
+}
+
+// eval.episodes: the protocol's val, or train for a diagnosis; nothing else
+TEST_F(ConfigTest, AnEvaluationPlaysValOrTrainEpisodes) {
+  EXPECT_EQ(load_config(kConfigs / "base-6.yaml").eval.episodes, "val");
+  const std::string train = write("train.yaml", "extends: base-6.yaml\neval:\n  episodes: train\n");
+  EXPECT_EQ(load_config(train).eval.episodes, "train");
+  const std::string test = write("test.yaml", "extends: base-6.yaml\neval:\n  episodes: test\n");
+  EXPECT_NE(error_of(test).find("key 'eval.episodes': 'test' is not one of val, train"), std::string::npos)
+      << error_of(test);
 }
 
 // run.segmenter belongs to predicted semantics, and predicted semantics need it

@@ -19,6 +19,7 @@
 #include "common/check.h"
 #include "server/service/results.h"
 #include "server/sim/renderer.h"
+#include "server/task/dataset.h"
 #include "server/task/episode_generator.h"
 #include "tests/integration/test_split.h"
 #include "trainer/evaluation.h"
@@ -491,6 +492,49 @@ TEST_F(RunTest, EvaluationsOnValKeepTheBestCheckpoint) {
   TrainConfig plain = c;
   plain.eval.every_frames = 0;
   EXPECT_EQ(train(plain, options("no-eval", 16), Log::silent()).weights_sha256, s.weights_sha256);
+}
+
+// eval.episodes: train plays the split's train episodes, spread over the file (it is grouped by
+// scene) rather than its first N, and keeps no best.ckpt: the best is chosen on val
+TEST_F(RunTest, AnEvaluationOnTrainPlaysTrainEpisodesSpreadOverTheSplitAndKeepsNoBest) {
+  TrainConfig c = tiny();
+  c.eval.episodes = "train";
+  c.eval.every_frames = 8;
+  c.eval.max_episodes = 3;
+  c.eval.max_steps = 4;
+  const RunSummary s = train(c, options("eval-train", 8), Log::silent());
+  ASSERT_EQ(s.updates, 1);
+  const fs::path run = *dir_ / "eval-train";
+  ASSERT_TRUE(evaluated(run, 8));
+  EXPECT_FALSE(fs::exists(run / "checkpoints" / "best.ckpt"));
+  EXPECT_FALSE(fs::exists(run / "eval" / "best.json"));
+
+  const task::Dataset all = task::read_dataset(*dir_ / "split" / "objectnav" / "train" / "train.json.gz");
+  ASSERT_EQ(all.episodes.size(), 6u);
+  std::vector<std::string> played;
+  std::ifstream in(eval_dir(run, 8) / "episodes.jsonl");
+  for (std::string line; std::getline(in, line);) played.push_back(nlohmann::json::parse(line).at("episode_id"));
+  std::sort(played.begin(), played.end());
+  std::vector<std::string> spread = {all.episodes[0].episode_id, all.episodes[2].episode_id, all.episodes[4].episode_id};
+  std::sort(spread.begin(), spread.end());
+  EXPECT_EQ(played, spread);
+
+  std::ifstream metrics(run / "metrics.jsonl");
+  std::string line;
+  ASSERT_TRUE(std::getline(metrics, line));
+  EXPECT_EQ(nlohmann::json::parse(line).value("eval_split", ""), "train") << line;
+
+  // a split without the episodes asked for is refused, naming the file
+  TrainConfig missing = c;
+  missing.eval.episodes = "val";
+  missing.split = (*dir_ / "no-val").string();
+  try {
+    evaluate(s.last_checkpoint, missing.split, *dir_ / "eval-no-val", 8, missing, Log::silent());
+    FAIL() << "evaluated a split with no val episodes";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("no val episodes to evaluate on"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("val.json.gz"), std::string::npos) << e.what();
+  }
 }
 
 TEST_F(RunTest, ASignalStopsAnEvaluationAndItResumes) {
