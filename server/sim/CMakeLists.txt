@@ -13,7 +13,7 @@ find_library(GLES_LIBRARY GLESv2 REQUIRED)
 
 # scene model, poses and the navmesh (a Scene owns its navmesh)
 onav_library(onav_sim_core
-  SOURCES pose.cpp scene.cpp shapes.cpp navmesh.cpp
+  SOURCES pose.cpp scene.cpp shapes.cpp shading.cpp navmesh.cpp
   DEPS onav_common Eigen3::Eigen
   PRIVATE_DEPS ${DETOUR_LIBRARY} ${RECAST_LIBRARY})
 target_include_directories(onav_sim_core PRIVATE ${RECAST_INCLUDE_DIR})

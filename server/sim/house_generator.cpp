@@ -10,6 +10,7 @@
 #include "common/check.h"
 #include "common/categories.h"
 #include "server/sim/house_shapes.h"
+#include "server/sim/shading.h"
 #include "server/sim/shapes.h"
 
 namespace onav::sim {
@@ -1018,6 +1019,7 @@ SceneData generate_house(uint64_t seed, const HouseOptions& options) {
       HouseBuilder builder(seed ^ (attempt * kRedrawStride), options);
       SceneData data = builder.build();
       data.name = house_name(seed);
+      bake_shading(&data);  // drawn unlit, like every scene: the colours hold the lighting
       return data;
     } catch (const Unconnected&) {
       ONAV_CHECK_MSG(attempt < kMaxRedraws,

@@ -14,27 +14,22 @@
 #include "common/check.h"
 #include "server/sim/egl_context.h"
 #include "server/sim/gl_program.h"
-#include "server/sim/shading.h"
 
 namespace onav::sim {
 
 namespace {
 
 // vertex attribute locations (tests/bench/bare_draw.cpp uses the same)
-constexpr GLuint kPositionLoc = 0, kNormalLoc = 1, kColorLoc = 2, kIdLoc = 3, kCategoryLoc = 4,
-                 kUvLoc = 5;
+constexpr GLuint kPositionLoc = 0, kColorLoc = 2, kIdLoc = 3, kCategoryLoc = 4, kUvLoc = 5;
 
-// grey for meshes without colours (Mesh::colors empty)
-constexpr uint8_t kDefaultGrey = 160;
-
-// one vertex of the indexed scene: 24 bytes
+// one vertex of the indexed scene: 20 bytes
 struct Vertex {
   float position[3];   // world frame, metres
-  int8_t normal[4];    // unit normal as signed normalized bytes, w unused
-  uint8_t color[4];    // sRGB albedo; a: the instance's mpcat40 category (kCategories)
+  uint8_t color[4];    // sRGB as seen (generated houses: lit, server/sim/shading.h); a: the
+                       // instance's mpcat40 category (kCategories)
   uint32_t id;         // the instance's id
 };
-static_assert(sizeof(Vertex) == 24);
+static_assert(sizeof(Vertex) == 20);
 
 // one vertex of a render mesh (SceneData::render_meshes): 24 bytes
 struct TexturedVertex {
@@ -44,14 +39,12 @@ struct TexturedVertex {
 };
 static_assert(sizeof(TexturedVertex) == 24);
 
-// the shading (server/sim/shading.h), shared with tests/bench/bare_draw.cpp
-constexpr const char* kShade = kShadeGlsl;
-
-// lit per vertex: exact for flat normals (n . p_eye, hence the facing side, is constant over
-// a planar triangle) and cheaper than per fragment, which is what llvmpipe pays for
+// unlit, as habitat drew scans: the vertex's colour (a generated house's holds its lighting,
+// baked: server/sim/shading.h)
 constexpr const char* kVertexShader = R"(
+precision highp float;
+precision highp int;
 layout(location = 0) in vec3 a_position;
-layout(location = 1) in vec3 a_normal;
 layout(location = 2) in vec3 a_color;
 layout(location = 3) in uint a_id;
 layout(location = 4) in uint a_category;
@@ -63,7 +56,7 @@ out float v_z;
 flat out uint v_id;
 void main() {
   vec4 eye = u_view * vec4(a_position, 1.0);
-  v_rgb = shade(a_color, mat3(u_view) * a_normal, eye.xyz);
+  v_rgb = a_color;
   v_z = -eye.z;
   v_id = u_categories ? a_category : a_id;
   gl_Position = u_projection * eye;
@@ -300,7 +293,7 @@ struct Renderer::Impl {
   bool depth_as_bits = false;
 
   GLuint program = 0;
-  GLint u_view = -1, u_projection = -1, u_sky = -1, u_categories = -1, u_depth_normalised = -1, u_depth_range = -1;
+  GLint u_view = -1, u_projection = -1, u_categories = -1, u_depth_normalised = -1, u_depth_range = -1;
   // the render meshes' program (colour and depth of scans)
   GLuint textured_program = 0;
   GLint ut_view = -1, ut_projection = -1, ut_textured = -1, ut_texture = -1, ut_depth_normalised = -1,
@@ -340,10 +333,9 @@ struct Renderer::Impl {
     // programs
     const std::string header = std::string("#version 300 es\n") +
                                (depth_as_bits ? "#define DEPTH_AS_BITS\n" : "");
-    program = gl::link_program(header + kShade + kVertexShader, header + kFragmentShader, "renderer", "scene");
+    program = gl::link_program(header + kVertexShader, header + kFragmentShader, "renderer", "scene");
     u_view = glGetUniformLocation(program, "u_view");
     u_projection = glGetUniformLocation(program, "u_projection");
-    u_sky = glGetUniformLocation(program, "u_sky");
     u_categories = glGetUniformLocation(program, "u_categories");
     u_depth_normalised = glGetUniformLocation(program, "u_depth_normalised");
     u_depth_range = glGetUniformLocation(program, "u_depth_range");
@@ -515,7 +507,6 @@ struct Renderer::Impl {
     std::vector<uint32_t> indices;
     vertices.reserve(nvert);
     indices.reserve(nidx);
-    std::vector<Eigen::Vector3f> computed;
     for (size_t i = 0; i < data.meshes.size(); ++i) {
       const Mesh& m = data.meshes[i];
       const InstanceId id = data.instances[i].id;
@@ -524,31 +515,10 @@ struct Renderer::Impl {
       const auto category = static_cast<uint8_t>(mpcat40);
       const auto base = static_cast<uint32_t>(vertices.size());
 
-      // normals: the mesh's, or area-weighted face normals summed at each vertex
-      const std::vector<Eigen::Vector3f>* normals = &m.normals;
-      if (m.normals.empty()) {
-        computed.assign(m.positions.size(), Eigen::Vector3f::Zero());
-        for (size_t t = 0; t + 2 < m.indices.size(); t += 3) {
-          const uint32_t a = m.indices[t], b = m.indices[t + 1], c = m.indices[t + 2];
-          const Eigen::Vector3f n =
-              (m.positions[b] - m.positions[a]).cross(m.positions[c] - m.positions[a]);
-          computed[a] += n;
-          computed[b] += n;
-          computed[c] += n;
-        }
-        normals = &computed;
-      }
       for (size_t v = 0; v < m.positions.size(); ++v) {
         Vertex out{};
         const Eigen::Vector3f& p = m.positions[v];
         std::copy(p.data(), p.data() + 3, out.position);
-        const Eigen::Vector3f n = (*normals)[v];
-        const float len = n.norm();
-        if (len > 1e-12f && std::isfinite(len)) {
-          for (int k = 0; k < 3; ++k) {
-            out.normal[k] = static_cast<int8_t>(std::lround(n[k] / len * 127.0f));
-          }
-        }
         for (int k = 0; k < 3; ++k) out.color[k] = m.colors.empty() ? kDefaultGrey : m.colors[v][k];
         out.color[3] = category;
         out.id = id;
@@ -571,9 +541,6 @@ struct Renderer::Impl {
     glEnableVertexAttribArray(kPositionLoc);
     glVertexAttribPointer(kPositionLoc, 3, GL_FLOAT, GL_FALSE, stride,
                           reinterpret_cast<const void*>(offsetof(Vertex, position)));
-    glEnableVertexAttribArray(kNormalLoc);
-    glVertexAttribPointer(kNormalLoc, 3, GL_BYTE, GL_TRUE, stride,
-                          reinterpret_cast<const void*>(offsetof(Vertex, normal)));
     glEnableVertexAttribArray(kColorLoc);
     glVertexAttribPointer(kColorLoc, 3, GL_UNSIGNED_BYTE, GL_TRUE, stride,
                           reinterpret_cast<const void*>(offsetof(Vertex, color)));
@@ -661,13 +628,10 @@ struct Renderer::Impl {
     gpu->bytes += vertices.size() * sizeof(TexturedVertex) + indices.size() * sizeof(uint32_t);
   }
 
-  // view, projection and sky uniforms of the current program
-  void set_camera(GLint view_loc, GLint projection_loc, GLint sky_loc,
-                  const Eigen::Matrix4f& view, const Eigen::Matrix4f& proj) {
+  // view and projection uniforms of the current program
+  void set_camera(GLint view_loc, GLint projection_loc, const Eigen::Matrix4f& view, const Eigen::Matrix4f& proj) {
     glUniformMatrix4fv(view_loc, 1, GL_FALSE, view.data());
     glUniformMatrix4fv(projection_loc, 1, GL_FALSE, proj.data());
-    const Eigen::Vector3f sky = view.block<3, 1>(0, 1);
-    glUniform3f(sky_loc, sky.x(), sky.y(), sky.z());
   }
 
   // binds the outputs asked for as draw buffers (the others are not written)
@@ -771,7 +735,7 @@ struct Renderer::Impl {
     }
     if (!scan || labels) {
       use(program);
-      set_camera(u_view, u_projection, u_sky, view, proj);
+      set_camera(u_view, u_projection, view, proj);
       glUniform1i(u_categories, (outputs & kCategories) ? 1 : 0);
       glUniform1i(u_depth_normalised, normalised ? 1 : 0);
       glUniform3fv(u_depth_range, 1, depth_range);

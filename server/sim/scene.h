@@ -26,12 +26,14 @@ using InstanceId = uint32_t;
 inline constexpr InstanceId kNoInstance = std::numeric_limits<InstanceId>::max();
 
 using Color3 = Eigen::Matrix<uint8_t, 3, 1>;  // sRGB, 0..255
+// The colour of a mesh without colours (Mesh::colors empty), each channel.
+inline constexpr uint8_t kDefaultGrey = 160;
 
 // An indexed triangle mesh in the world frame (y up, metres).
 struct Mesh {
   std::vector<Eigen::Vector3f> positions;  // (nvert) world frame, metres
   std::vector<Eigen::Vector3f> normals;    // (nvert) unit vectors, or empty
-  std::vector<Color3> colors;              // (nvert) albedo, or empty (then grey)
+  std::vector<Color3> colors;              // (nvert) what is seen (drawn unlit), or empty (then grey)
   std::vector<uint32_t> indices;           // (3 * ntri) counter-clockwise seen from outside
 
   size_t triangle_count() const { return indices.size() / 3; }

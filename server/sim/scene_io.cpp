@@ -31,6 +31,7 @@
 #include "common/file.h"
 #include "common/hash.h"
 #include "common/categories.h"
+#include "server/sim/shading.h"
 
 namespace onav::sim {
 
@@ -40,7 +41,10 @@ namespace {
 
 static_assert(std::endian::native == std::endian::little, "glb buffers are little-endian");
 
-constexpr int kFormatVersion = 1;
+// 2: the vertex colours are what is seen (a generated house's hold its lighting, baked:
+// server/sim/shading.h); 1: they were albedo, lit by the renderer, and are baked on reading
+constexpr int kFormatVersion = 2;
+constexpr int kAlbedoFormatVersion = 1;
 constexpr std::string_view kFormatName = "onav-scene";
 
 // the sidecar's JSON: keys sorted (std::map), floats held as float32 so that they are written
@@ -559,6 +563,7 @@ struct Sidecar {
   std::vector<size_t> vertices, triangles;
   uint64_t glb_bytes = 0;
   std::string glb_fnv1a64;
+  bool albedo = false;  // format 1: colours to bake
 };
 
 Sidecar parse_sidecar(const std::string& text, const fs::path& path) {
@@ -575,12 +580,13 @@ Sidecar parse_sidecar(const std::string& text, const fs::path& path) {
     throw Error(file + ": not an onav scene sidecar (format is not \"onav-scene\")");
   }
   const int64_t version = r.integer(root, "", "format_version", INT32_MIN, INT32_MAX);
-  if (version != kFormatVersion) {
+  if (version != kFormatVersion && version != kAlbedoFormatVersion) {
     throw Error(file + ": format_version " + std::to_string(version) + ", but this onav reads " +
-                std::to_string(kFormatVersion));
+                std::to_string(kAlbedoFormatVersion) + " and " + std::to_string(kFormatVersion));
   }
 
   Sidecar out;
+  out.albedo = version == kAlbedoFormatVersion;
   SceneData& d = out.data;
   d.name = r.string(root, "", "name");
   d.closed_geometry = r.boolean(root, "", "closed_geometry");
@@ -774,6 +780,7 @@ SceneData read_scene(const fs::path& glb) {
       throw Error(glb_name + ": mesh '" + name + "' has no instance in " + sidecar.string());
     }
   }
+  if (table.albedo) bake_shading(&data);  // as a generated house of this onav holds them
   return data;
 }
 

@@ -11,7 +11,6 @@
 #include "common/check.h"
 #include "server/sim/egl_context.h"
 #include "server/sim/gl_program.h"
-#include "server/sim/shading.h"
 
 namespace onav::bench {
 
@@ -20,9 +19,6 @@ namespace {
 // the attribute locations of the Renderer's scene program
 constexpr GLuint kPositionLoc = 0, kColorLoc = 2;
 
-// grey for meshes without colours, as the Renderer draws them
-constexpr uint8_t kDefaultGrey = 160;
-
 // one vertex of the triangle soup: 16 bytes
 struct BareVertex {
   float position[3];  // world frame, metres
@@ -30,32 +26,26 @@ struct BareVertex {
 };
 static_assert(sizeof(BareVertex) == 16);
 
-// the Renderer's lighting (server/sim/shading.h), so that the baseline shades the same;
-// renderer_test's BareBaselineAgreesWithRender holds the two together
-constexpr const char* kShade = sim::kShadeGlsl;
-
+// unlit, as the Renderer draws (a generated house's colours hold its lighting); renderer_test's
+// BareBaselineAgreesWithRender holds the two together
 constexpr const char* kVertexShader = R"(
 layout(location = 0) in vec3 a_position;
 layout(location = 2) in vec3 a_color;
 uniform mat4 u_view;
 uniform mat4 u_projection;
-out vec3 v_eye;
 out vec3 v_color;
 void main() {
-  vec4 eye = u_view * vec4(a_position, 1.0);
-  v_eye = eye.xyz;
   v_color = a_color;
-  gl_Position = u_projection * eye;
+  gl_Position = u_projection * (u_view * vec4(a_position, 1.0));
 }
 )";
 
-// the baseline has no normals: the face normal comes from screen-space derivatives
 constexpr const char* kFragmentShader = R"(
-in vec3 v_eye;
+precision highp float;
 in vec3 v_color;
 layout(location = 0) out vec4 o_color;
 void main() {
-  o_color = vec4(shade(v_color, cross(dFdx(v_eye), dFdy(v_eye)), v_eye), 1.0);
+  o_color = vec4(v_color, 1.0);
 }
 )";
 
@@ -66,7 +56,7 @@ void check_gl(const char* what) { sim::gl::check("bare draw", what); }
 struct BareDraw::Impl {
   sim::EglContext egl;
   GLuint program = 0;
-  GLint u_view = -1, u_projection = -1, u_sky = -1;
+  GLint u_view = -1, u_projection = -1;
   GLuint fbo = 0, rb_color = 0, rb_z = 0;
   int width = 0, height = 0;
 
@@ -78,10 +68,9 @@ struct BareDraw::Impl {
 
   Impl(const sim::RendererOptions& o, const Log& log) : egl(o.cuda_device, o.force_surfaceless, log) {
     const std::string header = "#version 300 es\n";
-    program = sim::gl::link_program(header + kVertexShader, header + kShade + kFragmentShader, "bare draw", "bare");
+    program = sim::gl::link_program(header + kVertexShader, header + kFragmentShader, "bare draw", "bare");
     u_view = glGetUniformLocation(program, "u_view");
     u_projection = glGetUniformLocation(program, "u_projection");
-    u_sky = glGetUniformLocation(program, "u_sky");
     glEnable(GL_DEPTH_TEST);
     glDepthFunc(GL_LESS);
     glDisable(GL_CULL_FACE);
@@ -124,7 +113,7 @@ struct BareDraw::Impl {
       for (uint32_t idx : m.indices) {
         BareVertex v{};
         std::copy(m.positions[idx].data(), m.positions[idx].data() + 3, v.position);
-        for (int k = 0; k < 3; ++k) v.color[k] = m.colors.empty() ? kDefaultGrey : m.colors[idx][k];
+        for (int k = 0; k < 3; ++k) v.color[k] = m.colors.empty() ? sim::kDefaultGrey : m.colors[idx][k];
         v.color[3] = 255;
         soup.push_back(v);
       }
@@ -184,8 +173,6 @@ struct BareDraw::Impl {
     const Eigen::Matrix4f proj = sim::gl::projection(camera);
     glUniformMatrix4fv(u_view, 1, GL_FALSE, view.data());
     glUniformMatrix4fv(u_projection, 1, GL_FALSE, proj.data());
-    const Eigen::Vector3f sky = view.block<3, 1>(0, 1);
-    glUniform3f(u_sky, sky.x(), sky.y(), sky.z());
     const GLfloat clear_color[4] = {0, 0, 0, 0};
     const GLfloat far_z = 1.0f;
     glClearBufferfv(GL_COLOR, 0, clear_color);

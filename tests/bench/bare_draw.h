@@ -1,7 +1,7 @@
 // The naive rendering baseline of onav-bench sim (benchmark code, not the simulator's): every
 // triangle of a scene, non-indexed, in one draw call into one RGBA8 target, read back. It runs
-// in its own EGL context on the device the Renderer would pick for the same options, and shades
-// as the Renderer does, so `render_vs_bare` compares like with like.
+// in its own EGL context on the device the Renderer would pick for the same options, and colours
+// as the Renderer does (unlit), so `render_vs_bare` compares like with like.
 #pragma once
 
 #include <cstdint>

@@ -1,6 +1,7 @@
 # tests/unit mirrors the source tree: navmesh_test.cpp tests server/sim/navmesh.cpp.
 onav_test(scene_test SOURCE scene_test.cpp DEPS onav_sim_core)
 onav_test(pose_test SOURCE pose_test.cpp DEPS onav_sim_core)
+onav_test(shading_test SOURCE shading_test.cpp DEPS onav_sim_core)
 onav_test(navmesh_test SOURCE navmesh_test.cpp DEPS onav_sim_core onav_sim_procgen)
 onav_test(body_test SOURCE body_test.cpp DEPS onav_sim_body)
 onav_test(renderer_test SOURCE renderer_test.cpp DEPS onav_sim_render onav_sim_procgen onav_bench_bare)

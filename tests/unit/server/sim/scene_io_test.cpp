@@ -23,6 +23,7 @@
 #include "server/sim/house_generator.h"
 #include "server/sim/navmesh.h"
 #include "server/sim/scene_loader.h"
+#include "server/sim/shading.h"
 #include "server/sim/shapes.h"
 #include "tests/support/temp_dir.h"
 
@@ -281,13 +282,38 @@ TEST(SceneIo, GlbHoldsOneNamedNodeAndMeshPerInstance) {
   }
 }
 
+// Format 1 (before generated houses baked their lighting) held albedo, which the renderer lit: a
+// scene written then reads back baked, the colours a house of this onav holds; format 2 as written
+TEST(SceneIo, AFormatOneSceneHeldAlbedoAndReadsBackBaked) {
+  TempDir dir;
+  const fs::path glb = dir.path() / "room.glb";
+  const SceneData room = make_room();
+  write_scene(room, glb);
+  SceneData baked = room;
+  bake_shading(&baked);
+  const auto colours = [](const SceneData& d) {
+    std::vector<Color3> all;
+    for (const Mesh& m : d.meshes) all.insert(all.end(), m.colors.begin(), m.colors.end());
+    return all;
+  };
+  ASSERT_NE(colours(baked), colours(room));
+  EXPECT_EQ(colours(read_scene(glb)), colours(room));
+
+  nlohmann::json j = nlohmann::json::parse(slurp(sidecar_path(glb)));
+  j["format_version"] = 1;
+  spit(sidecar_path(glb), j.dump());
+  const SceneData old = read_scene(glb);
+  EXPECT_EQ(colours(old), colours(baked));
+  EXPECT_EQ(old.meshes.size(), room.meshes.size());
+}
+
 TEST(SceneIo, SidecarHoldsTheTable) {
   TempDir dir;
   const fs::path glb = dir.path() / "room.glb";
   write_scene(make_room(), glb);
   const auto j = nlohmann::json::parse(slurp(sidecar_path(glb)));
   EXPECT_EQ(j["format"], "onav-scene");
-  EXPECT_EQ(j["format_version"], 1);
+  EXPECT_EQ(j["format_version"], 2);
   EXPECT_EQ(j["name"], "test-room");
   EXPECT_EQ(j["closed_geometry"], true);
   ASSERT_EQ(j["instances"].size(), 8u);
@@ -411,9 +437,9 @@ TEST_F(Malformed, SidecarThatIsNotJson) {
 
 TEST_F(Malformed, WrongFormatVersion) {
   nlohmann::json j = sidecar();
-  j["format_version"] = 2;
+  j["format_version"] = 3;
   set_sidecar(j);
-  EXPECT_ERROR_MENTIONS(read_scene(glb_), sidecar_.string(), "format_version 2");
+  EXPECT_ERROR_MENTIONS(read_scene(glb_), sidecar_.string() + ": format_version 3", "reads 1 and 2");
 }
 
 TEST_F(Malformed, MissingOrMistypedField) {
