@@ -261,6 +261,7 @@ const std::vector<Field>& fields() {
     ONAV_FIELD(int, "eval.max_episodes", eval.max_episodes, "integer");
     ONAV_FIELD(int, "eval.max_steps", eval.max_steps, "integer");
     ONAV_FIELD(bool, "eval.greedy", eval.greedy, "boolean");
+    ONAV_FIELD(double, "eval.stop_threshold", eval.stop_threshold, "number");
     f.push_back(choice_field("eval.episodes", [](TrainConfig& c) -> std::string& { return c.eval.episodes; },
                              {"val", "train"}));
     f.push_back(choice_field("eval.head", [](TrainConfig& c) -> std::string& { return c.eval.head; },
@@ -344,6 +345,10 @@ void validate(const TrainConfig& c, const std::function<void(const std::string&,
   if (c.eval.every_frames < 0) fail("eval.every_frames", "must not be negative (0: no evaluation)");
   if (c.eval.max_episodes == 0) fail("eval.max_episodes", "must be positive, or negative for every val episode");
   if (c.eval.max_steps < 1) fail("eval.max_steps", "must be positive");
+  if (!(c.eval.stop_threshold >= 0 && c.eval.stop_threshold <= 1))
+    fail("eval.stop_threshold", "must be in [0, 1] (0: the paper's sampling)");
+  if (c.eval.stop_threshold > 0 && c.eval.greedy)
+    fail("eval.stop_threshold", "a rule for sampled actions: eval.greedy takes STOP when it is the argmax");
   if (c.eval.head == "tether" && !c.policy.tethered)
     fail("eval.head", "'tether' needs a tethered policy (policy.tethered: true)");
 }
@@ -417,6 +422,7 @@ const std::vector<std::pair<std::string, std::string>>& later_keys() {
       {"eval.greedy", "false"},                                           // the paper's sampling
       {"bc.look_around", "0"},                                            // the plain oracle
       {"eval.episodes", "val"},                                           // the protocol's
+      {"eval.stop_threshold", "0"},                                       // the paper's sampling
   };
   return kLater;
 }

@@ -117,6 +117,9 @@ struct EvalConfig {
   int max_steps = 500;             // the challenge's step limit (lower only to test)
   std::string head = "auto";       // the head that plays (PolicyAgent: auto, act, tether)
   bool greedy = false;             // argmax actions instead of the paper's sampled ones
+  // beyond the paper: STOP whenever its probability is at least this, else a sample of the
+  // other actions (policy::PolicyAgentOptions::stop_threshold); 0: the paper's sampling
+  double stop_threshold = 0;
   // the split's episodes played: "val" (the protocol), or "train" (SPLIT/objectnav/train: the
   // policy alone on episodes it trained on, which tells underfitting from overfitting; such an
   // evaluation keeps no best.ckpt)

@@ -111,6 +111,7 @@ EvalResult evaluate(const std::string& checkpoint, const fs::path& split, const 
   if (predicted) agent_options.segmenter = config.segmenter;
   agent_options.head = policy::head_from_name(config.eval.head);
   agent_options.greedy = config.eval.greedy;
+  agent_options.stop_threshold = config.eval.stop_threshold;
   agent_options.seed = config.seed;
   policy::PolicyAgent agent(agent_options);
 

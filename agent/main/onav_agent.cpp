@@ -1,7 +1,7 @@
 // onav-agent: the agent's side of onav, one subcommand per thing it does.
 //   onav-agent play --baseline random|forward [--stop-probability P] [SESSION]
 //   onav-agent play --checkpoint FILE [--segmenter FILE | --gt-semantics] [--head act|tether|auto]
-//                   [--greedy] [--threads N] [SESSION]
+//                   [--greedy | --stop-threshold P] [--threads N] [SESSION]
 //       plays episodes against onav-server over DDS until the server has none left, says goodbye
 //       and exits 0: a baseline, or the paper's policy agent (agent/policy/policy_agent.h).
 //       SESSION: [--domain N] [--seed N] [--name NAME] [--max-episodes N] [--timeout S]
@@ -54,6 +54,7 @@ struct PlayArgs {
   float stop_probability = 0.01f;
   std::string checkpoint, segmenter, head = "auto";
   bool gt_semantics = false, greedy = false;
+  double stop_threshold = 0;
   int threads = 1;
   // the session
   uint32_t domain = 0;
@@ -83,6 +84,7 @@ std::unique_ptr<agent::Agent> make_policy_agent(const PlayArgs& args, char** arg
                                          : policy::Semantics::kAuto;
   po.head = policy::head_from_name(args.head);
   po.greedy = args.greedy;
+  po.stop_threshold = args.stop_threshold;
   po.seed = args.seed;
   auto player = std::make_unique<policy::PolicyAgent>(po);
   std::fprintf(stderr, "onav-agent: %s\n", player->describe().c_str());
@@ -239,7 +241,14 @@ int main(int argc, char** argv) {
   play->add_option("--head", pa.head, "the acting head: act, tether, or auto (tether when the checkpoint has one)")
       ->capture_default_str()
       ->needs(checkpoint);
-  play->add_flag("--greedy", pa.greedy, "act by argmax (the release samples)")->needs(checkpoint);
+  CLI::Option* greedy = play->add_flag("--greedy", pa.greedy, "act by argmax (the release samples)")->needs(checkpoint);
+  play->add_option("--stop-threshold", pa.stop_threshold,
+                   "beyond the paper: STOP whenever its probability is at least P, else sample from the other "
+                   "actions (0: the release's sampling)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1.0))
+      ->needs(checkpoint)
+      ->excludes(greedy);
   play->add_option("--threads", pa.threads, "libtorch's threads for the policy")
       ->capture_default_str()
       ->check(CLI::Range(1, 256));

@@ -3,6 +3,7 @@
 #include <torch/torch.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <cmath>
 
 #include "agent/policy/checkpoint_net.h"
@@ -200,6 +201,11 @@ PolicyAgent::PolicyAgent(const PolicyAgentOptions& options) : impl_(std::make_un
   Impl& m = *impl_;
   m.options = options;
   if (options.checkpoint.empty()) throw Error("--checkpoint: no policy checkpoint named");
+  if (!(options.stop_threshold >= 0 && options.stop_threshold <= 1))
+    throw Error("--stop-threshold: must be in [0, 1] (0: the paper's sampling), got " +
+                std::to_string(options.stop_threshold));
+  if (options.stop_threshold > 0 && options.greedy)
+    throw Error("--stop-threshold: a rule for sampled actions; with --greedy STOP is taken when it is the argmax");
   m.net = load_policy(options.checkpoint, &m.info);
   m.net->eval();
 
@@ -320,12 +326,20 @@ Action PolicyAgent::act(const client::Observation& o) {
   in.compass = m.compass_input;
   in.sge = m.sge_input;
 
-  const ActResult r = m.net->act(in, m.hidden, m.masks, m.options.greedy, m.head, m.generator);
+  const bool threshold = m.options.stop_threshold > 0;
+  const ActResult r = m.net->act(in, m.hidden, m.masks, m.options.greedy || threshold, m.head, m.generator);
   m.hidden = r.hidden;
   m.masks = m.ones;
   const torch::Tensor probs = r.probabilities.reshape({-1}).contiguous();
   std::copy(probs.data_ptr<float>(), probs.data_ptr<float>() + probs.numel(), m.probabilities.begin());
-  return static_cast<Action>(r.actions.item<int64_t>());
+  if (!threshold) return static_cast<Action>(r.actions.item<int64_t>());
+  // STOP when it is likely enough, else a sample of the others
+  const auto stop = static_cast<size_t>(Action::kStop);
+  if (m.probabilities[stop] >= m.options.stop_threshold) return Action::kStop;
+  torch::Tensor others = probs.clone();
+  others[static_cast<int64_t>(stop)] = 0;
+  if (others.sum().item<float>() <= 0) return Action::kStop;  // nothing else has any mass
+  return static_cast<Action>(at::multinomial(others, 1, false, m.generator).item<int64_t>());
 }
 
 std::string PolicyAgent::describe() const {
@@ -341,6 +355,11 @@ std::string PolicyAgent::describe() const {
     s += "the server's ground truth";
   }
   s += m.options.greedy ? ", greedy" : ", sampled, seed " + std::to_string(m.options.seed);
+  if (m.options.stop_threshold > 0) {
+    char t[64];
+    std::snprintf(t, sizeof t, ", STOP at p >= %g only", m.options.stop_threshold);
+    s += t;
+  }
   return s;
 }
 

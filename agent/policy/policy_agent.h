@@ -45,6 +45,11 @@ struct PolicyAgentOptions {
   Head head = Head::kAuto;
   bool greedy = false;  // argmax instead of sampling
   uint64_t seed = 0;    // the sampler's seed (per episode: episode_seed)
+  // Beyond the paper: when > 0, STOP is taken whenever its probability is at least this, and
+  // otherwise never: the action is sampled from the other actions (renormalised). A sampled
+  // STOP of low probability ends an episode that the policy would have gone on with; 0: the
+  // paper's sampling. Not with greedy; in [0, 1].
+  double stop_threshold = 0;
 };
 
 class PolicyAgent : public agent::Agent {

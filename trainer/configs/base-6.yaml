@@ -77,3 +77,4 @@ eval:                        # the paper's protocol: val in gt mode, sampled act
   head: auto                 # auto (the tethered head when there is one), act or tether
   greedy: false              # true: the argmax action instead of a sampled one
   episodes: val              # val, or train (SPLIT/objectnav/train: no best.ckpt)
+  stop_threshold: 0          # > 0: STOP whenever its probability is at least this, else never

@@ -126,6 +126,7 @@ TEST_F(ConfigTest, AnEffectiveConfigurationWrittenBeforeLaterKeysGetsTheirEarlie
   EXPECT_EQ(c.eval.every_frames, 0);  // there was no evaluation
   EXPECT_FALSE(c.eval.greedy);        // the paper's sampled actions
   EXPECT_EQ(c.eval.episodes, "val");  // the protocol's episodes
+  EXPECT_EQ(c.eval.stop_threshold, 0);  // the paper's sampling
   EXPECT_EQ(c.ppo.critic_warmup_frames, 0);
   EXPECT_EQ(c.segmenter, "");
   EXPECT_EQ(c.semantics, "ground_truth");
@@ -149,6 +150,19 @@ TEST_F(ConfigTest, AnEvaluationPlaysValOrTrainEpisodes) {
   const std::string test = write("test.yaml", "extends: base-6.yaml\neval:\n  episodes: test\n");
   EXPECT_NE(error_of(test).find("key 'eval.episodes': 'test' is not one of val, train"), std::string::npos)
       << error_of(test);
+}
+
+// eval.stop_threshold: a probability, for sampled actions only
+TEST_F(ConfigTest, AStopThresholdIsAProbabilityForSampledActions) {
+  EXPECT_EQ(load_config(kConfigs / "base-6.yaml").eval.stop_threshold, 0);
+  const std::string ok = write("stop.yaml", "extends: base-6.yaml\neval:\n  stop_threshold: 0.5\n");
+  EXPECT_EQ(load_config(ok).eval.stop_threshold, 0.5);
+  const std::string over = write("over.yaml", "extends: base-6.yaml\neval:\n  stop_threshold: 1.5\n");
+  EXPECT_NE(error_of(over).find("key 'eval.stop_threshold': must be in [0, 1]"), std::string::npos) << error_of(over);
+  const std::string greedy =
+      write("greedy.yaml", "extends: base-6.yaml\neval:\n  stop_threshold: 0.5\n  greedy: true\n");
+  EXPECT_NE(error_of(greedy).find("key 'eval.stop_threshold': a rule for sampled actions"), std::string::npos)
+      << error_of(greedy);
 }
 
 // run.segmenter belongs to predicted semantics, and predicted semantics need it

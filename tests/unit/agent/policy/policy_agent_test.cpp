@@ -281,6 +281,42 @@ TEST_F(PolicyAgentTest, GreedyTakesTheArgmax) {
   }
 }
 
+// stop_threshold: STOP exactly when its probability reaches the threshold, else a sample of the
+// other actions; the distributions are the network's either way
+TEST_F(PolicyAgentTest, AStopThresholdStopsWhenStopIsLikelyEnoughAndOtherwiseNever) {
+  const client::SessionInfo s = session(client::Mode::kGt, 320, 240);
+  PolicyAgent sampled(options("six.ckpt"));
+  std::vector<int> plain;
+  const std::vector<float> p = play(sampled, s, "1", 40, 1, &plain);
+  float lowest = 1, highest = 0;
+  for (size_t t = 0; t < plain.size(); ++t) {
+    lowest = std::min(lowest, p[6 * t]);
+    highest = std::max(highest, p[6 * t]);
+  }
+  ASSERT_LT(lowest, highest);
+  for (const float threshold : {lowest / 2, (lowest + highest) / 2, std::min(1.0f, highest * 2)}) {
+    SCOPED_TRACE(threshold);
+    PolicyAgentOptions o = options("six.ckpt");
+    o.stop_threshold = threshold;
+    PolicyAgent agent(o);
+    std::vector<int> actions;
+    EXPECT_EQ(play(agent, s, "1", 40, 1, &actions), p);
+    int stops = 0;
+    for (size_t t = 0; t < actions.size(); ++t) {
+      EXPECT_EQ(actions[t] == 0, p[6 * t] >= threshold) << "step " << t << ", p(STOP) " << p[6 * t];
+      stops += actions[t] == 0;
+    }
+    if (threshold < lowest) EXPECT_EQ(stops, 40);
+    if (threshold > highest) EXPECT_EQ(stops, 0);
+  }
+  PolicyAgentOptions bad = options("six.ckpt");
+  bad.stop_threshold = 1.5;
+  EXPECT_THROW(PolicyAgent{bad}, Error);
+  bad.stop_threshold = 0.5;
+  bad.greedy = true;
+  EXPECT_THROW(PolicyAgent{bad}, Error);
+}
+
 TEST_F(PolicyAgentTest, AutoActsWithTheTetheredHeadWhenThereIsOne) {
   EXPECT_EQ(PolicyAgent(options("six.ckpt")).head(), 0);
   EXPECT_EQ(PolicyAgent(options("tethered.ckpt")).head(), 1);
