@@ -155,11 +155,14 @@ TEST(Renderer, DepthIdsAndColourFacingTheWall) {
     const size_t off = at(f, 180, 480);
     EXPECT_EQ(f.ids[off], kWallId);
     EXPECT_NEAR(f.depth[off], 3.0f, 0.01f);
-    // lit red
-    const uint8_t* rgb = &f.rgb[centre * 3];
-    EXPECT_GT(rgb[0], 60);
-    EXPECT_GT(rgb[0], rgb[1] + 30);
-    EXPECT_GT(rgb[0], rgb[2] + 30);
+    // unlit: the wall's vertex colour exactly, at the centre and off it (a lit wall would be
+    // brighter where it faces the camera)
+    for (const size_t pixel : {centre, off}) {
+      const uint8_t* rgb = &f.rgb[pixel * 3];
+      EXPECT_EQ(rgb[0], 200);
+      EXPECT_EQ(rgb[1], 40);
+      EXPECT_EQ(rgb[2], 40);
+    }
     // the bottom row sees the floor, nearer than the wall
     const size_t bottom = at(f, 479, 320);
     EXPECT_EQ(f.ids[bottom], kFloorId);
