@@ -21,6 +21,7 @@
 #include "common/categories.h"
 #include "server/sim/ply.h"
 #include "server/sim/render_mesh.h"
+#include "server/sim/shading.h"
 
 namespace onav::sim {
 
@@ -467,16 +468,18 @@ SceneData load_hm3d(const fs::path& path) {
   data.meshes = detail::split_by_slot(glb.soup, nslots);
   // the render mesh: the plain release's <id>.glb (JPEG textures), y-up as onav; Basis
   // textures cannot be decoded here, so a scene with only its .basis.glb is drawn from the
-  // semantic mesh (grey, lit)
+  // semantic mesh: grey, with the lighting generated houses bake (drawn unlit, flat grey
+  // would show no shape at all)
   const fs::path plain = dir / (id + ".glb");
   if (detail::is_file(plain)) {
     RenderMesh render = read_render_mesh(plain, Eigen::Matrix3f::Identity());
     data.render_meshes = std::move(render.meshes);
     data.textures = std::move(render.textures);
   } else {
+    bake_shading(&data);
     data.notes.push_back(path.string() +
                          ": Basis-compressed textures cannot be decoded with Debian's libraries, so "
-                         "this scene renders untextured (grey, lit, from its semantic mesh); the "
+                         "this scene renders untextured (grey, its lighting baked, from its semantic mesh); the "
                          "plain <id>.glb release renders textured");
   }
 

@@ -278,8 +278,13 @@ TEST_F(Hm3dTest, KeepsTheYUpFrameAndAppliesNodeTransforms) {
       << c.bounds.min().transpose();
   EXPECT_TRUE(c.bounds.max().isApprox(Eigen::Vector3f(2, 0.9f, 0.5f)))
       << c.bounds.max().transpose();
-  // the annotation colours are no albedo: meshes are left grey
-  EXPECT_TRUE(chair.colors.empty());
+  // the annotation colours are no albedo: with only the Basis release the meshes are grey, lit
+  // by the bake (server/sim/shading.h): not the flat grey of a mesh without colours
+  ASSERT_EQ(chair.colors.size(), chair.positions.size());
+  for (const Color3& col : chair.colors) {
+    EXPECT_TRUE(col[0] == col[1] && col[1] == col[2]) << col.cast<int>().transpose();
+    EXPECT_NE(col[0], kDefaultGrey);
+  }
 }
 
 TEST_F(Hm3dTest, OneLevelAndARoomPerRegion) {
