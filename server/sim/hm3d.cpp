@@ -479,8 +479,8 @@ SceneData load_hm3d(const fs::path& path) {
     bake_shading(&data);
     data.notes.push_back(path.string() +
                          ": Basis-compressed textures cannot be decoded with Debian's libraries, so "
-                         "this scene renders untextured (grey, its lighting baked, from its semantic mesh); the "
-                         "plain <id>.glb release renders textured");
+                         "this scene renders untextured (grey, its lighting baked, from its semantic "
+                         "mesh); the plain <id>.glb release renders textured");
   }
 
   // one level spanning the scene (HM3D annotates no storeys); a room per region id

@@ -17,9 +17,9 @@
 //    depth come from the plain release's `<id>.glb` beside it when there is one (its JPEG
 //    textures, unlit: render_mesh.h), which then also gives the navmesh. A scene with only
 //    its .basis.glb (Basis textures, which Debian's libraries cannot decode) renders from the
-//    semantic mesh, grey with baked lighting (shading.h), and says so in SceneData::notes. Annotations baked into
-//    textures are ignored (habitat-sim too read the vertex colours unless
-//    use_semantic_textures was set).
+//    semantic mesh, grey with baked lighting (shading.h), and says so in SceneData::notes.
+//    Annotations baked into textures are ignored (habitat-sim too read the vertex colours
+//    unless use_semantic_textures was set).
 #pragma once
 
 #include <filesystem>

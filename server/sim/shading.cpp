@@ -54,7 +54,8 @@ void bake_shading(SceneData* data) {
         normals[c] += n;
       }
     }
-    for (size_t v = 0; v < m.colors.size() && v < normals.size(); ++v) m.colors[v] = baked_color(m.colors[v], normals[v]);
+    for (size_t v = 0; v < m.colors.size() && v < normals.size(); ++v)
+      m.colors[v] = baked_color(m.colors[v], normals[v]);
   }
 }
 
