@@ -37,7 +37,8 @@ struct EvalResult {
 };
 
 // Plays `checkpoint` (a policy or trainer checkpoint) on `split`'s val episodes (or its train
-// episodes, config.eval.episodes; the first config.eval.max_episodes) in gt mode (with run.semantics: predicted, in challenge mode with
+// episodes, config.eval.episodes; the first config.eval.max_episodes, spread over the train
+// file) in gt mode (with run.semantics: predicted, in challenge mode with
 // the configuration's segmenter giving the semantics), the action space and head of the configuration,
 // sampled from config.seed's per-episode streams, with config.eval.max_steps; into
 // eval_dir(run_dir, frames), resuming what a run stopped there left, then writes results.json.
