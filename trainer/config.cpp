@@ -254,6 +254,7 @@ const std::vector<Field>& fields() {
     ONAV_FIELD(bool, "bc.enabled", bc.enabled, "boolean");
     ONAV_FIELD(double, "bc.teacher_forcing", bc.teacher_forcing, "number");
     ONAV_FIELD(int, "bc.look_around", bc.look_around, "integer");
+    ONAV_FIELD(double, "bc.stop_threshold", bc.stop_threshold, "number");
     ONAV_FIELD(double, "bc.inflection_weight", bc.inflection_weight, "number");
     ONAV_FIELD(std::string, "bc.demos", bc.demos, "path");
 
@@ -339,6 +340,13 @@ void validate(const TrainConfig& c, const std::function<void(const std::string&,
     fail("bc.look_around", "labels behaviour cloning's steps: it needs bc.enabled");
   if (c.bc.look_around > 0 && !c.bc.demos.empty())
     fail("bc.look_around", "recorded demonstrations are labelled by their recorded actions: leave bc.demos empty");
+  if (!(c.bc.stop_threshold >= 0 && c.bc.stop_threshold <= 1))
+    fail("bc.stop_threshold", "must be in [0, 1] (0: the policy's actions are sampled)");
+  if (c.bc.stop_threshold > 0 && !c.bc.enabled)
+    fail("bc.stop_threshold", "rules the policy's actions in behaviour cloning's rollouts: it needs bc.enabled");
+  if (c.bc.stop_threshold > 0 && c.bc.teacher_forcing == 1)
+    fail("bc.stop_threshold", "rules the policy's own actions, and at bc.teacher_forcing 1 the oracle takes every "
+                              "one: it needs DAgger (bc.teacher_forcing below 1)");
   if (c.bc.enabled && (p.critic_warmup_frames > 0 || p.actor_ramp_frames > 0))
     fail("bc.enabled", "behaviour cloning trains no critic: the critic warm-up belongs to the RL run after it");
   if (c.tether.switch_frames < 0) fail("tether.switch_frames", "must not be negative");
@@ -423,6 +431,7 @@ const std::vector<std::pair<std::string, std::string>>& later_keys() {
       {"bc.look_around", "0"},                                            // the plain oracle
       {"eval.episodes", "val"},                                           // the protocol's
       {"eval.stop_threshold", "0"},                                       // the paper's sampling
+      {"bc.stop_threshold", "0"},                                         // sampled
   };
   return kLater;
 }

@@ -101,6 +101,11 @@ struct BcConfig {
   // (12: a full turn at 30 degrees), then the oracle's: the shortest-path oracle knows where
   // the goal is before it is seen, which no policy can imitate from its frames; 0: off
   int look_around = 0;
+  // beyond the paper: the policy's own actions in a DAgger rollout follow eval.stop_threshold's
+  // rule (STOP whenever its probability is at least this, else a sample of the other actions),
+  // so the states it learns from are those the deployed rule reaches: a sampled STOP of small
+  // probability no longer cuts an episode short before its later states are labelled; 0: sampled
+  double stop_threshold = 0;
   // a file written by `onav-train demos`: the environments replay its episodes (drawn from it)
   // and the label is the recorded action, each step checked against the recorded pose; needs
   // teacher_forcing 1. Empty: the live oracle labels.

@@ -39,6 +39,23 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
+// bc.stop_threshold, the rule of policy::PolicyAgentOptions::stop_threshold for a batch: STOP in
+// the rows whose STOP probability is at least `threshold`, a sample of the other actions in the
+// others. Every row draws its sample, so the generator's stream depends only on the batch size.
+torch::Tensor stop_threshold_actions(const torch::Tensor& probs, double threshold, at::Generator& generator) {
+  constexpr int64_t kStop = static_cast<int64_t>(Action::kStop);
+  torch::Tensor others = probs.clone();
+  others.select(1, kStop).zero_();
+  // a row with all its mass on STOP stops; give it the other actions alike so that it can draw
+  const torch::Tensor empty = others.sum(1, /*keepdim=*/true) <= 0;
+  torch::Tensor uniform = torch::ones_like(others);
+  uniform.select(1, kStop).zero_();
+  others = torch::where(empty, uniform, others);
+  const torch::Tensor sampled = at::multinomial(others, 1, false, generator).squeeze(-1);
+  const torch::Tensor stop = probs.select(1, kStop) >= threshold;
+  return torch::where(stop, torch::full_like(sampled, kStop), sampled);
+}
+
 // ---- the rollout ----------------------------------------------------------------------------
 
 // T + 1 observations of N environments (slot T: the bootstrap, the next rollout's slot 0), the
@@ -539,6 +556,8 @@ class Trainer {
         const PolicyOutput out = net_->forward(ro.step_input(s), hidden_, ro.masks[s].view({n, 1}));
         const torch::Tensor log_b = torch::log_softmax(out.logits[static_cast<size_t>(b)], -1);
         actions = at::multinomial(log_b.exp(), 1, false, generator_).squeeze(-1);
+        if (bc && config_.bc.stop_threshold > 0)
+          actions = stop_threshold_actions(log_b.exp(), config_.bc.stop_threshold, generator_);
         for (int k = 0; k < heads_; ++k) {
           const torch::Tensor lp = torch::log_softmax(out.logits[static_cast<size_t>(k)], -1);
           ro.log_probs[s].select(1, k).copy_(lp.gather(-1, actions.unsqueeze(-1)).squeeze(-1));

@@ -70,6 +70,7 @@ bc:                          # behaviour cloning from the A* oracle instead of P
   inflection_weight: 1.0     # weight of a step whose label differs from the previous one
   look_around: 0             # N > 0: the first N labels turn left until a goal pixel is in view, then the oracle's
   demos: ""                  # a file of onav-train demos to replay instead of the live oracle
+  stop_threshold: 0          # > 0: the policy's own actions follow eval.stop_threshold's rule (DAgger)
 eval:                        # the paper's protocol: val in gt mode, sampled actions, best.ckpt by SPL
   every_frames: 4000000      # frames between evaluations on SPLIT/objectnav/val (at each multiple); 0: never
   max_episodes: -1           # the first N val episodes (all when < 0)

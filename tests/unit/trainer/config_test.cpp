@@ -123,6 +123,7 @@ TEST_F(ConfigTest, AnEffectiveConfigurationWrittenBeforeLaterKeysGetsTheirEarlie
   EXPECT_EQ(c.bc.teacher_forcing, 1.0);
   EXPECT_EQ(c.bc.demos, "");
   EXPECT_EQ(c.bc.look_around, 0);     // the plain oracle labels every step
+  EXPECT_EQ(c.bc.stop_threshold, 0);  // the policy's own actions sampled
   EXPECT_EQ(c.eval.every_frames, 0);  // there was no evaluation
   EXPECT_FALSE(c.eval.greedy);        // the paper's sampled actions
   EXPECT_EQ(c.eval.episodes, "val");  // the protocol's episodes
@@ -214,6 +215,24 @@ TEST_F(ConfigTest, LookingAroundLabelsBehaviourCloningsLiveOracleOnly) {
   EXPECT_NE(error_of(demos).find("key 'bc.look_around': recorded demonstrations are labelled by their recorded actions"),
             std::string::npos)
       << error_of(demos);
+}
+
+// bc.stop_threshold: a probability, for the policy's own actions in DAgger's rollouts only
+TEST_F(ConfigTest, ADaggerStopThresholdIsAProbabilityForThePolicysOwnActions) {
+  EXPECT_EQ(load_config(kConfigs / "base-6.yaml").bc.stop_threshold, 0);  // sampled
+  const std::string ok =
+      write("bc-stop.yaml", "extends: base-6.yaml\nbc:\n  enabled: true\n  teacher_forcing: 0\n  stop_threshold: 0.5\n");
+  EXPECT_EQ(load_config(ok).bc.stop_threshold, 0.5);
+  const std::string over =
+      write("bc-stop-over.yaml", "extends: base-6.yaml\nbc:\n  enabled: true\n  teacher_forcing: 0\n  stop_threshold: 2\n");
+  EXPECT_NE(error_of(over).find("key 'bc.stop_threshold': must be in [0, 1]"), std::string::npos) << error_of(over);
+  const std::string ppo = write("bc-stop-ppo.yaml", "extends: base-6.yaml\nbc:\n  stop_threshold: 0.5\n");
+  EXPECT_NE(error_of(ppo).find("key 'bc.stop_threshold': rules the policy's actions in behaviour cloning's rollouts"),
+            std::string::npos)
+      << error_of(ppo);
+  const std::string forced = write("bc-stop-forced.yaml", "extends: base-6.yaml\nbc:\n  enabled: true\n  stop_threshold: 0.5\n");
+  EXPECT_NE(error_of(forced).find("key 'bc.stop_threshold': rules the policy's own actions"), std::string::npos)
+      << error_of(forced);
 }
 
 }  // namespace

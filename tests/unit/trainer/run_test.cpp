@@ -302,6 +302,32 @@ TEST_F(RunTest, BehaviourCloningLearnsTheTeachersLabelsAndResumesExactly) {
   EXPECT_LT(loss[1], loss[0]);
 }
 
+// bc.stop_threshold: with the oracle taking no step, the policy's own actions follow the stop
+// rule. A threshold below every STOP probability stops at every step, so every step ends an
+// episode; one above all of them never stops, so episodes end only at the step limit (6).
+TEST_F(RunTest, ADaggerStopThresholdRulesThePolicysOwnStops) {
+  const auto episodes_of = [](const fs::path& run) {
+    std::ifstream metrics(run / "metrics.jsonl");
+    int episodes = 0;
+    for (std::string line; std::getline(metrics, line);) {
+      const nlohmann::json m = nlohmann::json::parse(line);
+      EXPECT_EQ(m.at("teacher_share").get<double>(), 0.0);
+      episodes += m.at("episodes").get<int>();
+    }
+    return episodes;
+  };
+  TrainConfig c = tiny();
+  c.bc.enabled = true;
+  c.bc.teacher_forcing = 0;
+  c.ppo.epochs = 1;
+  c.bc.stop_threshold = 1e-6;
+  train(c, options("bc-stop-always", 16), Log::silent());
+  EXPECT_EQ(episodes_of(*dir_ / "bc-stop-always"), 16);  // 2 environments x 8 steps, each a STOP
+  c.bc.stop_threshold = 1;
+  train(c, options("bc-stop-never", 16), Log::silent());
+  EXPECT_EQ(episodes_of(*dir_ / "bc-stop-never"), 2);  // each environment's 8 steps: one 6-step episode
+}
+
 TEST_F(RunTest, RecordedDemonstrationsReplayExactlyAndTeach) {
   TrainConfig c = tiny();
   c.max_episode_steps = 500;
