@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "agent/policy/checkpoint.h"
 #include "agent/policy/policy_agent.h"
 #include "common/check.h"
 #include "common/file.h"
@@ -80,8 +81,11 @@ bool evaluated(const fs::path& run_dir, int64_t frames) {
   return fs::is_regular_file(eval_dir(run_dir, frames) / "results.json");
 }
 
-EvalResult evaluate(const std::string& checkpoint, const fs::path& split, const fs::path& run_dir, int64_t frames,
-                    const TrainConfig& config, const Log& log, const std::atomic<bool>* stop) {
+namespace {
+
+// evaluate() and evaluate_checkpoint(): into `dir`, the weights after `frames`
+EvalResult evaluate_into(const std::string& checkpoint, const fs::path& split, const fs::path& dir, int64_t frames,
+                         const TrainConfig& config, const Log& log, const std::atomic<bool>* stop) {
   const auto t0 = std::chrono::steady_clock::now();
   GlobalGeneratorGuard keep_generator;
 
@@ -91,7 +95,7 @@ EvalResult evaluate(const std::string& checkpoint, const fs::path& split, const 
   service::RunOptions options;
   options.split = evaluation_episodes(split, config.eval.episodes);
   options.scenes = split / "scenes";
-  options.run_dir = eval_dir(run_dir, frames);
+  options.run_dir = dir;
   options.config = task::config_for(predicted ? Mode::kChallenge : Mode::kGt);
   options.config.rules.num_actions = config.policy.num_actions;
   options.config.rules.max_steps = config.eval.max_steps;
@@ -143,6 +147,32 @@ EvalResult evaluate(const std::string& checkpoint, const fs::path& split, const 
   r.softspl = s.softspl.mean;
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return r;
+}
+
+}  // namespace
+
+EvalResult evaluate(const std::string& checkpoint, const fs::path& split, const fs::path& run_dir, int64_t frames,
+                    const TrainConfig& config, const Log& log, const std::atomic<bool>* stop) {
+  return evaluate_into(checkpoint, split, eval_dir(run_dir, frames), frames, config, log, stop);
+}
+
+EvalResult evaluate_checkpoint(const std::string& checkpoint, const fs::path& split, const fs::path& dir,
+                               const TrainConfig& config, const Log& log, const std::atomic<bool>* stop) {
+  GlobalGeneratorGuard keep_generator;  // reading a checkpoint loads it, which reseeds it
+  const int64_t frames = policy::read_checkpoint_info(checkpoint).frames;
+  return evaluate_into(checkpoint, split, dir, frames, config, log, stop);
+}
+
+TrainConfig evaluation_config(const std::string& checkpoint, const std::string& config_path) {
+  if (!config_path.empty()) return load_config(config_path);
+  GlobalGeneratorGuard keep_generator;
+  const policy::CheckpointInfo info = policy::read_checkpoint_info(checkpoint);
+  // onav-train's checkpoints hold their effective configuration; others (an initial network's,
+  // onav-agent --init's) hold no such object
+  const nlohmann::json training = nlohmann::json::parse(info.training, nullptr, /*allow_exceptions=*/false);
+  if (!training.is_object() || !training.contains("run"))
+    throw Error(checkpoint + ": holds no training configuration to evaluate with: name one (--config FILE)");
+  return config_from_yaml(info.training, checkpoint);
 }
 
 bool keep_best(const EvalResult& result, const std::string& checkpoint, const fs::path& run_dir) {

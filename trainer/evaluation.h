@@ -51,6 +51,19 @@ EvalResult evaluate(const std::string& checkpoint, const std::filesystem::path& 
                     const std::filesystem::path& run_dir, int64_t frames, const TrainConfig& config,
                     const Log& log, const std::atomic<bool>* stop = nullptr);
 
+// evaluate() into `dir` itself instead of RUN_DIR/eval/<frames> (onav-train eval): a
+// checkpoint's evaluation of its own, an ordinary run directory that a stopped call resumes.
+// The result's frames are the checkpoint's.
+EvalResult evaluate_checkpoint(const std::string& checkpoint, const std::filesystem::path& split,
+                               const std::filesystem::path& dir, const TrainConfig& config, const Log& log,
+                               const std::atomic<bool>* stop = nullptr);
+
+// The configuration onav-train eval plays a checkpoint with: the file `config_path` names when
+// it is not empty, else the checkpoint's own (the effective training configuration every
+// trainer checkpoint and every export holds). Throws onav::Error naming the checkpoint when it
+// does not load or holds no configuration and none is named.
+TrainConfig evaluation_config(const std::string& checkpoint, const std::string& config_path);
+
 // Keeps RUN_DIR/checkpoints/best.ckpt: when `result` is the first evaluation or its SPL beats
 // the best so far (RUN_DIR/eval/best.json: frames, spl, success, checkpoint), copies
 // `checkpoint` there atomically and rewrites best.json. Returns whether it did. Throws

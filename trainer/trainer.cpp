@@ -290,10 +290,17 @@ class Trainer {
       events = std::make_unique<EventWriter>(options_.out);  // a new file per process, as TensorFlow's writers do
     }
     int64_t last_saved = -1;
-    // an evaluation a stopped run left unfinished is finished first (its checkpoint is the latest)
+    // an evaluation a stopped run left unfinished is finished first (its checkpoint is the
+    // latest); its update's line went out without it, so its scores get a line of their own
     if (lead_ && options_.resume && fs::exists(eval_dir(options_.out, counters_.frames)) &&
-        !evaluated(options_.out, counters_.frames))
-      evaluate_now(latest_checkpoint(options_.out), nullptr);
+        !evaluated(options_.out, counters_.frames)) {
+      json line = {{"update", counters_.update}, {"frames", counters_.frames}, {"eval_resumed", true}};
+      evaluate_now(latest_checkpoint(options_.out), &line);
+      if (line.contains("eval_success")) {
+        metrics << line.dump() << "\n" << std::flush;
+        write_scalars(line, events.get());
+      }
+    }
     while (counters_.frames < config_.frames) {
       const int64_t frames_before = counters_.frames;
       json line = update();

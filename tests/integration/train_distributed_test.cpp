@@ -93,6 +93,26 @@ TEST_F(DistributedTrainTest, TwoWorkersTrainOneRunWithTheSameWeights) {
   EXPECT_GT(fs::file_size(dir() / "run" / "curves.png"), 1000u);
   EXPECT_NE(read(dir() / "run" / "curves.gp").find("title 'run'\n"), std::string::npos) << read(dir() / "run" / "curves.gp");
   EXPECT_NE(read(dir() / "run" / "curves.gp").find("set xlabel 'frames'\n"), std::string::npos);
+
+  // onav-train eval plays the run's checkpoint by the configuration it holds, into its own run
+  // directory (the split has no val scenes: its train episodes); a rule it cannot play is refused
+  const std::string ckpt = (dir() / "run" / "checkpoints" / "ckpt.2.ckpt").string();
+  Process eval(ONAV_TRAIN_BIN,
+               {"eval", ckpt, "--split", (dir() / "split").string(), "--out", (dir() / "eval").string(), "--episodes",
+                "train", "--max-episodes", "2", "--max-steps", "10", "--stop-threshold", "0.5"},
+               dir() / "eval.log");
+  ASSERT_EQ(eval.wait(120), 0) << read(dir() / "eval.log");
+  EXPECT_NE(read(dir() / "eval.log").find("episodes 2 failed 0 success "), std::string::npos) << read(dir() / "eval.log");
+  EXPECT_NE(read(dir() / "eval.log").find(" frames 256 "), std::string::npos) << read(dir() / "eval.log");
+  EXPECT_TRUE(fs::is_regular_file(dir() / "eval" / "results.json"));
+  Process refused(ONAV_TRAIN_BIN,
+                  {"eval", ckpt, "--split", (dir() / "split").string(), "--out", (dir() / "eval-greedy").string(),
+                   "--episodes", "train", "--stop-threshold", "0.5", "--greedy"},
+                  dir() / "refused.log");
+  EXPECT_EQ(refused.wait(60), 2) << read(dir() / "refused.log");
+  EXPECT_NE(read(dir() / "refused.log").find("key 'eval.stop_threshold': a rule for sampled actions"),
+            std::string::npos)
+      << read(dir() / "refused.log");
 }
 
 // a long run's six-digit frame counts would overlap as tick labels: its x axis is in thousands

@@ -3,6 +3,9 @@
 //                  [--warm-start CKPT]
 //                  [--world-size N --rank R --master HOST:PORT]   (DD-PPO: one process per rank)
 //   onav-train demos --config FILE --split DIR --out FILE [--episodes N]   (the oracle's episodes)
+//   onav-train eval CKPT --split DIR --out DIR [--config FILE] [--episodes val|train]
+//                  [--max-episodes N] [--stop-threshold P | --greedy] [--head H] [--seed S]
+//                  [--segmenter FILE] [--threads N]   (a checkpoint on a split, in process)
 //   onav-train export CKPT --out FILE
 //   onav-train plot RUN_DIR [--out FILE.png]
 //   onav-train segmenter --split DIR --out FILE [--backbone 18|34|50] [--base-channels C]
@@ -24,6 +27,7 @@
 #include "common/check.h"
 #include "common/log.h"
 #include "trainer/config.h"
+#include "trainer/evaluation.h"
 #include "trainer/segmenter.h"
 #include "trainer/trainer.h"
 #include "trainer/vector_env.h"
@@ -145,6 +149,31 @@ int main(int argc, char** argv) {
   dem->add_option("--out", demos_out, "the demonstrations file to write (JSON lines)")->required();
   dem->add_option("--episodes", demos_episodes, "the first N train episodes (all when < 0)")->capture_default_str();
 
+  // onav-train eval: the checkpoint's own configuration (or --config's), these keys overridden
+  struct {
+    std::string checkpoint, split, out, config, episodes, head, segmenter;
+    int max_episodes = -2, max_steps = -1, threads = 1;
+    double stop_threshold = -1;
+    bool greedy = false;
+    int64_t seed = -1;
+  } ev;
+  CLI::App* evc = app.add_subcommand(
+      "eval", "play a checkpoint on a split's val (or train) episodes in process, into an ordinary run directory");
+  evc->add_option("checkpoint", ev.checkpoint, "a trainer or exported policy checkpoint")->required();
+  evc->add_option("--split", ev.split, "a directory written by onav-dataset split")->required();
+  evc->add_option("--out", ev.out, "the run directory to write (a stopped evaluation there resumes)")->required();
+  evc->add_option("--config", ev.config, "a YAML configuration to play by (default: the checkpoint's own)");
+  evc->add_option("--episodes", ev.episodes, "val or train (eval.episodes)")->check(CLI::IsMember({"val", "train"}));
+  evc->add_option("--max-episodes", ev.max_episodes, "the first N episodes, -1 all (eval.max_episodes)");
+  evc->add_option("--max-steps", ev.max_steps, "the step limit (eval.max_steps)");
+  evc->add_option("--stop-threshold", ev.stop_threshold, "STOP iff its probability is at least P (eval.stop_threshold)")
+      ->check(CLI::Range(0.0, 1.0));
+  evc->add_flag("--greedy", ev.greedy, "argmax actions (eval.greedy)");
+  evc->add_option("--head", ev.head, "the head that plays (eval.head)")->check(CLI::IsMember({"auto", "act", "tether"}));
+  evc->add_option("--seed", ev.seed, "the seed of the sampled actions (run.seed)");
+  evc->add_option("--segmenter", ev.segmenter, "challenge mode: this segmenter's semantics (run.semantics: predicted)");
+  evc->add_option("--threads", ev.threads, "libtorch CPU threads")->capture_default_str()->check(CLI::Range(1, 256));
+
   std::string checkpoint, export_out;
   CLI::App* exp = app.add_subcommand("export", "write a checkpoint's policy (or segmenter) alone, without optimiser state: what onav-agent needs");
   exp->add_option("checkpoint", checkpoint, "a trainer checkpoint")->required();
@@ -231,6 +260,31 @@ int main(int argc, char** argv) {
         std::ofstream(fs::path(eval_out).replace_extension(".md")) << md;
       }
       std::fputs(md.c_str(), stdout);
+      return 0;
+    }
+    if (app.got_subcommand(evc)) {
+      passive_threads(ev.threads);
+      std::signal(SIGINT, on_signal);
+      std::signal(SIGTERM, on_signal);
+      onav::trainer::TrainConfig c = onav::trainer::evaluation_config(ev.checkpoint, ev.config);
+      if (!ev.episodes.empty()) c.eval.episodes = ev.episodes;
+      if (ev.max_episodes != -2) c.eval.max_episodes = ev.max_episodes;
+      if (ev.max_steps >= 0) c.eval.max_steps = ev.max_steps;
+      if (ev.stop_threshold >= 0) c.eval.stop_threshold = ev.stop_threshold;
+      if (ev.greedy) c.eval.greedy = true;
+      if (!ev.head.empty()) c.eval.head = ev.head;
+      if (ev.seed >= 0) c.seed = static_cast<uint64_t>(ev.seed);
+      if (!ev.segmenter.empty()) c.semantics = "predicted", c.segmenter = ev.segmenter;
+      c = onav::trainer::config_from_yaml(onav::trainer::to_yaml(c), "onav-train eval's options");  // checked
+      const onav::trainer::EvalResult r =
+          onav::trainer::evaluate_checkpoint(ev.checkpoint, ev.split, ev.out, c, onav::Log::standard(), &g_stop);
+      if (!r.complete) {
+        std::fprintf(stderr, "onav-train: stopped by a signal; the same command resumes %s\n", ev.out.c_str());
+        return 3;
+      }
+      std::printf("episodes %zu failed %zu success %.4f spl %.4f softspl %.4f frames %lld seconds %.0f run %s\n",
+                  r.episodes, r.failed, r.success, r.spl, r.softspl, static_cast<long long>(r.frames), r.seconds,
+                  ev.out.c_str());
       return 0;
     }
     if (app.got_subcommand(dem)) {

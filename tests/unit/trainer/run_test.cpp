@@ -580,6 +580,41 @@ TEST_F(RunTest, ASignalStopsAnEvaluationAndItResumes) {
   EXPECT_TRUE(evaluated(run, 8));
 }
 
+// a run stopped by a signal during an evaluation: its update's metrics line has no scores; the
+// resumed run finishes the evaluation first and writes its scores on a line of their own
+TEST_F(RunTest, AnEvaluationAStoppedRunLeftIsFinishedOnResumeOnALineOfItsOwn) {
+  TrainConfig c = tiny();
+  c.eval.every_frames = 8;  // after the first update
+  c.eval.max_episodes = 2;
+  c.eval.max_steps = 8;
+  const fs::path run = *dir_ / "eval-stop-resume";
+  std::atomic<bool> stop{true};  // set from the start: the first update, then its evaluation stops
+  RunOptions o = options("eval-stop-resume", 8);
+  o.stop = &stop;
+  const RunSummary s = train(c, o, Log::silent());
+  EXPECT_TRUE(s.stopped);
+  EXPECT_EQ(s.frames, 8);
+  EXPECT_FALSE(evaluated(run, 8));
+  const auto lines = [&] {
+    std::vector<nlohmann::json> v;
+    std::ifstream in(run / "metrics.jsonl");
+    for (std::string line; std::getline(in, line);) v.push_back(nlohmann::json::parse(line));
+    return v;
+  };
+  ASSERT_EQ(lines().size(), 1u);
+  EXPECT_FALSE(lines()[0].contains("eval_success"));
+
+  train(c, options("eval-stop-resume", 8, true), Log::silent());
+  EXPECT_TRUE(evaluated(run, 8));
+  const std::vector<nlohmann::json> after = lines();
+  ASSERT_EQ(after.size(), 2u);
+  EXPECT_EQ(after[1].at("frames").get<int64_t>(), 8);
+  EXPECT_EQ(after[1].at("update").get<int64_t>(), 1);
+  EXPECT_TRUE(after[1].at("eval_resumed").get<bool>());
+  EXPECT_EQ(after[1].at("eval_episodes").get<int>(), 2);
+  EXPECT_GE(after[1].at("eval_success").get<double>(), 0.0);
+}
+
 // each episode's steps, path length and final distance in an evaluation's episodes.jsonl
 std::vector<std::string> episode_outcomes(const fs::path& eval) {
   std::vector<std::string> v;
@@ -613,6 +648,48 @@ TEST_F(RunTest, AGreedyEvaluationIgnoresTheSeedASampledOneDoesNot) {
   int differ = 0;
   for (const uint64_t seed : {1, 2, 3}) differ += outcomes(false, seed) != greedy;
   EXPECT_GT(differ, 0) << "sampled evaluations under 3 seeds all played the greedy episodes";
+}
+
+// onav-train eval: a trainer checkpoint, and its export, played with the configuration they
+// hold, play the episodes the run's own evaluation of the same weights played, into the
+// directory named; a checkpoint that holds no configuration is refused unless one is named
+TEST_F(RunTest, ACheckpointEvaluatedOnItsOwnPlaysWhatItsRunsEvaluationPlayed) {
+  TrainConfig c = tiny();
+  c.eval.every_frames = 8;
+  c.eval.max_episodes = 2;
+  c.eval.max_steps = 12;
+  const RunSummary s = train(c, options("eval-own", 8), Log::silent());
+  const fs::path run = *dir_ / "eval-own";
+  const std::vector<std::string> in_run = episode_outcomes(eval_dir(run, 8));
+  ASSERT_EQ(in_run.size(), 2u);
+
+  const TrainConfig own = evaluation_config(s.last_checkpoint, "");
+  TrainConfig effective = c;
+  effective.frames = 8;  // the run's, from its options
+  EXPECT_EQ(to_yaml(own), to_yaml(effective));
+  const EvalResult r = evaluate_checkpoint(s.last_checkpoint, c.split, *dir_ / "eval-own-ckpt", own, Log::silent());
+  EXPECT_EQ(r.frames, 8);
+  EXPECT_EQ(r.episodes, 2u);
+  EXPECT_TRUE(fs::is_regular_file(*dir_ / "eval-own-ckpt" / "results.json"));
+  EXPECT_EQ(episode_outcomes(*dir_ / "eval-own-ckpt"), in_run);
+
+  const std::string exported = (*dir_ / "eval-own.ckpt").string();
+  export_checkpoint(s.last_checkpoint, exported);
+  const EvalResult e =
+      evaluate_checkpoint(exported, c.split, *dir_ / "eval-own-export", evaluation_config(exported, ""), Log::silent());
+  EXPECT_EQ(e.frames, 8);
+  EXPECT_EQ(episode_outcomes(*dir_ / "eval-own-export"), in_run);
+
+  const std::string bare = (*dir_ / "bare.ckpt").string();
+  policy::write_initial_checkpoint(bare, policy::read_checkpoint_info(exported).policy, 1);
+  try {
+    evaluation_config(bare, "");
+    ADD_FAILURE() << "a checkpoint without a configuration was given one";
+  } catch (const Error& err) {
+    EXPECT_NE(std::string(err.what()).find("bare.ckpt: holds no training configuration"), std::string::npos)
+        << err.what();
+  }
+  EXPECT_EQ(evaluation_config(bare, (kConfigs / "tether-6.yaml").string()).policy.num_actions, 6);
 }
 
 // the sge_mean of each update in RUN_DIR/metrics.jsonl
