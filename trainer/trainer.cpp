@@ -350,11 +350,21 @@ class Trainer {
         const policy::PolicyOptions have = policy::read_checkpoint_info(config_.warm_start).policy;
         if (!have.goal_mask) from = policy::PolicyNet(have);
       }
+      bool aux_loaded = false;
       const policy::CheckpointInfo info =
           policy::load_checkpoint(config_.warm_start, from, nullptr, [&](torch::serialize::InputArchive* a) {
             torch::serialize::InputArchive nested;
-            if (!aux_->tasks().empty() && a->try_read("auxiliary", nested)) aux_->load(nested);
+            if (!aux_->tasks().empty() && a->try_read("auxiliary", nested)) {
+              aux_->load(nested);
+              aux_loaded = true;
+            }
           });
+      // an export (or onav-agent's checkpoint) holds the policy alone: the auxiliary heads start
+      // from their initial weights, and their first gradients reach the trained encoders
+      if (!aux_->tasks().empty() && !aux_loaded)
+        log_.warning(config_.warm_start + " holds no auxiliary modules (an exported checkpoint?): the " +
+                     std::to_string(aux_->tasks().size()) +
+                     " auxiliary tasks start from initial weights; warm-start from the trainer's checkpoint to keep them");
       if (from.get() != net_.get()) {
         try {
           policy::widen_to_goal_mask(*from, *net_);

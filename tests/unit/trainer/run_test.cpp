@@ -436,6 +436,30 @@ TEST_F(RunTest, AGoalMaskRunWarmStartsFromThePapersChannels) {
   }
 }
 
+// a warm start from a trainer checkpoint keeps its auxiliary modules; one from an export (the
+// policy alone) starts them afresh, and says so
+TEST_F(RunTest, AWarmStartWithoutAuxiliaryModulesSaysTheyStartAfresh) {
+  const TrainConfig c = tiny();
+  const RunSummary base = train(c, options("aux-base", 8), Log::silent());
+  const std::string exported = (*dir_ / "aux-base.ckpt").string();
+  export_checkpoint(base.last_checkpoint, exported);
+  const auto warnings = [&](const std::string& from, const std::string& name) {
+    std::vector<std::string> w;
+    const Log log([&](LogLevel level, const std::string& m) {
+      if (level == LogLevel::kWarning) w.push_back(m);
+    });
+    TrainConfig warm = c;
+    warm.warm_start = from;
+    train(warm, options(name, 16), log);
+    return w;
+  };
+  EXPECT_TRUE(warnings(base.last_checkpoint, "aux-from-trainer").empty());
+  const std::vector<std::string> w = warnings(exported, "aux-from-export");
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_NE(w[0].find("aux-base.ckpt holds no auxiliary modules"), std::string::npos) << w[0];
+  EXPECT_NE(w[0].find("the 6 auxiliary tasks start from initial weights"), std::string::npos) << w[0];
+}
+
 TEST_F(RunTest, TheCheckpointIsWhatOnavAgentPlays) {
   const TrainConfig c = tiny();
   const RunSummary s = train(c, options("agent", 8), Log::silent());
