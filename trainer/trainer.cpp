@@ -797,8 +797,9 @@ RunSummary train(const TrainConfig& config_in, const RunOptions& options, const 
   return trainer.run();
 }
 
-void export_checkpoint(const std::string& checkpoint, const std::string& out) {
+void export_checkpoint(const std::string& checkpoint, const std::string& out, bool auxiliary) {
   if (policy::is_segmenter_checkpoint(checkpoint)) {
+    if (auxiliary) throw Error(checkpoint + ": a segmenter checkpoint has no auxiliary modules to export");
     policy::SegmenterInfo info;
     const policy::RedNet net = policy::load_segmenter(checkpoint, &info);
     policy::save_segmenter(out, net, info.training, info.frames);
@@ -806,7 +807,29 @@ void export_checkpoint(const std::string& checkpoint, const std::string& out) {
   }
   policy::CheckpointInfo info;
   const PolicyNet net = policy::load_policy(checkpoint, &info);
-  policy::save_checkpoint(out, net, info.training, info.frames);
+  if (!auxiliary) {
+    policy::save_checkpoint(out, net, info.training, info.frames);
+    return;
+  }
+  // the auxiliary modules as the checkpoint's configuration builds them, loaded from its archive
+  const TrainConfig config = config_from_yaml(info.training, checkpoint);
+  AuxiliaryTasks aux(config.policy, config.aux);
+  bool found = false;
+  policy::load_checkpoint(checkpoint, net, nullptr, [&](torch::serialize::InputArchive* a) {
+    torch::serialize::InputArchive nested;
+    if (!aux->tasks().empty() && a->try_read("auxiliary", nested)) {
+      aux->load(nested);
+      found = true;
+    }
+  });
+  if (!found)
+    throw Error(checkpoint + ": holds no auxiliary modules to export (an export without them, or a configuration "
+                             "without auxiliary tasks)");
+  policy::save_checkpoint(out, net, info.training, info.frames, nullptr, [&](torch::serialize::OutputArchive* a) {
+    torch::serialize::OutputArchive nested(a->compilation_unit());
+    aux->save(nested);
+    a->write("auxiliary", nested);
+  });
 }
 
 std::string latest_checkpoint(const std::string& run_dir) {

@@ -55,8 +55,11 @@ RunSummary train(const TrainConfig& config, const RunOptions& options, const Log
 
 // Writes the policy of a trainer checkpoint alone (weights, architecture, configuration,
 // frames): what onav-agent needs. Of a segmenter checkpoint, the segmenter without its
-// optimiser state (what onav-agent --segmenter needs).
-void export_checkpoint(const std::string& checkpoint, const std::string& out);
+// optimiser state (what onav-agent --segmenter needs). With `auxiliary`, a policy's auxiliary
+// modules too (still no optimiser state): a later stage warm-started from the export keeps
+// them instead of starting them afresh; throws onav::Error naming the checkpoint when it holds
+// none (an export, a configuration without auxiliary tasks) or is a segmenter's.
+void export_checkpoint(const std::string& checkpoint, const std::string& out, bool auxiliary = false);
 
 // The latest RUN_DIR/checkpoints/ckpt.<update>.ckpt, "" when none.
 std::string latest_checkpoint(const std::string& run_dir);

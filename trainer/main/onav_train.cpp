@@ -6,7 +6,7 @@
 //   onav-train eval CKPT --split DIR --out DIR [--config FILE] [--episodes val|train]
 //                  [--max-episodes N] [--stop-threshold P | --greedy] [--head H] [--seed S]
 //                  [--segmenter FILE] [--threads N]   (a checkpoint on a split, in process)
-//   onav-train export CKPT --out FILE
+//   onav-train export CKPT --out FILE [--auxiliary]
 //   onav-train plot RUN_DIR [--out FILE.png]
 //   onav-train segmenter --split DIR --out FILE [--backbone 18|34|50] [--base-channels C]
 //                  [--input-width W --input-height H] [--views N] [--epochs E] [--resume] ...                   (RedNet on views of the train scenes)
@@ -178,6 +178,9 @@ int main(int argc, char** argv) {
   CLI::App* exp = app.add_subcommand("export", "write a checkpoint's policy (or segmenter) alone, without optimiser state: what onav-agent needs");
   exp->add_option("checkpoint", checkpoint, "a trainer checkpoint")->required();
   exp->add_option("--out", export_out, "the checkpoint to write")->required();
+  bool export_auxiliary = false;
+  exp->add_flag("--auxiliary", export_auxiliary,
+                "keep the policy's auxiliary modules too (a later stage warm-started from it keeps them)");
 
   std::string plot_dir, plot_out;
   CLI::App* pl = app.add_subcommand("plot", "draw a run's curves to a PNG (gnuplot)");
@@ -330,7 +333,7 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (app.got_subcommand(exp)) {
-      onav::trainer::export_checkpoint(checkpoint, export_out);
+      onav::trainer::export_checkpoint(checkpoint, export_out, export_auxiliary);
       std::printf("%s\n", export_out.c_str());
       return 0;
     }

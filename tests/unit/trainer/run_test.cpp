@@ -458,6 +458,23 @@ TEST_F(RunTest, AWarmStartWithoutAuxiliaryModulesSaysTheyStartAfresh) {
   ASSERT_EQ(w.size(), 1u);
   EXPECT_NE(w[0].find("aux-base.ckpt holds no auxiliary modules"), std::string::npos) << w[0];
   EXPECT_NE(w[0].find("the 6 auxiliary tasks start from initial weights"), std::string::npos) << w[0];
+
+  // an export with its auxiliary modules (no optimiser): the warm start keeps them, onav-agent
+  // plays it, and it is the smaller file; an export without them has none to give
+  const std::string with_aux = (*dir_ / "aux-base-with-aux.ckpt").string();
+  export_checkpoint(base.last_checkpoint, with_aux, /*auxiliary=*/true);
+  EXPECT_TRUE(warnings(with_aux, "aux-from-export-with-aux").empty());
+  EXPECT_EQ(policy::read_checkpoint_info(with_aux).weights_sha256, base.weights_sha256);
+  EXPECT_FALSE(policy::read_checkpoint_info(with_aux).has_optimizer);
+  EXPECT_LT(fs::file_size(with_aux), fs::file_size(base.last_checkpoint));
+  EXPECT_GT(fs::file_size(with_aux), fs::file_size(exported));
+  try {
+    export_checkpoint(exported, (*dir_ / "aux-none.ckpt").string(), true);
+    ADD_FAILURE() << "exported auxiliary modules that were not there";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("aux-base.ckpt: holds no auxiliary modules to export"), std::string::npos)
+        << e.what();
+  }
 }
 
 TEST_F(RunTest, TheCheckpointIsWhatOnavAgentPlays) {
