@@ -338,7 +338,8 @@ class Trainer {
   }
 
  private:
-  // a fresh run: the environments' first episodes, or a warm start's weights and optimiser
+  // a fresh run: the environments' first episodes, and a warm start's weights and auxiliary
+  // modules (never its optimiser: Adam starts afresh)
   void begin() {
     if (!latest_checkpoint(options_.out).empty())
       throw Error(options_.out + ": the run directory already holds checkpoints; use --resume or another --out");
