@@ -365,7 +365,8 @@ class Trainer {
       if (!aux_->tasks().empty() && !aux_loaded)
         log_.warning(config_.warm_start + " holds no auxiliary modules (an exported checkpoint?): the " +
                      std::to_string(aux_->tasks().size()) +
-                     " auxiliary tasks start from initial weights; warm-start from the trainer's checkpoint to keep them");
+                     " auxiliary tasks start from initial weights; warm-start from the trainer's checkpoint, or an "
+                     "onav-train export --auxiliary of it, to keep them");
       if (from.get() != net_.get()) {
         try {
           policy::widen_to_goal_mask(*from, *net_);
