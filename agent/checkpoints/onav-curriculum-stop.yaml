@@ -6,6 +6,8 @@
 # training episodes reach the states the deployed policy reaches, where 30 of its 170 val
 # episodes ran to 500 steps (plateaus and loops) and 18 stopped with confidence too early.
 # The in-run evaluations play by the same rule.
+# Result (README, ninth session): worse. Every checkpoint of 150 k frames scored 0.25-0.52 success
+# on all 170 val episodes against the 0.635 it started from, swinging between checkpoints.
 extends: onav-curriculum-look-dagger.yaml
 bc:
   teacher_forcing: 0
