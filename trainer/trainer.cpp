@@ -56,6 +56,21 @@ torch::Tensor stop_threshold_actions(const torch::Tensor& probs, double threshol
   return torch::where(stop, torch::full_like(sampled, kStop), sampled);
 }
 
+// A checkpoint's "auxiliary" archive: the auxiliary tasks' modules (trainer checkpoints and
+// `onav-train export --auxiliary`). Reading loads them into `aux` and says whether the archive
+// held them; a configuration without auxiliary tasks reads nothing.
+bool read_auxiliary(torch::serialize::InputArchive* archive, AuxiliaryTasks& aux) {
+  torch::serialize::InputArchive nested;
+  if (aux->tasks().empty() || !archive->try_read("auxiliary", nested)) return false;
+  aux->load(nested);
+  return true;
+}
+void write_auxiliary(torch::serialize::OutputArchive* archive, AuxiliaryTasks& aux) {
+  torch::serialize::OutputArchive nested(archive->compilation_unit());
+  aux->save(nested);
+  archive->write("auxiliary", nested);
+}
+
 // ---- the rollout ----------------------------------------------------------------------------
 
 // T + 1 observations of N environments (slot T: the bootstrap, the next rollout's slot 0), the
@@ -352,14 +367,9 @@ class Trainer {
         if (!have.goal_mask) from = policy::PolicyNet(have);
       }
       bool aux_loaded = false;
-      const policy::CheckpointInfo info =
-          policy::load_checkpoint(config_.warm_start, from, nullptr, [&](torch::serialize::InputArchive* a) {
-            torch::serialize::InputArchive nested;
-            if (!aux_->tasks().empty() && a->try_read("auxiliary", nested)) {
-              aux_->load(nested);
-              aux_loaded = true;
-            }
-          });
+      const policy::CheckpointInfo info = policy::load_checkpoint(
+          config_.warm_start, from, nullptr,
+          [&](torch::serialize::InputArchive* a) { aux_loaded = read_auxiliary(a, aux_); });
       // an export (or onav-agent's checkpoint) holds the policy alone: the auxiliary heads start
       // from their initial weights, and their first gradients reach the trained encoders
       if (!aux_->tasks().empty() && !aux_loaded)
@@ -463,9 +473,7 @@ class Trainer {
     if (!lead_) return path;
     policy::save_checkpoint(path, net_, to_json(config_), counters_.frames, optimizer_.get(),
                             [&](torch::serialize::OutputArchive* a) {
-                              torch::serialize::OutputArchive nested(a->compilation_unit());
-                              aux_->save(nested);
-                              a->write("auxiliary", nested);
+                              write_auxiliary(a, aux_);
                               torch::serialize::OutputArchive state(a->compilation_unit());
                               state.write("counters", c10::IValue(counters_.to_json().dump()));
                               state.write("envs", c10::IValue(env_->state()));
@@ -573,10 +581,11 @@ class Trainer {
       {
         torch::NoGradGuard no_grad;
         const PolicyOutput out = net_->forward(ro.step_input(s), hidden_, ro.masks[s].view({n, 1}));
-        const torch::Tensor log_b = torch::log_softmax(out.logits[static_cast<size_t>(b)], -1);
-        actions = at::multinomial(log_b.exp(), 1, false, generator_).squeeze(-1);
+        // the behaviour head's probabilities (exp of log_softmax, as sampled since the first runs)
+        const torch::Tensor p_b = torch::log_softmax(out.logits[static_cast<size_t>(b)], -1).exp();
+        actions = at::multinomial(p_b, 1, false, generator_).squeeze(-1);
         if (bc && config_.bc.stop_threshold > 0)
-          actions = stop_threshold_actions(log_b.exp(), config_.bc.stop_threshold, generator_);
+          actions = stop_threshold_actions(p_b, config_.bc.stop_threshold, generator_);
         for (int k = 0; k < heads_; ++k) {
           const torch::Tensor lp = torch::log_softmax(out.logits[static_cast<size_t>(k)], -1);
           ro.log_probs[s].select(1, k).copy_(lp.gather(-1, actions.unsqueeze(-1)).squeeze(-1));
@@ -817,21 +826,13 @@ void export_checkpoint(const std::string& checkpoint, const std::string& out, bo
   const TrainConfig config = config_from_yaml(info.training, checkpoint);
   AuxiliaryTasks aux(config.policy, config.aux);
   bool found = false;
-  policy::load_checkpoint(checkpoint, net, nullptr, [&](torch::serialize::InputArchive* a) {
-    torch::serialize::InputArchive nested;
-    if (!aux->tasks().empty() && a->try_read("auxiliary", nested)) {
-      aux->load(nested);
-      found = true;
-    }
-  });
+  policy::load_checkpoint(checkpoint, net, nullptr,
+                          [&](torch::serialize::InputArchive* a) { found = read_auxiliary(a, aux); });
   if (!found)
     throw Error(checkpoint + ": holds no auxiliary modules to export (an export without them, or a configuration "
                              "without auxiliary tasks)");
-  policy::save_checkpoint(out, net, info.training, info.frames, nullptr, [&](torch::serialize::OutputArchive* a) {
-    torch::serialize::OutputArchive nested(a->compilation_unit());
-    aux->save(nested);
-    a->write("auxiliary", nested);
-  });
+  policy::save_checkpoint(out, net, info.training, info.frames, nullptr,
+                          [&](torch::serialize::OutputArchive* a) { write_auxiliary(a, aux); });
 }
 
 std::string latest_checkpoint(const std::string& run_dir) {
