@@ -404,6 +404,25 @@ bool AuxConfig::enabled(const std::string& name) const {
   return std::find(tasks.begin(), tasks.end(), name) != tasks.end();
 }
 
+void check(const TrainConfig& config, const std::string& source) {
+  const auto fail = [&](const std::string& key, const std::string& reason) {
+    throw Error(source + ": key '" + key + "': " + reason);
+  };
+  // each field's own rule (a choice among names) is the one its reading applies
+  TrainConfig scratch = config;
+  for (const Field& f : fields()) {
+    YAML::Emitter e;
+    e.SetDoublePrecision(17);
+    f.write(config, &e);
+    try {
+      f.read(YAML::Load(e.c_str()), &scratch);
+    } catch (const std::string& reason) {
+      fail(f.key, reason);
+    }
+  }
+  validate(config, fail);
+}
+
 TrainConfig load_config(const std::string& path, const std::string& warm_start) {
   Entries entries;
   std::vector<std::string> seen;

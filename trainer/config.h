@@ -162,6 +162,10 @@ struct TrainConfig {
 // --warm-start), so that a configuration that needs one (bc-then-ppo.yaml) can take it there.
 TrainConfig load_config(const std::string& path, const std::string& warm_start = "");
 
+// Checks a configuration built in code (load_config's checks, on a configuration changed after
+// it was read: onav-train eval's options). Throws onav::Error "SOURCE: key 'K': reason".
+void check(const TrainConfig& config, const std::string& source);
+
 // The effective configuration as YAML (what RUN_DIR/config.yaml holds: read back by
 // load_config, it gives the same configuration) and as JSON (the checkpoint's "training").
 std::string to_yaml(const TrainConfig& config);

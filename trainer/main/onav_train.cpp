@@ -278,7 +278,7 @@ int main(int argc, char** argv) {
       if (!ev.head.empty()) c.eval.head = ev.head;
       if (ev.seed >= 0) c.seed = static_cast<uint64_t>(ev.seed);
       if (!ev.segmenter.empty()) c.semantics = "predicted", c.segmenter = ev.segmenter;
-      c = onav::trainer::config_from_yaml(onav::trainer::to_yaml(c), "onav-train eval's options");  // checked
+      onav::trainer::check(c, "onav-train eval's options");
       const onav::trainer::EvalResult r =
           onav::trainer::evaluate_checkpoint(ev.checkpoint, ev.split, ev.out, c, onav::Log::standard(), &g_stop);
       if (!r.complete) {

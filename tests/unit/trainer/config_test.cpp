@@ -235,5 +235,29 @@ TEST_F(ConfigTest, ADaggerStopThresholdIsAProbabilityForThePolicysOwnActions) {
       << error_of(forced);
 }
 
+// a configuration changed in code after it was read (onav-train eval's options) is checked by
+// the same rules, each error naming the source and the key, without a file's line
+TEST_F(ConfigTest, AConfigurationChangedInCodeIsCheckedByTheFilesRules) {
+  TrainConfig c = load_config(kConfigs / "base-6.yaml");
+  EXPECT_NO_THROW(check(c, "options"));
+  const auto error = [](const TrainConfig& bad) -> std::string {
+    try {
+      check(bad, "options");
+    } catch (const Error& e) {
+      return e.what();
+    }
+    return "";
+  };
+  c.eval.stop_threshold = 1.5;
+  EXPECT_EQ(error(c).rfind("options: key 'eval.stop_threshold': must be in [0, 1]", 0), 0u) << error(c);
+  c.eval.stop_threshold = 0.5;
+  c.eval.greedy = true;
+  EXPECT_EQ(error(c).rfind("options: key 'eval.stop_threshold': a rule for sampled actions", 0), 0u) << error(c);
+  c.eval.greedy = false;
+  EXPECT_NO_THROW(check(c, "options"));
+  c.eval.head = "both";  // a choice among names: its reading's rule
+  EXPECT_EQ(error(c).rfind("options: key 'eval.head': 'both' is not one of auto, act, tether", 0), 0u) << error(c);
+}
+
 }  // namespace
 }  // namespace onav::trainer
