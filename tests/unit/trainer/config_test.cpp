@@ -235,6 +235,24 @@ TEST_F(ConfigTest, ADaggerStopThresholdIsAProbabilityForThePolicysOwnActions) {
       << error_of(forced);
 }
 
+// the stages agent/checkpoints/README.md documents are run with these files, each with a warm
+// start from the stage before: each still loads
+TEST_F(ConfigTest, EveryCheckpointsStageConfigurationLoads) {
+  int loaded = 0;
+  for (const auto& e : fs::directory_iterator(fs::path(ONAV_SOURCE_DIR) / "agent" / "checkpoints")) {
+    if (e.path().extension() != ".yaml") continue;
+    std::string error;
+    try {
+      EXPECT_EQ(load_config(e.path(), "stage-before.ckpt").warm_start, "stage-before.ckpt");
+    } catch (const Error& x) {
+      error = x.what();
+    }
+    EXPECT_EQ(error, "") << e.path().filename();
+    ++loaded;
+  }
+  EXPECT_GE(loaded, 14);
+}
+
 // a configuration changed in code after it was read (onav-train eval's options) is checked by
 // the same rules, each error naming the source and the key, without a file's line
 TEST_F(ConfigTest, AConfigurationChangedInCodeIsCheckedByTheFilesRules) {
