@@ -23,7 +23,7 @@ target_link_libraries(onav_trainer_events_gen PUBLIC protobuf::libprotobuf)
 onav_library(onav_trainer_events SOURCES events.cpp DEPS onav_common
   PRIVATE_DEPS onav_trainer_events_gen PkgConfig::ISAL)
 
-onav_library(onav_trainer SOURCES auxiliary.cpp distributed.cpp ppo.cpp trainer.cpp evaluation.cpp segmenter.cpp
+onav_library(onav_trainer SOURCES auxiliary.cpp average.cpp distributed.cpp ppo.cpp trainer.cpp evaluation.cpp segmenter.cpp
   DEPS onav_trainer_core onav_policy torch
   PRIVATE_DEPS nlohmann_json::nlohmann_json onav_trainer_events onav_service_run onav_task_core onav_task_dataset
                onav_task_eval onav_sim_render onav_sim_io)

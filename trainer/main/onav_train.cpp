@@ -7,6 +7,7 @@
 //                  [--max-episodes N] [--stop-threshold P | --greedy] [--head H] [--seed S]
 //                  [--segmenter FILE] [--threads N]   (a checkpoint on a split, in process)
 //   onav-train export CKPT --out FILE [--auxiliary]
+//   onav-train average CKPT CKPT... --out FILE   (the mean of the policies' weights, an export)
 //   onav-train plot RUN_DIR [--out FILE.png]
 //   onav-train segmenter --split DIR --out FILE [--backbone 18|34|50] [--base-channels C]
 //                  [--input-width W --input-height H] [--views N] [--epochs E] [--resume] ...                   (RedNet on views of the train scenes)
@@ -22,10 +23,13 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
 
 #include "agent/policy/threads.h"
 #include "common/check.h"
 #include "common/log.h"
+#include "trainer/average.h"
 #include "trainer/config.h"
 #include "trainer/evaluation.h"
 #include "trainer/segmenter.h"
@@ -182,6 +186,13 @@ int main(int argc, char** argv) {
   exp->add_flag("--auxiliary", export_auxiliary,
                 "keep the policy's auxiliary modules too (a later stage warm-started from it keeps them)");
 
+  std::vector<std::string> average_in;
+  std::string average_out;
+  CLI::App* avg = app.add_subcommand(
+      "average", "write the mean of policy checkpoints' weights (a run's last checkpoints: Polyak averaging) as an export");
+  avg->add_option("checkpoints", average_in, "two or more policy checkpoints of one architecture")->required();
+  avg->add_option("--out", average_out, "the checkpoint to write")->required();
+
   std::string plot_dir, plot_out;
   CLI::App* pl = app.add_subcommand("plot", "draw a run's curves to a PNG (gnuplot)");
   pl->add_option("run_dir", plot_dir, "the run directory")->required();
@@ -335,6 +346,12 @@ int main(int argc, char** argv) {
     if (app.got_subcommand(exp)) {
       onav::trainer::export_checkpoint(checkpoint, export_out, export_auxiliary);
       std::printf("%s\n", export_out.c_str());
+      return 0;
+    }
+    if (app.got_subcommand(avg)) {
+      const onav::trainer::AveragedCheckpoint a = onav::trainer::average_checkpoints(average_in, average_out);
+      std::printf("checkpoints %zu frames %lld weights_sha256 %s file %s\n", a.checkpoints,
+                  static_cast<long long>(a.frames), a.weights_sha256.c_str(), average_out.c_str());
       return 0;
     }
     if (app.got_subcommand(pl)) return plot(plot_dir, plot_out);
