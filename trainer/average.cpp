@@ -38,8 +38,9 @@ AveragedCheckpoint average_checkpoints(const std::vector<std::string>& checkpoin
   // the sums in double, so that the mean of many float32 weights loses nothing to the order
   std::vector<policy::CheckpointInfo> infos(checkpoints.size());
   const policy::PolicyNet first = policy::load_policy(checkpoints[0], &infos[0]);
+  const std::map<std::string, torch::Tensor> reference = tensors(first);
   std::map<std::string, torch::Tensor> sums;
-  for (const auto& [name, t] : tensors(first)) {
+  for (const auto& [name, t] : reference) {
     if (t.is_floating_point()) sums.emplace(name, t.to(torch::kFloat64));
   }
   size_t newest = 0;
@@ -47,7 +48,7 @@ AveragedCheckpoint average_checkpoints(const std::vector<std::string>& checkpoin
   for (size_t i = 1; i < checkpoints.size(); ++i) {
     const policy::PolicyNet net = policy::load_policy(checkpoints[i], &infos[i]);
     const std::map<std::string, torch::Tensor> mine = tensors(net);
-    for (const auto& [name, t] : tensors(first)) {
+    for (const auto& [name, t] : reference) {
       const auto it = mine.find(name);
       if (it == mine.end())
         throw Error(checkpoints[i] + ": has no tensor '" + name + "' (another architecture than " + checkpoints[0] + "'s)");
@@ -56,7 +57,7 @@ AveragedCheckpoint average_checkpoints(const std::vector<std::string>& checkpoin
                     "'s " + shape(t) + " (another architecture)");
       if (t.is_floating_point()) sums.at(name) += it->second.to(torch::kFloat64);
     }
-    if (mine.size() != tensors(first).size())
+    if (mine.size() != reference.size())
       throw Error(checkpoints[i] + ": holds tensors that " + checkpoints[0] + " lacks (another architecture)");
     if (infos[i].frames > infos[newest].frames) newest = i, newest_net = net;
   }

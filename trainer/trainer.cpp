@@ -425,9 +425,10 @@ class Trainer {
                     keys + ", the checkpoint's first; only run.frames, run.split, run.threads, run.warm_start and "
                     "eval.* may change on --resume)");
       }
-      torch::serialize::InputArchive nested, state;
-      a->read("auxiliary", nested);
-      aux_->load(nested);
+      if (!read_auxiliary(a, aux_) && !aux_->tasks().empty())
+        throw Error(path + ": a trainer checkpoint without its auxiliary modules (no \"auxiliary\" archive): it "
+                           "cannot be resumed");
+      torch::serialize::InputArchive state;
       a->read("trainer", state);
       c10::IValue v;
       state.read("counters", v);
