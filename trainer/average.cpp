@@ -10,24 +10,6 @@
 
 namespace onav::trainer {
 
-namespace {
-
-std::string shape(const torch::Tensor& t) {
-  std::string s = "[";
-  for (int64_t i = 0; i < t.dim(); ++i) s += (i ? ", " : "") + std::to_string(t.size(i));
-  return s + "]";
-}
-
-// every parameter and buffer by its full dotted name
-std::map<std::string, torch::Tensor> tensors(const policy::PolicyNet& net) {
-  std::map<std::string, torch::Tensor> all;
-  for (const auto& p : net->named_parameters(/*recurse=*/true)) all.emplace(p.key(), p.value());
-  for (const auto& b : net->named_buffers(/*recurse=*/true)) all.emplace(b.key(), b.value());
-  return all;
-}
-
-}  // namespace
-
 AveragedCheckpoint average_checkpoints(const std::vector<std::string>& checkpoints, const std::string& out) {
   if (checkpoints.size() < 2)
     throw Error("average: " + std::to_string(checkpoints.size()) + " checkpoint(s) given; averaging needs two or more");
@@ -38,7 +20,7 @@ AveragedCheckpoint average_checkpoints(const std::vector<std::string>& checkpoin
   // the sums in double, so that the mean of many float32 weights loses nothing to the order
   std::vector<policy::CheckpointInfo> infos(checkpoints.size());
   const policy::PolicyNet first = policy::load_policy(checkpoints[0], &infos[0]);
-  const std::map<std::string, torch::Tensor> reference = tensors(first);
+  const std::map<std::string, torch::Tensor> reference = policy::named_tensors(*first);
   std::map<std::string, torch::Tensor> sums;
   for (const auto& [name, t] : reference) {
     if (t.is_floating_point()) sums.emplace(name, t.to(torch::kFloat64));
@@ -47,14 +29,14 @@ AveragedCheckpoint average_checkpoints(const std::vector<std::string>& checkpoin
   policy::PolicyNet newest_net = first;
   for (size_t i = 1; i < checkpoints.size(); ++i) {
     const policy::PolicyNet net = policy::load_policy(checkpoints[i], &infos[i]);
-    const std::map<std::string, torch::Tensor> mine = tensors(net);
+    const std::map<std::string, torch::Tensor> mine = policy::named_tensors(*net);
     for (const auto& [name, t] : reference) {
       const auto it = mine.find(name);
       if (it == mine.end())
         throw Error(checkpoints[i] + ": has no tensor '" + name + "' (another architecture than " + checkpoints[0] + "'s)");
       if (!it->second.sizes().equals(t.sizes()))
-        throw Error(checkpoints[i] + ": tensor '" + name + "' is " + shape(it->second) + ", " + checkpoints[0] +
-                    "'s " + shape(t) + " (another architecture)");
+        throw Error(checkpoints[i] + ": tensor '" + name + "' is " + policy::shape_string(it->second.sizes()) + ", " +
+                    checkpoints[0] + "'s " + policy::shape_string(t.sizes()) + " (another architecture)");
       if (t.is_floating_point()) sums.at(name) += it->second.to(torch::kFloat64);
     }
     if (mine.size() != reference.size())
@@ -63,7 +45,7 @@ AveragedCheckpoint average_checkpoints(const std::vector<std::string>& checkpoin
   }
   // the average goes into the newest's network: its integer buffers, configuration and frames
   const double n = static_cast<double>(checkpoints.size());
-  for (auto& [name, t] : tensors(newest_net)) {
+  for (auto& [name, t] : policy::named_tensors(*newest_net)) {
     const auto it = sums.find(name);
     if (it != sums.end()) t.copy_(it->second / n);
   }

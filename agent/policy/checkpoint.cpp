@@ -16,12 +16,6 @@ namespace onav::policy {
 
 namespace {
 
-std::string shape(c10::IntArrayRef sizes) {
-  std::string s = "[";
-  for (size_t i = 0; i < sizes.size(); ++i) s += (i ? ", " : "") + std::to_string(sizes[i]);
-  return s + "]";
-}
-
 // the first line of a libtorch message (the rest is a C++ backtrace)
 std::string first_line(const std::string& s) { return s.substr(0, s.find('\n')); }
 
@@ -34,10 +28,10 @@ void read_module(torch::nn::Module& m, torch::serialize::InputArchive& archive, 
     expected.insert(key);
     torch::Tensor t;
     if (!archive.try_read(key, t, is_buffer))
-      throw Error(path + ": the weights lack '" + prefix + key + "' (" + shape(target.sizes()) + ")");
+      throw Error(path + ": the weights lack '" + prefix + key + "' (" + shape_string(target.sizes()) + ")");
     if (t.sizes() != target.sizes())
-      throw Error(path + ": '" + prefix + key + "' is " + shape(t.sizes()) + " in the checkpoint but " +
-                  shape(target.sizes()) + " in the network");
+      throw Error(path + ": '" + prefix + key + "' is " + shape_string(t.sizes()) + " in the checkpoint but " +
+                  shape_string(target.sizes()) + " in the network");
     if (t.scalar_type() != target.scalar_type())
       throw Error(path + ": '" + prefix + key + "' is " + std::string(c10::toString(t.scalar_type())) +
                   " in the checkpoint but " + c10::toString(target.scalar_type()) + " in the network");
@@ -190,11 +184,21 @@ std::string describe_archive(const ArchiveInfo& info) {
 
 }  // namespace
 
-std::string weights_sha256(const torch::nn::Module& module) {
-  // parameters and buffers by full name
+std::map<std::string, torch::Tensor> named_tensors(const torch::nn::Module& module) {
   std::map<std::string, torch::Tensor> tensors;
-  for (const auto& p : module.named_parameters()) tensors[p.key()] = p.value();
-  for (const auto& b : module.named_buffers()) tensors[b.key()] = b.value();
+  for (const auto& p : module.named_parameters(/*recurse=*/true)) tensors.emplace(p.key(), p.value());
+  for (const auto& b : module.named_buffers(/*recurse=*/true)) tensors.emplace(b.key(), b.value());
+  return tensors;
+}
+
+std::string shape_string(c10::IntArrayRef sizes) {
+  std::string s = "[";
+  for (size_t i = 0; i < sizes.size(); ++i) s += (i ? ", " : "") + std::to_string(sizes[i]);
+  return s + "]";
+}
+
+std::string weights_sha256(const torch::nn::Module& module) {
+  const std::map<std::string, torch::Tensor> tensors = named_tensors(module);
 
   std::unique_ptr<EVP_MD_CTX, decltype(&EVP_MD_CTX_free)> ctx(EVP_MD_CTX_new(), &EVP_MD_CTX_free);
   ONAV_CHECK(ctx && EVP_DigestInit_ex(ctx.get(), EVP_sha256(), nullptr) == 1);

@@ -5,6 +5,7 @@
 #include <torch/torch.h>
 
 #include <functional>
+#include <map>
 #include <string>
 
 #include "agent/policy/checkpoint.h"
@@ -12,6 +13,13 @@
 #include "agent/policy/rednet.h"
 
 namespace onav::policy {
+
+// Every parameter and buffer of a module (recursively) by its full dotted name: the tensors
+// themselves, not copies.
+std::map<std::string, torch::Tensor> named_tensors(const torch::nn::Module& module);
+
+// A tensor's sizes as "[2, 3, 4]", for messages.
+std::string shape_string(c10::IntArrayRef sizes);
 
 // SHA-256 of a module's weights alone: for each parameter and buffer in the order of their
 // full dotted names, the name, a NUL, the dtype's name, a NUL, the sizes (int64 little-endian)
