@@ -6,6 +6,8 @@
 #   ONAV_SPLIT        the episode file, relative to ONAV_DATA                   required
 #   ONAV_RUN_DIR      the host folder for the run directory (writable by uid 10001)  required
 #   ONAV_SERVER_IMAGE (onav-server)  ONAV_MODE (challenge)  ONAV_DOMAIN (0)
+#   ONAV_AGENT_RESTARTS (3): how often a failed agent is started again
+# The run is named on the leaderboard by ONAV_AGENT_IMAGE (results.json's identity.entry).
 # The agent's container gets no volume (no scenes, no episodes, no run directory), no
 # capabilities, a read-only root filesystem, bounded memory, CPU and processes, and one network
 # whose only other member is the server; that network is internal (no route out). Cyclone
@@ -22,6 +24,7 @@ services:
       ONAV_MODE: ${ONAV_MODE:-challenge}
       ONAV_DOMAIN: ${ONAV_DOMAIN:-0}
       ONAV_OUT: /run/onav
+      ONAV_ENTRY: ${ONAV_AGENT_IMAGE}
     volumes:
       - ${ONAV_DATA}:/data:ro
       - ${ONAV_RUN_DIR}:/run/onav
@@ -35,8 +38,10 @@ services:
       ONAV_SERVER: server
       ONAV_DOMAIN: ${ONAV_DOMAIN:-0}
     # an agent that fails (its link cut for longer than the lease, a crash) comes back and plays
-    # on: the server recorded the episode it was in as failed, once
-    restart: on-failure
+    # on: the server recorded the episode it was in as failed, once. Bounded: an agent that
+    # cannot play the server's mode says so once (onav-agent exits 3) and the server ends the
+    # run with the reason (exit 4); the few restarts after it find no server and stop.
+    restart: on-failure:${ONAV_AGENT_RESTARTS:-3}
     read_only: true
     tmpfs: [/tmp]
     cap_drop: [ALL]

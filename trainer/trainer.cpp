@@ -809,9 +809,14 @@ RunSummary train(const TrainConfig& config_in, const RunOptions& options, const 
   return trainer.run();
 }
 
-void export_checkpoint(const std::string& checkpoint, const std::string& out, bool auxiliary) {
+void export_checkpoint(const std::string& checkpoint, const std::string& out, bool auxiliary, double stop_threshold,
+                       const std::string& chosen) {
+  if (!(stop_threshold >= 0 && stop_threshold <= 1))
+    throw Error("export --stop-threshold: must be in (0, 1], got " + std::to_string(stop_threshold));
+  if (stop_threshold == 0 && !chosen.empty()) throw Error("export --chosen: says how a --stop-threshold was chosen");
   if (policy::is_segmenter_checkpoint(checkpoint)) {
     if (auxiliary) throw Error(checkpoint + ": a segmenter checkpoint has no auxiliary modules to export");
+    if (stop_threshold > 0) throw Error(checkpoint + ": a segmenter checkpoint has no play rule");
     policy::SegmenterInfo info;
     const policy::RedNet net = policy::load_segmenter(checkpoint, &info);
     policy::save_segmenter(out, net, info.training, info.frames);
@@ -819,8 +824,9 @@ void export_checkpoint(const std::string& checkpoint, const std::string& out, bo
   }
   policy::CheckpointInfo info;
   const PolicyNet net = policy::load_policy(checkpoint, &info);
+  if (stop_threshold > 0) info.play = policy::PlayRule{stop_threshold, chosen};
   if (!auxiliary) {
-    policy::save_checkpoint(out, net, info.training, info.frames);
+    policy::save_checkpoint(out, net, info.training, info.frames, nullptr, {}, info.play);
     return;
   }
   // the auxiliary modules as the checkpoint's configuration builds them, loaded from its archive
@@ -833,7 +839,7 @@ void export_checkpoint(const std::string& checkpoint, const std::string& out, bo
     throw Error(checkpoint + ": holds no auxiliary modules to export (an export without them, or a configuration "
                              "without auxiliary tasks)");
   policy::save_checkpoint(out, net, info.training, info.frames, nullptr,
-                          [&](torch::serialize::OutputArchive* a) { write_auxiliary(a, aux); });
+                          [&](torch::serialize::OutputArchive* a) { write_auxiliary(a, aux); }, info.play);
 }
 
 std::string latest_checkpoint(const std::string& run_dir) {

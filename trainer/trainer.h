@@ -58,8 +58,11 @@ RunSummary train(const TrainConfig& config, const RunOptions& options, const Log
 // optimiser state (what onav-agent --segmenter needs). With `auxiliary`, a policy's auxiliary
 // modules too (still no optimiser state): a later stage warm-started from the export keeps
 // them instead of starting them afresh; throws onav::Error naming the checkpoint when it holds
-// none (an export, a configuration without auxiliary tasks) or is a segmenter's.
-void export_checkpoint(const std::string& checkpoint, const std::string& out, bool auxiliary = false);
+// none (an export, a configuration without auxiliary tasks) or is a segmenter's. The export
+// keeps the checkpoint's play rule (agent/policy/checkpoint.h, PlayRule), or records
+// `stop_threshold` (> 0) with how it was `chosen`, so that onav-agent plays it by that rule.
+void export_checkpoint(const std::string& checkpoint, const std::string& out, bool auxiliary = false,
+                       double stop_threshold = 0, const std::string& chosen = "");
 
 // The latest RUN_DIR/checkpoints/ckpt.<update>.ckpt, "" when none.
 std::string latest_checkpoint(const std::string& run_dir);

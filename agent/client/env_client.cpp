@@ -22,10 +22,11 @@ struct EnvClient::Impl {
 
   // One call; throws for a refusal unless its status is `allowed`.
   const objectnav_Reply& call(int32_t what, int32_t action = 0, double timeout_s = -1,
-                              int32_t allowed = objectnav_STATUS_OK) {
+                              int32_t allowed = objectnav_STATUS_OK, const std::string& refusal = "") {
     if (!rpc) throw Error(msg::call_name(what) + ": not connected (call connect first)");
     objectnav_Request request = msg::make_request(what);
     request.action = action;
+    msg::set(request.refusal, refusal);
     msg::set(request.server, session.server);
     msg::set(request.session, session.session);
     rpc->call(&request, &reply, timeout_s < 0 ? options.call_timeout_s : timeout_s);
@@ -118,11 +119,13 @@ bool EnvClient::step(Action action) {
 
 bool EnvClient::episode_over() { return impl_->call(objectnav_CALL_EPISODE_OVER).episode_over; }
 
-void EnvClient::goodbye() {
+void EnvClient::goodbye() { refuse(""); }
+
+void EnvClient::refuse(const std::string& reason) {
   Impl& m = *impl_;
   if (!m.open) return;
   m.open = false;
-  m.call(objectnav_CALL_GOODBYE);
+  m.call(objectnav_CALL_GOODBYE, 0, -1, objectnav_STATUS_OK, reason);
   m.rpc.reset();  // a clean close: the server forgets this client now
 }
 

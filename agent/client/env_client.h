@@ -59,6 +59,10 @@ class EnvClient {
   bool episode_over();
   // Closes the session; an episode in flight is recorded as failed ("agent left").
   void goodbye();
+  // Closes the session saying why this agent cannot play it (Agent::begin's error: the mode,
+  // the action space). A server none of whose agents has started an episode ends its run with
+  // the reason (exit 4) instead of waiting for agents that would refuse too.
+  void refuse(const std::string& reason);
 
   bool connected() const;
   const SessionInfo& session() const;

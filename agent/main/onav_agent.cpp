@@ -54,7 +54,7 @@ struct PlayArgs {
   float stop_probability = 0.01f;
   std::string checkpoint, segmenter, head = "auto";
   bool gt_semantics = false, greedy = false;
-  double stop_threshold = 0;
+  double stop_threshold = -1;  // below 0: the checkpoint's recorded rule
   int threads = 1;
   // the session
   uint32_t domain = 0;
@@ -111,7 +111,19 @@ int play(PlayArgs args, char** argv) {
   std::fprintf(stderr, "onav-agent %s: session %s on server %s, %s mode, %d actions, %dx%d, %zu episodes available\n",
                name.c_str(), s.session.c_str(), s.server.c_str(), s.mode == client::Mode::kGt ? "gt" : "challenge",
                s.num_actions, s.width, s.height, s.num_episodes);
-  agent->begin(s);
+  try {
+    agent->begin(s);
+  } catch (const Error& e) {
+    // this agent cannot play the session: said once to the server, which ends a run that no
+    // agent can play, and exit 3, which no retry would change
+    std::fprintf(stderr, "onav-agent %s: cannot play this server: %s\n", name.c_str(), e.what());
+    try {
+      env.refuse(e.what());
+    } catch (const Error& g) {
+      std::fprintf(stderr, "onav-agent %s: the refusal was not delivered: %s\n", name.c_str(), g.what());
+    }
+    return 3;
+  }
 
   // the episodes
   std::vector<double> step_ms, act_ms;
@@ -244,8 +256,7 @@ int main(int argc, char** argv) {
   CLI::Option* greedy = play->add_flag("--greedy", pa.greedy, "act by argmax (the release samples)")->needs(checkpoint);
   play->add_option("--stop-threshold", pa.stop_threshold,
                    "beyond the paper: STOP whenever its probability is at least P, else sample from the other "
-                   "actions (0: the release's sampling)")
-      ->capture_default_str()
+                   "actions (0: the release's sampling; default: the rule the checkpoint records, else 0)")
       ->check(CLI::Range(0.0, 1.0))
       ->needs(checkpoint)
       ->excludes(greedy);

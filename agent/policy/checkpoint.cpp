@@ -8,6 +8,8 @@
 #include <map>
 #include <set>
 
+#include <nlohmann/json.hpp>
+
 #include "agent/policy/checkpoint_net.h"
 #include "common/categories.h"
 #include "common/check.h"
@@ -109,9 +111,26 @@ std::string open_archive(const std::string& path, const std::string& kind, torch
   return architecture;
 }
 
+PlayRule play_rule_from_json(const std::string& text, const std::string& path) {
+  const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
+  if (!j.is_object() || !j.contains("stop_threshold") || !j["stop_threshold"].is_number())
+    throw Error(path + ": its play rule is not {\"stop_threshold\": P, \"chosen\": \"...\"}: " + text);
+  PlayRule rule;
+  rule.stop_threshold = j["stop_threshold"].get<double>();
+  if (!(rule.stop_threshold > 0 && rule.stop_threshold <= 1))
+    throw Error(path + ": its play rule's stop_threshold " + std::to_string(rule.stop_threshold) + " is not in (0, 1]");
+  if (j.contains("chosen") && j["chosen"].is_string()) rule.chosen = j["chosen"].get<std::string>();
+  return rule;
+}
+
+std::string play_rule_json(const PlayRule& rule) {
+  return nlohmann::json{{"stop_threshold", rule.stop_threshold}, {"chosen", rule.chosen}}.dump();
+}
+
 CheckpointInfo open_checkpoint(const std::string& path, torch::serialize::InputArchive* archive) {
   CheckpointInfo info;
   info.policy = policy_options_from_json(open_archive(path, "policy", archive, &info), path);
+  if (has_key(*archive, "play")) info.play = play_rule_from_json(read_string(*archive, "play", path), path);
   return info;
 }
 
@@ -125,12 +144,14 @@ SegmenterInfo open_segmenter(const std::string& path, torch::serialize::InputArc
 // temporary beside the file and a rename: a reader never sees half a checkpoint.
 void write_archive(const std::string& path, const std::string& kind, const std::string& architecture,
                    const torch::nn::Module& net, const std::string& training, int64_t frames,
-                   const torch::optim::Optimizer* optimizer, const ArchiveExtraWriter& extra = {}) {
+                   const torch::optim::Optimizer* optimizer, const ArchiveExtraWriter& extra = {},
+                   const std::string& play = "") {
   torch::serialize::OutputArchive archive;
   archive.write("format_version", c10::IValue(kCheckpointFormatVersion));
   archive.write(kind, c10::IValue(architecture));
   archive.write("training", c10::IValue(training));
   archive.write("frames", c10::IValue(frames));
+  if (!play.empty()) archive.write("play", c10::IValue(play));
   torch::serialize::OutputArchive weights(archive.compilation_unit());
   net.save(weights);
   archive.write("weights", weights);
@@ -228,8 +249,9 @@ std::string weights_sha256(const torch::nn::Module& module) {
 }
 
 void save_checkpoint(const std::string& path, const PolicyNet& net, const std::string& training, int64_t frames,
-                     const torch::optim::Optimizer* optimizer, const ArchiveExtraWriter& extra) {
-  write_archive(path, "policy", to_json(net->options()), *net, training, frames, optimizer, extra);
+                     const torch::optim::Optimizer* optimizer, const ArchiveExtraWriter& extra, const PlayRule& play) {
+  write_archive(path, "policy", to_json(net->options()), *net, training, frames, optimizer, extra,
+                play.recorded() ? play_rule_json(play) : "");
 }
 
 CheckpointInfo load_checkpoint(const std::string& path, PolicyNet net, torch::optim::Optimizer* optimizer,
@@ -271,7 +293,14 @@ CheckpointInfo write_initial_checkpoint(const std::string& path, const PolicyOpt
   return read_checkpoint_info(path);
 }
 
-std::string describe(const CheckpointInfo& info) { return describe(info.policy) + describe_archive(info); }
+std::string describe(const CheckpointInfo& info) {
+  char rule[64];
+  std::snprintf(rule, sizeof rule, "STOP at p >= %g only", info.play.stop_threshold);
+  const std::string play = info.play.recorded()
+                               ? std::string(rule) + (info.play.chosen.empty() ? "" : " (" + info.play.chosen + ")")
+                               : "none recorded (the paper's sampling)";
+  return describe(info.policy) + describe_archive(info) + "play rule: " + play + "\n";
+}
 
 void save_segmenter(const std::string& path, const RedNet& net, const std::string& training, int64_t frames,
                     const torch::optim::Optimizer* optimizer) {

@@ -5,6 +5,7 @@
 //   frames          int     environment frames trained on
 //   weights         nested  the network's parameters and buffers under its module names
 //   optimizer       nested  optional: the optimiser's state
+//   play            string  optional: the rule it is played by (PlayRule as JSON)
 // A segmenter checkpoint holds format_version, `segmenter` (SegmenterOptions as JSON) in place
 // of `policy`, training, frames (images trained on), weights and an optional optimizer; which
 // of `policy` and `segmenter` an archive holds says what it is.
@@ -32,9 +33,19 @@ struct ArchiveInfo {
   std::string weights_sha256;   // lower-case hex SHA-256 of the weights alone (see checkpoint_net.h)
 };
 
+// The action rule a policy checkpoint is played by unless a player is told otherwise
+// (onav-agent play, onav-train eval): recorded by onav-train export --stop-threshold, for the
+// threshold chosen on train episodes before val was played.
+struct PlayRule {
+  double stop_threshold = 0;  // STOP iff its probability is at least this; 0: none (sampled)
+  std::string chosen;         // how it was chosen, in words (describe prints it)
+  bool recorded() const { return stop_threshold > 0; }
+};
+
 // What a policy checkpoint holds, besides the tensors.
 struct CheckpointInfo : ArchiveInfo {
   PolicyOptions policy;  // the architecture
+  PlayRule play;         // none when the archive has no `play`
 };
 
 // Reads a checkpoint, loads its weights into a network of its own architecture (so every

@@ -31,9 +31,11 @@ std::string weights_sha256(const torch::nn::Module& module);
 using ArchiveExtraWriter = std::function<void(torch::serialize::OutputArchive* archive)>;
 using ArchiveExtraReader = std::function<void(torch::serialize::InputArchive* archive)>;
 
-// Writes `net` to `path` (replacing it through a temporary file). `training` is a JSON string.
+// Writes `net` to `path` (replacing it through a temporary file). `training` is a JSON string;
+// `play` is written when recorded.
 void save_checkpoint(const std::string& path, const PolicyNet& net, const std::string& training, int64_t frames,
-                     const torch::optim::Optimizer* optimizer = nullptr, const ArchiveExtraWriter& extra = {});
+                     const torch::optim::Optimizer* optimizer = nullptr, const ArchiveExtraWriter& extra = {},
+                     const PlayRule& play = {});
 
 // Loads a checkpoint into `net`, whose architecture must be the checkpoint's, and into
 // `optimizer` when given and stored; then hands the archive to `extra`. Throws onav::Error

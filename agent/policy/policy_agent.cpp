@@ -122,6 +122,7 @@ struct PolicyAgent::Impl {
   // the session, as reset() saw it
   client::SessionInfo session;
   bool begun = false;
+  bool rule_from_checkpoint = false;  // the stop threshold is the checkpoint's recorded PlayRule
   bool use_segmenter = false;
 
   // the episode
@@ -201,13 +202,16 @@ PolicyAgent::PolicyAgent(const PolicyAgentOptions& options) : impl_(std::make_un
   Impl& m = *impl_;
   m.options = options;
   if (options.checkpoint.empty()) throw Error("--checkpoint: no policy checkpoint named");
-  if (!(options.stop_threshold >= 0 && options.stop_threshold <= 1))
+  if (!(options.stop_threshold <= 1))
     throw Error("--stop-threshold: must be in [0, 1] (0: the paper's sampling), got " +
                 std::to_string(options.stop_threshold));
   if (options.stop_threshold > 0 && options.greedy)
     throw Error("--stop-threshold: a rule for sampled actions; with --greedy STOP is taken when it is the argmax");
   m.net = load_policy(options.checkpoint, &m.info);
   m.net->eval();
+  // no rule given: the checkpoint's own (none with greedy, which takes the argmax)
+  m.rule_from_checkpoint = options.stop_threshold < 0 && !options.greedy && m.info.play.recorded();
+  if (options.stop_threshold < 0) m.options.stop_threshold = m.rule_from_checkpoint ? m.info.play.stop_threshold : 0;
 
   switch (options.head) {
     case Head::kAuto: m.head = m.info.policy.tethered ? 1 : 0; break;
@@ -359,6 +363,7 @@ std::string PolicyAgent::describe() const {
     char t[64];
     std::snprintf(t, sizeof t, ", STOP at p >= %g only", m.options.stop_threshold);
     s += t;
+    if (m.rule_from_checkpoint) s += " (the checkpoint's rule)";
   }
   return s;
 }

@@ -48,7 +48,8 @@ struct PolicyAgentOptions {
   // Beyond the paper: when > 0, STOP is taken whenever its probability is at least this, and
   // otherwise never: the action is sampled from the other actions (renormalised). A sampled
   // STOP of low probability ends an episode that the policy would have gone on with; 0: the
-  // paper's sampling. Not with greedy; in [0, 1].
+  // paper's sampling. Not with greedy; in [0, 1]. Below 0: the checkpoint's recorded rule
+  // (checkpoint.h, PlayRule), the paper's sampling when it records none (or with greedy).
   double stop_threshold = 0;
 };
 

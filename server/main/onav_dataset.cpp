@@ -181,7 +181,14 @@ int run_split(const fs::path& out, const task::SplitOptions& options) {
   sim::Renderer renderer;
   task::generate_split(out, options, &renderer,
                        [](const std::string& line) { std::fprintf(stderr, "%s\n", line.c_str()); });
-  std::fprintf(stderr, "wrote %s/objectnav/{train,val,test}\n", out.string().c_str());
+  // only the splits asked for (a split of 0 scenes is not written)
+  std::string written;
+  for (const auto& [name, scenes] : {std::pair{"train", options.train_scenes}, std::pair{"val", options.val_scenes},
+                                     std::pair{"test", options.test_scenes}}) {
+    if (scenes > 0) written += std::string(written.empty() ? "" : ", ") + name;
+  }
+  std::fprintf(stderr, "wrote %s/objectnav/ %s\n", out.string().c_str(),
+               written.empty() ? "(no split: every --*-scenes is 0)" : written.c_str());
   return 0;
 }
 

@@ -43,6 +43,10 @@ int main(int argc, char** argv) {
                "move the journal's lines that are not records to RUN_DIR/episodes.rejected.jsonl first "
                "(with no other server on the run directory)");
   app.add_flag("--serve-forever", options.serve_forever, "keep serving once every episode is recorded");
+  app.add_flag("--stop-on-refusal", options.stop_on_refusal,
+               "exit 4 with the reason when an agent refuses the session (it cannot play this mode or action "
+               "space) before any episode started: an evaluation of one agent image")
+      ->excludes("--serve-forever");
   app.add_option("--max-sessions", options.service.max_sessions, "sessions served at once")
       ->capture_default_str()
       ->check(CLI::Range(1, 4096));
@@ -62,6 +66,8 @@ int main(int argc, char** argv) {
   std::string security;
   app.add_option("--security", security,
                  "DDS Security: the directory of onav-security init (or its server/ directory)");
+  app.add_option("--entry", options.service.entry,
+                 "the run's name on a leaderboard, in results.json (e.g. the agent's image; default: the agents' names)");
   std::string shard;
   app.add_option("--shard", shard, "serve one shard of the split: i/N, the i-th (from 0) of N contiguous blocks");
   std::vector<fs::path> merge;

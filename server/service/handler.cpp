@@ -95,6 +95,7 @@ RequestHandler::RequestHandler(const ServiceOptions& options, sim::Renderer* ren
   run.config = config_;
   run.trace = options_.trace;
   run.repair_journal = options_.repair_journal;
+  run.entry = options_.entry;
   run.shard_index = options_.shard_index;
   run.shard_count = options_.shard_count;
   run_ = std::make_unique<Run>(run, *log_);
@@ -205,7 +206,7 @@ void RequestHandler::handle(const rpc::Incoming& in, objectnav_Reply* reply) {
             get_metrics(session.get(), reply);
             break;
           case objectnav_CALL_GOODBYE:
-            goodbye(session.get(), reply);
+            goodbye(session.get(), rq, reply);
             break;
           default:
             ONAV_CHECK(false);
@@ -437,8 +438,14 @@ void RequestHandler::get_metrics(Session* s, objectnav_Reply* reply) {
   msg::to_wire(s->metrics, &reply->metrics);
 }
 
-void RequestHandler::goodbye(Session* s, objectnav_Reply* reply) {
+void RequestHandler::goodbye(Session* s, const objectnav_Request& request, objectnav_Reply* reply) {
   const std::string id = s->id;
+  const std::string refusal(msg::get(request.refusal));
+  if (!refusal.empty()) {
+    ++counters_.refusals;
+    last_refusal_ = "agent " + s->agent + " cannot play this run: " + printable(refusal);
+    log_->warning(last_refusal_);
+  }
   close(id, "agent_left", "agent left (goodbye) during the episode", "goodbye");
   reply->status = objectnav_STATUS_OK;
   reply->episode_over = true;

@@ -56,6 +56,7 @@ struct ServiceOptions {
                                              // unanswered and counted (its client re-sends it
                                              // after its retry interval); 0: no limit
   std::string server_id;                     // the transport's id (RpcServer::id()), for messages
+  std::string entry;                         // the run's name on a leaderboard (RunOptions)
 };
 
 // What the handler did, for the log and the tests. Every error reply counts once, by status.
@@ -74,6 +75,7 @@ struct HandlerCounters {
   uint64_t episodes_started = 0;
   uint64_t episodes_recorded = 0;  // by this handler, failed ones included
   uint64_t episodes_failed = 0;    // agent lost / left / deadline / unplayable
+  uint64_t refusals = 0;           // sessions closed by an agent that cannot play them
 };
 
 class RequestHandler {
@@ -130,6 +132,10 @@ class RequestHandler {
   const task::TaskConfig& config() const { return config_; }
   const std::string& dataset_hash() const { return run_->dataset_hash(); }
   Run& run() { return *run_; }
+  // The latest refusal ("agent NAME cannot play this run: WHY"), empty when none: with
+  // --stop-on-refusal and no episode started, the server ends the run with it (server.cpp),
+  // since an image that cannot play the server's mode would only be restarted to refuse again.
+  const std::string& last_refusal() const { return last_refusal_; }
 
  private:
   struct Session;
@@ -149,7 +155,7 @@ class RequestHandler {
   void act(Session* s, const objectnav_Request& request, objectnav_Reply* reply);
   void episode_over(Session* s, objectnav_Reply* reply);
   void get_metrics(Session* s, objectnav_Reply* reply);
-  void goodbye(Session* s, objectnav_Reply* reply);
+  void goodbye(Session* s, const objectnav_Request& request, objectnav_Reply* reply);
 
   // the calls refuse by throwing a Refusal (handler.cpp) before they change anything
   // fails the reply: status, error text, a log line, a counter
@@ -172,6 +178,7 @@ class RequestHandler {
   SessionInfo session_info_;  // what hello announces (task::session_info)
   std::unique_ptr<Run> run_;
   std::map<std::string, std::shared_ptr<Session>> sessions_;  // by session id
+  std::string last_refusal_;
   std::map<std::string, CachedReply> replies_;                // by client key: the last reply
   std::deque<std::pair<std::string, std::string>> closed_;    // recently closed: id, why
   uint64_t next_session_ = 1;

@@ -4,11 +4,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <ctime>
 #include <fstream>
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <set>
+#include <vector>
 
 #include "common/check.h"
 #include "server/service/journal.h"
@@ -161,12 +163,18 @@ LeaderboardEntry read_entry(const fs::path& run_dir) {
     e.dataset_hash = id.at("dataset_hash").get<std::string>();
     e.dataset_path = id.at("dataset_path").get<std::string>();
     e.server_version = id.at("server_version").get<std::string>();
+    e.entry = id.value("entry", std::string());
+    if (r.contains("finished_at") && r["finished_at"].is_string()) {
+      // "2026-12-25T14:10:00Z" as the table's "2026-12-25 14:10 UTC"
+      const std::string t = r["finished_at"].get<std::string>();
+      if (t.size() >= 16) e.date = t.substr(0, 10) + " " + t.substr(11, 5) + " UTC";
+    }
     e.split_episodes = r.at("split_episodes").get<size_t>();
     e.complete = r.at("complete").get<bool>();
   } catch (const json::exception& x) {
     throw Error(results.string() + ": not an onav results file (" + x.what() + ")");
   }
-  e.date = utc_date(results);
+  if (e.date.empty()) e.date = utc_date(results);  // a run from before finished_at: the file's time
 
   // the per-episode scores from the journal, read only
   const std::vector<EpisodeRecord> records = read_journal_records(run_dir);
@@ -178,7 +186,13 @@ LeaderboardEntry read_entry(const fs::path& run_dir) {
   e.success = s.success;
   e.spl = s.spl;
   e.softspl = s.softspl;
+  e.by_category = s.by_category;
   return e;
+}
+
+std::string entry_label(const LeaderboardEntry& e) {
+  if (e.entry.empty() || e.entry == e.agent) return e.agent;
+  return e.entry + " (" + e.agent + ")";
 }
 
 namespace {
@@ -247,10 +261,84 @@ BaselineComparison compare_to_baseline(const LeaderboardEntry& baseline, Leaderb
   return c;
 }
 
+namespace {
+
+// A split's episode file as a table names it: its last three path parts
+// ("objectnav/val/val.json.gz"), not the path on the machine that ran it
+std::string split_name(const std::string& dataset_path) {
+  const fs::path p(dataset_path);
+  std::vector<std::string> parts;
+  for (const fs::path& part : p) {
+    if (!part.empty() && part != "/") parts.push_back(part.string());
+  }
+  std::string out;
+  for (size_t i = parts.size() > 3 ? parts.size() - 3 : 0; i < parts.size(); ++i)
+    out += (out.empty() ? "" : "/") + parts[i];
+  return out;
+}
+
+// every goal category any entry played, in name order
+std::vector<std::string> categories_of(const std::vector<LeaderboardEntry>& ranked) {
+  std::set<std::string> all;
+  for (const LeaderboardEntry& e : ranked)
+    for (const auto& [c, g] : e.by_category) all.insert(c);
+  return {all.begin(), all.end()};
+}
+
+// success per category, one bar per entry: an SVG of its own (no script, no library)
+std::string category_svg(const std::vector<LeaderboardEntry>& ranked) {
+  const std::vector<std::string> cats = categories_of(ranked);
+  const char* colours[] = {"#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f"};
+  const int label_w = 130, bar_h = 10, gap = 6, plot_w = 360;
+  const int group_h = static_cast<int>(ranked.size()) * bar_h + gap;
+  const int height = static_cast<int>(cats.size()) * group_h + 40 + static_cast<int>(ranked.size()) * 16;
+  std::string out = "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" + std::to_string(label_w + plot_w + 60) +
+                    "\" height=\"" + std::to_string(height) + "\" role=\"img\" aria-label=\"success per goal category\">\n";
+  char buf[512];
+  for (int tick = 0; tick <= 4; ++tick) {
+    const double x = label_w + plot_w * tick / 4.0;
+    std::snprintf(buf, sizeof buf,
+                  "<line x1=\"%.1f\" y1=\"0\" x2=\"%.1f\" y2=\"%d\" stroke=\"#ddd\"/>"
+                  "<text x=\"%.1f\" y=\"%d\" font-size=\"10\" text-anchor=\"middle\">%.2f</text>\n",
+                  x, x, static_cast<int>(cats.size()) * group_h, x, static_cast<int>(cats.size()) * group_h + 12,
+                  tick / 4.0);
+    out += buf;
+  }
+  for (size_t c = 0; c < cats.size(); ++c) {
+    const int y0 = static_cast<int>(c) * group_h;
+    std::snprintf(buf, sizeof buf, "<text x=\"%d\" y=\"%d\" font-size=\"11\" text-anchor=\"end\">%s</text>\n",
+                  label_w - 6, y0 + group_h / 2 + 3, html_escape(cats[c]).c_str());
+    out += buf;
+    for (size_t i = 0; i < ranked.size(); ++i) {
+      const auto it = ranked[i].by_category.find(cats[c]);
+      if (it == ranked[i].by_category.end()) continue;
+      const GroupSummary& g = it->second;
+      std::snprintf(buf, sizeof buf,
+                    "<rect x=\"%d\" y=\"%d\" width=\"%.1f\" height=\"%d\" fill=\"%s\">"
+                    "<title>%s, %s: success %.3f over %zu episodes</title></rect>\n",
+                    label_w, y0 + static_cast<int>(i) * bar_h, plot_w * std::clamp(g.success.mean, 0.0, 1.0),
+                    bar_h - 1, colours[i % 8], html_escape(entry_label(ranked[i])).c_str(),
+                    html_escape(cats[c]).c_str(), g.success.mean, g.n);
+      out += buf;
+    }
+  }
+  for (size_t i = 0; i < ranked.size(); ++i) {
+    const int y = static_cast<int>(cats.size()) * group_h + 30 + static_cast<int>(i) * 16;
+    std::snprintf(buf, sizeof buf,
+                  "<rect x=\"%d\" y=\"%d\" width=\"10\" height=\"10\" fill=\"%s\"/>"
+                  "<text x=\"%d\" y=\"%d\" font-size=\"11\">%s</text>\n",
+                  label_w, y - 9, colours[i % 8], label_w + 16, y, html_escape(entry_label(ranked[i])).c_str());
+    out += buf;
+  }
+  return out + "</svg>\n";
+}
+
+}  // namespace
+
 std::string leaderboard_markdown(const std::vector<LeaderboardEntry>& ranked) {
   ONAV_CHECK(!ranked.empty());
   const LeaderboardEntry& l = ranked.front();
-  std::string out = "# Leaderboard: " + md_escape(l.dataset_path) + " (" + l.mode + " mode, dataset sha256 " +
+  std::string out = "# Leaderboard: " + md_escape(split_name(l.dataset_path)) + " (" + l.mode + " mode, dataset sha256 " +
                     l.dataset_hash.substr(0, 16) + "..., " + std::to_string(l.episodes) + " episodes)\n\n";
   out += "Ranked by SPL; mean ± 95 % interval. p: against the leader on the same episodes (SPL: paired "
          "t-test; success: McNemar's exact test); **bold**: not significantly different from the leader "
@@ -261,11 +349,28 @@ std::string leaderboard_markdown(const std::vector<LeaderboardEntry>& ranked) {
   for (const LeaderboardEntry& e : ranked) {
     const std::string b = e.differs ? "" : "**";
     const bool leader = &e == &ranked.front();
-    out += "| " + std::to_string(++rank) + " | " + b + md_escape(e.agent) + b + " | " + b + stat_cell(e.success) + b +
+    out += "| " + std::to_string(++rank) + " | " + b + md_escape(entry_label(e)) + b + " | " + b + stat_cell(e.success) + b +
            " | " + b + stat_cell(e.spl) + b + " | " + stat_cell(e.softspl) + " | " +
            (leader ? "-" : p_text(e.spl_test.p)) + " | " + (leader ? "-" : p_text(e.success_p)) + " | " +
            std::to_string(e.episodes) + (e.complete ? "" : " (incomplete)") + " | " + e.date + " | " +
            md_escape(e.server_version) + " | " + md_escape(e.run_dir.string()) + " |\n";
+  }
+  // success per goal category, an entry a column (n: that entry's episodes of the category)
+  out += "\n## Success per goal category\n\n| category |";
+  std::string rule = "| --- |";
+  for (const LeaderboardEntry& e : ranked) {
+    out += " " + md_escape(entry_label(e)) + " |";
+    rule += " ---: |";
+  }
+  out += "\n" + rule + "\n";
+  for (const std::string& c : categories_of(ranked)) {
+    out += "| " + md_escape(c) + " |";
+    for (const LeaderboardEntry& e : ranked) {
+      const auto it = e.by_category.find(c);
+      out += it == e.by_category.end() ? " - |"
+                                       : " " + fixed(it->second.success.mean) + " (" + std::to_string(it->second.n) + ") |";
+    }
+    out += "\n";
   }
   return out;
 }
@@ -280,11 +385,12 @@ body { font-family: sans-serif; margin: 2em; }
 table { border-collapse: collapse; }
 th, td { padding: 0.3em 0.8em; border-bottom: 1px solid #ccc; text-align: left; }
 th { cursor: pointer; background: #f4f4f4; }
+td { white-space: nowrap; }
 td.num { text-align: right; font-variant-numeric: tabular-nums; }
 tr.same td.best { font-weight: bold; }
 </style></head><body>
 )";
-  out += "<h1>onav leaderboard</h1>\n<p>" + html_escape(l.dataset_path) + ", " + html_escape(l.mode) +
+  out += "<h1>onav leaderboard</h1>\n<p>" + html_escape(split_name(l.dataset_path)) + ", " + html_escape(l.mode) +
          " mode, dataset sha256 <code>" + html_escape(l.dataset_hash.substr(0, 16)) + "...</code>, " +
          std::to_string(l.episodes) +
          " episodes. Ranked by SPL; mean &plusmn; 95 % interval; p against the leader on the same episodes "
@@ -304,7 +410,7 @@ tr.same td.best { font-weight: bold; }
     out += std::string("<tr class=\"") + (e.differs ? "differs" : "same") + "\">";
     ++rank;
     out += num(rank, std::to_string(rank));
-    out += "<td class=\"best\">" + html_escape(e.agent) + "</td>";
+    out += "<td class=\"best\">" + html_escape(entry_label(e)) + "</td>";
     out += num(e.success.mean, html_escape(stat_cell(e.success)), "num best");
     out += num(e.spl.mean, html_escape(stat_cell(e.spl)), "num best");
     out += num(e.softspl.mean, html_escape(stat_cell(e.softspl)));
@@ -314,8 +420,9 @@ tr.same td.best { font-weight: bold; }
     out += "<td>" + html_escape(e.date) + "</td><td>" + html_escape(e.server_version) + "</td><td>" +
            html_escape(e.run_dir.string()) + "</td></tr>\n";
   }
-  out += R"(</tbody></table>
-<script>
+  out += "</tbody></table>\n<h2>Success per goal category</h2>\n<figure id=\"categories\">\n" + category_svg(ranked) +
+         "</figure>\n";
+  out += R"(<script>
 // sorting by a column: numbers by their data-sort value, text as text; a second click reverses
 document.querySelectorAll('#board th').forEach(function (th, col) {
   th.addEventListener('click', function () {
@@ -345,7 +452,12 @@ std::string leaderboard_json(const std::vector<LeaderboardEntry>& ranked) {
     return json{{"mean", s.mean}, {"ci95", std::isfinite(s.ci95) ? json(s.ci95) : json(nullptr)}};
   };
   for (const LeaderboardEntry& e : ranked) {
+    json categories = json::object();
+    for (const auto& [c, g] : e.by_category)
+      categories[c] = {{"n", g.n}, {"success", stat(g.success)}, {"spl", stat(g.spl)}};
     out.push_back({{"agent", e.agent},
+                   {"entry", e.entry},
+                   {"by_category", categories},
                    {"run_dir", e.run_dir.string()},
                    {"mode", e.mode},
                    {"dataset_hash", e.dataset_hash},

@@ -32,7 +32,10 @@ double mcnemar_exact_p(int b, int c);
 // One run directory, read: its results.json and its journal (the per-episode scores).
 struct LeaderboardEntry {
   std::filesystem::path run_dir;
-  std::string agent, mode, dataset_hash, dataset_path, server_version, date;  // date: results.json's mtime, UTC
+  std::string agent, mode, dataset_hash, dataset_path, server_version;
+  std::string entry;  // results.json's identity.entry (the organiser's name: the image), else the agents
+  std::string date;   // when the run finished (results.json's finished_at, else its mtime), UTC
+  std::map<std::string, GroupSummary> by_category;  // the journal's episodes per goal category
   size_t episodes = 0, split_episodes = 0;
   bool complete = false;
   Stat success, spl, softspl;
@@ -65,7 +68,11 @@ struct BaselineComparison {
 };
 BaselineComparison compare_to_baseline(const LeaderboardEntry& baseline, LeaderboardEntry candidate, double alpha = 0.05);
 
-// The ranked table: markdown, a standalone HTML page, JSON.
+// The entry's name in a table: its entry, with the agents' names when they differ from it.
+std::string entry_label(const LeaderboardEntry& e);
+
+// The ranked table: markdown, a standalone HTML page, JSON. Each also gives success per goal
+// category for every entry (markdown: a table; HTML: a bar chart in SVG).
 std::string leaderboard_markdown(const std::vector<LeaderboardEntry>& ranked);
 std::string leaderboard_html(const std::vector<LeaderboardEntry>& ranked);
 std::string leaderboard_json(const std::vector<LeaderboardEntry>& ranked);

@@ -8,6 +8,7 @@
 #include <cstdarg>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <fstream>
 #include <map>
 #include <set>
@@ -217,10 +218,34 @@ Summary summarise(const std::vector<EpisodeRecord>& records) {
 
 namespace {
 
+std::string utc_now() {
+  const std::time_t now = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&now, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
+
+// When the run at `path` was finished: an earlier results.json's "finished_at" when that one
+// was complete too (a server restarted on a finished run rewrites the file, not the date), now
+// otherwise.
+std::string finished_at(const fs::path& path) {
+  std::ifstream in(path);
+  if (in) {
+    const json earlier = json::parse(in, nullptr, false);
+    if (earlier.is_object() && earlier.value("complete", false) && earlier.contains("finished_at") &&
+        earlier["finished_at"].is_string())
+      return earlier["finished_at"].get<std::string>();
+  }
+  return utc_now();
+}
+
 // results.json from its identity object and the records (write_results, merge_shards)
 void write_results_json(const fs::path& path, json identity_json, size_t split_episodes, int journal_skipped_lines,
                         const std::vector<EpisodeRecord>& records, const json& extra) {
   const Summary sum = summarise(records);
+  const bool complete = sum.episodes == split_episodes;
   json j;
   j["format"] = "onav-results";
   j["format_version"] = kResultsVersion;
@@ -228,7 +253,9 @@ void write_results_json(const fs::path& path, json identity_json, size_t split_e
   for (const auto& [k, v] : extra.items()) j[k] = v;
   j["episodes"] = sum.episodes;
   j["split_episodes"] = split_episodes;
-  j["complete"] = sum.episodes == split_episodes;
+  j["complete"] = complete;
+  // the run's end (UTC), what a leaderboard dates it by: a copied run directory keeps it
+  if (complete && !j.contains("finished_at")) j["finished_at"] = finished_at(path);
   j["failed_episodes"] = sum.failed;
   j["unplayable_episodes"] = sum.unplayable;
   j["journal_skipped_lines"] = journal_skipped_lines;
@@ -262,6 +289,7 @@ void write_results(const fs::path& path, const RunIdentity& identity, const std:
              {"mode", identity.mode},
              {"agent", identity.agent},
              {"config", config_json(identity.config)}};
+  if (!identity.entry.empty()) id["entry"] = identity.entry;
   json extra = json::object();
   if (identity.shard) {
     extra["shard"] = {{"index", identity.shard->index},
@@ -376,6 +404,10 @@ size_t merge_shards(const std::vector<fs::path>& shard_dirs, const fs::path& out
   for (const ShardRun& s : shards) extra["merged_from"].push_back(fs::absolute(s.dir).lexically_normal().string());
   int skipped = 0;
   for (const ShardRun& s : shards) skipped += s.results.value("journal_skipped_lines", 0);
+  // the merged run ended when its last shard did (ISO 8601 strings order as times)
+  std::string last;
+  for (const ShardRun& s : shards) last = std::max(last, s.results.value("finished_at", std::string()));
+  if (!last.empty()) extra["finished_at"] = last;
   write_results_json(out_dir / "results.json", identity, first.split_episodes, skipped, records, extra);
   return records.size();
 }

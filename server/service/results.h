@@ -34,6 +34,8 @@ struct RunIdentity {
   size_t split_episodes = 0;     // episodes in the split
   int journal_skipped_lines = 0; // journal lines skipped as not records (Journal::skipped_lines)
   std::optional<Shard> shard;    // a shard's run: split_episodes counts the shard's episodes
+  std::string entry;             // the run's name on a leaderboard, given by the organiser
+                                 // (onav-server --entry: the agent's image); empty: the agents'
 };
 
 // Mean and 95 % confidence half-width (normal approximation, 1.96 * s / sqrt(n)). With fewer

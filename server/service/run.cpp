@@ -188,6 +188,7 @@ void Run::write_results() {
   id.server_version = version();
   id.mode = std::string(mode_name(options_.config.mode));
   id.config = options_.config;
+  id.entry = options_.entry;
   for (const std::string& a : agents) id.agent += (id.agent.empty() ? "" : ",") + a;
   id.split_episodes = keys_.size();
   if (options_.shard_count > 1) {

@@ -45,6 +45,8 @@ struct RunOptions {
   // that a shard loads few scenes; merge_shards() joins the N run directories.
   size_t shard_index = 0, shard_count = 1;
   bool repair_journal = false;    // move the journal's lines that are not records aside first
+  std::string entry;              // the run's name on a leaderboard (results.json's identity):
+                                  // the organiser's, e.g. the agent's image; empty: the agents'
 };
 
 // Who plays an episode, as the journal records it.

@@ -152,6 +152,15 @@ int run_server(const ServerOptions& options, const Log& log) {
         log.info("every episode is recorded: wrote " + (handler.run().run_dir() / "results.json").string());
       }
     }
+    // --stop-on-refusal (an evaluation of one agent image, docker/entrypoint-server): an agent
+    // that cannot play this run (its mode, its action space) before any episode began ends it
+    // here with the reason, rather than waiting for restarts of it that would refuse too
+    if (options.stop_on_refusal && !handler.last_refusal().empty() && handler.counters().episodes_started == 0 &&
+        handler.sessions() == 0) {
+      log.error(handler.last_refusal() + "; no episode was played: the server stops (exit 4)");
+      log.info(counters_line(handler.counters(), server.stats()));
+      return 4;
+    }
     if (complete && !options.serve_forever &&
         (handler.sessions() == 0 || seconds_between(completed_at, now) > options.linger_s)) {
       break;

@@ -19,6 +19,8 @@ struct ServerOptions {
   ServiceOptions service;
   uint32_t domain = 0;             // the DDS domain id
   bool serve_forever = false;      // keep serving once the split is complete
+  bool stop_on_refusal = false;    // return 4 when an agent refuses its session before any
+                                   // episode started (EnvClient::refuse): one image's evaluation
   double progress_interval_s = 5;  // a progress line on the log this often
   double linger_s = 10;            // once complete: wait this long at most for the open
                                    // sessions to say goodbye (their agents hear

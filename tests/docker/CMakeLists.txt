@@ -21,5 +21,7 @@ onav_docker_test(images TIMEOUT 900 FIXTURES_SETUP docker_images FIXTURES_REQUIR
 foreach(_t compose_run link_cut agent_killed agent_isolation secure_run)
   onav_docker_test(${_t} TIMEOUT 600 FIXTURES_REQUIRED "docker_engine;docker_images")
 endforeach()
-# the starter's 200 episodes, then the random baseline's: about 8 minutes on 2 cores alone
-onav_docker_test(ci_evaluate TIMEOUT 1500 FIXTURES_REQUIRED "docker_engine;docker_images")
+# docker/README.md's commands as written (a split, two evaluations, the leaderboard, the CI on the
+# starter's 200 episodes), then the random baseline's CI run and a refused mode: about 10
+# minutes on 2 cores alone
+onav_docker_test(walkthrough TIMEOUT 1800 FIXTURES_REQUIRED "docker_engine;docker_images")

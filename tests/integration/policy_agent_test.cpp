@@ -153,12 +153,12 @@ TEST_F(PolicyAgentTest, ASessionThePolicyCannotPlayIsRefusedBeforeItCostsAnEpiso
   EXPECT_EQ(a->wait(60), 1);
   EXPECT_NE(a->output().find("none.ckpt: no such checkpoint file"), std::string::npos) << a->output();
   Process* b = agent("actions", {"--checkpoint", ckpt});
-  EXPECT_EQ(b->wait(60), 1);
+  EXPECT_EQ(b->wait(60), 3);  // a refusal: no retry would change it
   EXPECT_NE(b->output().find("the policy has 6 actions but the server's session uses 4"), std::string::npos)
       << b->output();
   const std::string four = checkpoint("four.ckpt", {"--actions", "4"});
   Process* c = agent("semantics", {"--checkpoint", four});
-  EXPECT_EQ(c->wait(60), 1);
+  EXPECT_EQ(c->wait(60), 3);
   EXPECT_NE(c->output().find("sends no semantics (challenge mode): the policy needs --segmenter FILE"),
             std::string::npos)
       << c->output();
@@ -168,6 +168,20 @@ TEST_F(PolicyAgentTest, ASessionThePolicyCannotPlayIsRefusedBeforeItCostsAnEpiso
   EXPECT_EQ(d->wait(120), 0) << d->output();
   EXPECT_EQ(s->wait(30), 0) << s->output();
   EXPECT_EQ(records(run).size(), static_cast<size_t>(kEpisodes));
+  EXPECT_NE(s->output().find("agent policy cannot play this run: "), std::string::npos) << s->output();
+}
+
+TEST_F(PolicyAgentTest, WithStopOnRefusalTheServerEndsARunItsAgentCannotPlayWithTheReason) {
+  const std::string four = checkpoint("four.ckpt", {"--actions", "4"});
+  const fs::path run = dir_ / "stopped";
+  Process* s = server(run, "challenge", {"--actions", "4", "--stop-on-refusal"});
+  Process* a = agent("semantics", {"--checkpoint", four, "--name", "gt-only"});
+  EXPECT_EQ(a->wait(60), 3) << a->output();
+  EXPECT_EQ(s->wait(30), 4) << s->output();
+  EXPECT_NE(s->output().find("agent gt-only cannot play this run: the server's session sends no semantics"),
+            std::string::npos)
+      << s->output();
+  EXPECT_FALSE(fs::exists(run / "episodes.jsonl") && fs::file_size(run / "episodes.jsonl") > 0);
 }
 
 }  // namespace

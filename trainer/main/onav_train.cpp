@@ -6,7 +6,7 @@
 //   onav-train eval CKPT --split DIR --out DIR [--config FILE] [--episodes val|train]
 //                  [--max-episodes N] [--stop-threshold P | --greedy] [--head H] [--seed S]
 //                  [--segmenter FILE] [--threads N]   (a checkpoint on a split, in process)
-//   onav-train export CKPT --out FILE [--auxiliary]
+//   onav-train export CKPT --out FILE [--auxiliary] [--stop-threshold P [--chosen TEXT]]
 //   onav-train average CKPT CKPT... --out FILE   (the mean of the policies' weights, an export)
 //   onav-train plot RUN_DIR [--out FILE.png]
 //   onav-train segmenter --split DIR --out FILE [--backbone 18|34|50] [--base-channels C]
@@ -185,6 +185,14 @@ int main(int argc, char** argv) {
   bool export_auxiliary = false;
   exp->add_flag("--auxiliary", export_auxiliary,
                 "keep the policy's auxiliary modules too (a later stage warm-started from it keeps them)");
+  double export_stop_threshold = 0;
+  std::string export_chosen;
+  CLI::Option* export_threshold = exp->add_option(
+      "--stop-threshold", export_stop_threshold,
+      "record this play rule in the export (STOP iff its probability >= P): onav-agent play uses it unless told otherwise");
+  export_threshold->check(CLI::Range(0.0, 1.0));
+  exp->add_option("--chosen", export_chosen, "how the recorded --stop-threshold was chosen, in words")
+      ->needs(export_threshold);
 
   std::vector<std::string> average_in;
   std::string average_out;
@@ -344,7 +352,7 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (app.got_subcommand(exp)) {
-      onav::trainer::export_checkpoint(checkpoint, export_out, export_auxiliary);
+      onav::trainer::export_checkpoint(checkpoint, export_out, export_auxiliary, export_stop_threshold, export_chosen);
       std::printf("%s\n", export_out.c_str());
       return 0;
     }

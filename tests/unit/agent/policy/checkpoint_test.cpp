@@ -200,6 +200,35 @@ TEST_F(CheckpointTest, DescribeNamesCountFramesAndHash) {
   EXPECT_NE(d.find("weights_sha256: " + info.weights_sha256), std::string::npos) << d;
 }
 
+TEST_F(CheckpointTest, APlayRuleRoundTripsWithoutTouchingTheWeights) {
+  const CheckpointInfo a = write_initial_checkpoint(path("a.ckpt"), PolicyOptions{}, 5);
+  EXPECT_FALSE(a.play.recorded());
+  EXPECT_NE(describe(a).find("play rule: none recorded (the paper's sampling)"), std::string::npos) << describe(a);
+  PolicyNet net = load_policy(path("a.ckpt"));
+  save_checkpoint(path("ruled.ckpt"), net, "{}", 7, nullptr, {}, PlayRule{0.9, "the best of 4 on train episodes"});
+  const CheckpointInfo r = read_checkpoint_info(path("ruled.ckpt"));
+  EXPECT_DOUBLE_EQ(r.play.stop_threshold, 0.9);
+  EXPECT_EQ(r.play.chosen, "the best of 4 on train episodes");
+  EXPECT_EQ(r.weights_sha256, a.weights_sha256);
+  EXPECT_NE(describe(r).find("play rule: STOP at p >= 0.9 only (the best of 4 on train episodes)"), std::string::npos)
+      << describe(r);
+}
+
+TEST_F(CheckpointTest, RefusesAPlayRuleOutOfRange) {
+  PolicyNet net = make_policy_net(PolicyOptions{}, 1);
+  torch::serialize::OutputArchive archive;
+  archive.write("format_version", c10::IValue(kCheckpointFormatVersion));
+  archive.write("policy", c10::IValue(to_json(PolicyOptions{})));
+  archive.write("training", c10::IValue(std::string("{}")));
+  archive.write("frames", c10::IValue(int64_t{0}));
+  archive.write("play", c10::IValue(std::string("{\"stop_threshold\": 1.5}")));
+  torch::serialize::OutputArchive weights(archive.compilation_unit());
+  net->save(weights);
+  archive.write("weights", weights);
+  archive.save_to(path("bad-rule.ckpt"));
+  expect_error([&] { read_checkpoint_info(path("bad-rule.ckpt")); }, "stop_threshold 1.500000 is not in (0, 1]");
+}
+
 TEST_F(CheckpointTest, SegmentersRoundTripBitForBit) {
   SegmenterOptions o;
   o.backbone_depth = 18;

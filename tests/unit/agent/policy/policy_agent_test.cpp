@@ -317,6 +317,44 @@ TEST_F(PolicyAgentTest, AStopThresholdStopsWhenStopIsLikelyEnoughAndOtherwiseNev
   EXPECT_THROW(PolicyAgent{bad}, Error);
 }
 
+// a checkpoint's recorded rule (onav-train export --stop-threshold) is the default; an explicit
+// threshold, 0 (the paper's sampling) or greedy overrides it
+TEST_F(PolicyAgentTest, TheCheckpointsRecordedStopRuleIsTheDefault) {
+  const float threshold = 0.15f;
+  save_checkpoint(path("ruled.ckpt"), load_policy(path("six.ckpt")), "{}", 0, nullptr, {},
+                  PlayRule{threshold, "a test"});
+  const client::SessionInfo s = session(client::Mode::kGt, 320, 240);
+  PolicyAgentOptions given = options("six.ckpt");
+  given.stop_threshold = threshold;
+  PolicyAgent explicit_rule(given);
+  std::vector<int> want;
+  const std::vector<float> p = play(explicit_rule, s, "1", 30, 1, &want);
+
+  PolicyAgentOptions recorded = options("ruled.ckpt");
+  recorded.stop_threshold = -1;  // onav-agent play without --stop-threshold
+  PolicyAgent by_checkpoint(recorded);
+  std::vector<int> got;
+  EXPECT_EQ(play(by_checkpoint, s, "1", 30, 1, &got), p);
+  EXPECT_EQ(got, want);
+  EXPECT_NE(by_checkpoint.describe().find("STOP at p >= 0.15 only (the checkpoint's rule)"), std::string::npos)
+      << by_checkpoint.describe();
+
+  PolicyAgentOptions sampled = options("ruled.ckpt");
+  sampled.stop_threshold = 0;
+  PolicyAgent paper(sampled);
+  PolicyAgent plain(options("six.ckpt"));
+  std::vector<int> a, b;
+  play(paper, s, "1", 30, 1, &a);
+  play(plain, s, "1", 30, 1, &b);
+  EXPECT_EQ(a, b);
+  EXPECT_EQ(paper.describe().find("STOP at"), std::string::npos) << paper.describe();
+
+  PolicyAgentOptions greedy = options("ruled.ckpt");
+  greedy.stop_threshold = -1;
+  greedy.greedy = true;
+  EXPECT_EQ(PolicyAgent(greedy).describe().find("STOP at"), std::string::npos);
+}
+
 TEST_F(PolicyAgentTest, AutoActsWithTheTetheredHeadWhenThereIsOne) {
   EXPECT_EQ(PolicyAgent(options("six.ckpt")).head(), 0);
   EXPECT_EQ(PolicyAgent(options("tethered.ckpt")).head(), 1);
