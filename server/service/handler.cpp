@@ -446,7 +446,8 @@ void RequestHandler::goodbye(Session* s, const objectnav_Request& request, objec
     last_refusal_ = "agent " + s->agent + " cannot play this run: " + printable(refusal);
     log_->warning(last_refusal_);
   }
-  close(id, "agent_left", "agent left (goodbye) during the episode", "goodbye");
+  close(id, "agent_left",
+        refusal.empty() ? "agent left (goodbye) during the episode" : "agent left: " + printable(refusal), "goodbye");
   reply->status = objectnav_STATUS_OK;
   reply->episode_over = true;
 }

@@ -1,0 +1,1 @@
+"""habitat.core: the agent, the benchmark and challenge, the observations."""

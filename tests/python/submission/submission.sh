@@ -1,0 +1,3 @@
+#!/usr/bin/env bash
+
+python agent.py --evaluation $AGENT_EVALUATION_TYPE $@
