@@ -1,9 +1,11 @@
-# What `cmake --install` puts where, in three components (docker/*.Dockerfile install one each):
+# What `cmake --install` puts where, in four components (docker/*.Dockerfile install one each):
 #   server   onav-server, onav-dataset, onav-eval, onav-replay, onav-leaderboard, onav-security
 #   agent    onav-agent, and the client library a team links its own C++ agent with:
 #            static libraries in lib/onav, headers in include/onav (included as
 #            "agent/client/env_client.h"), find_package(onav-client) -> onav::client
 #   trainer  onav-train, onav-dataset (to make its split) and the configurations
+#   python   the onav module, the habitat package, evaluation_pb2*, onav-habitat-bridge
+#            (python/CMakeLists.txt; for Debian's python3's dist-packages under the prefix)
 # Each component also carries Cyclone's configurations (share/onav), whose installed path is
 # compiled into the binaries (idl/CMakeLists.txt).
 include(GNUInstallDirs)
@@ -13,7 +15,7 @@ install(TARGETS onav-server onav-dataset onav-eval onav-replay onav-leaderboard 
 install(TARGETS onav-agent RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT agent)
 install(TARGETS onav-train onav-dataset RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT trainer)
 
-foreach(_component server agent trainer)
+foreach(_component server agent trainer python)
   install(FILES ${PROJECT_SOURCE_DIR}/docker/dds/cyclonedds.xml
                 ${PROJECT_SOURCE_DIR}/docker/dds/cyclonedds-multihost.xml
                 ${PROJECT_SOURCE_DIR}/docker/dds/cyclonedds-container.xml

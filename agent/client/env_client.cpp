@@ -78,16 +78,22 @@ const SessionInfo& EnvClient::connect(uint32_t domain, const std::string& agent,
   };
   objectnav_Request request = msg::make_request(objectnav_CALL_HELLO);
   msg::set(request.agent, agent);
-  m.rpc->call(&request, &m.reply, timeout_s);
-  while (m.options.wait_when_full && m.reply->status == objectnav_STATUS_SERVER_FULL && left() > 0.5) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(500));
-    m.rpc->call(&request, &m.reply, left());
+  try {
+    m.rpc->call(&request, &m.reply, timeout_s);
+    while (m.options.wait_when_full && m.reply->status == objectnav_STATUS_SERVER_FULL && left() > 0.5) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(500));
+      m.rpc->call(&request, &m.reply, left());
+    }
+    const objectnav_Reply& refused = m.reply.get();
+    if (refused.status != objectnav_STATUS_OK) {
+      throw Error("server " + std::string(msg::get(refused.server)) + ": hello: " + msg::status_name(refused.status) +
+                  ": " + std::string(msg::get(refused.error)));
+    }
+  } catch (const Error&) {
+    m.rpc.reset();  // no session: a later call says "not connected" instead of waiting for a server
+    throw;
   }
   const objectnav_Reply& r = m.reply.get();
-  if (r.status != objectnav_STATUS_OK) {
-    throw Error("server " + std::string(msg::get(r.server)) + ": hello: " + msg::status_name(r.status) + ": " +
-                std::string(msg::get(r.error)));
-  }
   SessionInfo& s = m.session;
   s.session = std::string(msg::get(r.session));
   s.server = std::string(msg::get(r.server));

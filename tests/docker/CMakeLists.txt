@@ -18,7 +18,7 @@ endfunction()
 onav_docker_test(engine_start TIMEOUT 600 FIXTURES_SETUP docker_engine)
 onav_docker_test(engine_stop TIMEOUT 120 FIXTURES_CLEANUP docker_engine)
 onav_docker_test(images TIMEOUT 900 FIXTURES_SETUP docker_images FIXTURES_REQUIRED docker_engine)
-foreach(_t compose_run link_cut agent_killed agent_isolation secure_run)
+foreach(_t compose_run link_cut agent_killed agent_isolation secure_run habitat_run)
   onav_docker_test(${_t} TIMEOUT 600 FIXTURES_REQUIRED "docker_engine;docker_images")
 endforeach()
 # docker/README.md's commands as written (a split, two evaluations, the leaderboard, the CI on the
