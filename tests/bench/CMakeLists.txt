@@ -53,3 +53,11 @@ if(TARGET onav-bench AND TARGET onav_trainer)
   target_link_libraries(onav-bench PRIVATE onav_trainer)
   target_compile_definitions(onav-bench PRIVATE ONAV_BENCH_LEARN=1)
 endif()
+
+# The python suite (bench_python.py): where the Python module is built
+if(TARGET onav-bench AND TARGET _onav)
+  target_compile_definitions(onav-bench PRIVATE ONAV_BENCH_PYTHON="${ONAV_PYTHON}"
+    ONAV_BENCH_PYTHON_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/bench_python.py"
+    ONAV_BENCH_PYTHON_PATH="${CMAKE_BINARY_DIR}/python" ONAV_BENCH_BIN="${CMAKE_BINARY_DIR}/bin")
+  add_dependencies(onav-bench onav_python)
+endif()

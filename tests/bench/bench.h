@@ -47,6 +47,7 @@ int run_policy(const Options& options);  // bench_policy.cpp, built with ONAV_BE
 int run_train(const Options& options);   // bench_train.cpp, built with ONAV_BENCH_TRAIN
 int run_learn(const Options& options);   // bench_learn.cpp, built with ONAV_BENCH_LEARN
 int run_curriculum(const Options& options);  // bench_curriculum.cpp: learn --curriculum
+int run_python(const Options& options);      // bench_python.py, where the Python module is built
 
 // Multiply-accumulates of one policy step (one frame through the network), from the layout:
 // convolutions, linears, GRUs; norms, pooling and activations left out (bench_policy.cpp).

@@ -1,5 +1,12 @@
 // onav-bench SUITE [--quick] [--seed N]: the components' benchmarks, as JSON lines.
+#include <unistd.h>
+
+#include <cerrno>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <vector>
 #include <map>
 
 #include <CLI/CLI.hpp>
@@ -29,6 +36,23 @@ double rate(const std::function<void()>& body, double min_seconds, int min_calls
   return calls / seconds_since(t0);
 }
 
+#ifdef ONAV_BENCH_PYTHON
+// the python suite is tests/bench/bench_python.py, run by the interpreter the module is built
+// for, with the build's Python packages on its path
+int run_python(const Options& options) {
+  ::setenv("PYTHONPATH", ONAV_BENCH_PYTHON_PATH, 1);
+  std::vector<std::string> args = {ONAV_BENCH_PYTHON, ONAV_BENCH_PYTHON_SCRIPT, "--bin", ONAV_BENCH_BIN,
+                                   "--bridge", std::string(ONAV_BENCH_PYTHON_PATH) + "/onav_habitat_bridge.py",
+                                   "--seed", std::to_string(options.seed)};
+  if (options.quick) args.push_back("--quick");
+  std::vector<char*> argv;
+  for (std::string& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  ::execv(ONAV_BENCH_PYTHON, argv.data());
+  throw Error(std::string("cannot run ") + ONAV_BENCH_PYTHON + ": " + std::strerror(errno));
+}
+#endif
+
 }  // namespace onav::bench
 
 int main(int argc, char** argv) {
@@ -45,6 +69,9 @@ int main(int argc, char** argv) {
 #endif
 #ifdef ONAV_BENCH_LEARN
   suites["learn"] = onav::bench::run_learn;
+#endif
+#ifdef ONAV_BENCH_PYTHON
+  suites["python"] = onav::bench::run_python;
 #endif
   for (const auto& [name, run] : suites) {
     CLI::App* sub = app.add_subcommand(name, "the " + name + " suite");

@@ -42,7 +42,10 @@ grep -q "Success per goal category" "$clone/site/leaderboard.md" || fail "no per
 grep -q "<svg" "$clone/site/index.html" || fail "no per-category chart"
 grep -q "PASS: not significantly worse" "$work/readme.log" || fail "docker/ci/evaluate gave no PASS verdict"
 grep -q "docker/ci/evaluate: server: .*/200 episodes" "$work/readme.log" || fail "docker/ci/evaluate showed no progress"
-if grep -q "$src\|$build" <(sed -n '/^# Leaderboard/,$p' "$work/readme.log"); then fail "the CI table names this machine's paths"; fi
+# the CI's table and verdict (the log's last leaderboard) name no path of this machine
+if tac "$work/readme.log" | sed -n '1,/^# Leaderboard/p' | grep -q "$src\|$build"; then
+  fail "the CI table names this machine's paths"
+fi
 
 # the random baseline against the starter's stored run: significantly worse (exit 3)
 minival="$(ls -d "$work"/tmp/onav-evaluate.*/minival | head -1)"
