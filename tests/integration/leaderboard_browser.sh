@@ -78,6 +78,15 @@ wd POST "/session/$session/element/$header/click" >/dev/null
 down="$(values)"
 [ "$(jq -c 'sort | reverse' <<<"$down")" = "$down" ] || fail "a second click did not sort SoftSPL down: $down"
 
+# success per goal category: a chart with a bar for each entry's categories, each bar titled
+# with its entry, category and value; no cell of the table wraps (a ± cell stays one line)
+bars="$(js "return document.querySelectorAll('#categories svg rect title').length")"
+categories="$(jq '[.[] | .by_category | keys[]] | unique | length' "$out/site/leaderboard.json")"
+[ "$bars" -ge "$categories" ] && [ "$categories" -gt 0 ] || fail "the category chart has $bars bars for $categories categories"
+[ "$(js "return document.querySelector('#categories svg').getBoundingClientRect().height > 100")" = true ] ||
+  fail "the category chart is not drawn"
+wrapped="$(js "return Array.from(document.querySelectorAll('#board td')).filter(c => c.getClientRects().length > 1 || c.offsetHeight > 2.2 * parseFloat(getComputedStyle(c).fontSize)).length")"
+[ "$wrapped" = 0 ] || fail "$wrapped table cells wrap onto a second line"
 wd GET "/session/$session/screenshot" | jq -r . | base64 -d >"$out/leaderboard.png"
 [ -s "$out/leaderboard.png" ] || fail "no screenshot"
-echo "leaderboard_browser: 3 entries, no console errors, SoftSPL sorted up ($up) and down ($down); screenshot $out/leaderboard.png"
+echo "leaderboard_browser: 3 entries, no console errors, SoftSPL sorted up ($up) and down ($down), $bars category bars, no cell wrapped; screenshot $out/leaderboard.png"
