@@ -36,4 +36,10 @@ docker run --rm --entrypoint /bin/sh onav-trainer -c '[ -f /usr/local/share/onav
 # (grep reads a variable: `cmd | grep -q` under pipefail fails when grep exits before cmd ends)
 described="$(docker run --rm --entrypoint /bin/sh onav-participant-starter -c 'onav-agent describe --checkpoint /agent/policy.ckpt')"
 grep -q "weights_sha256" <<<"$described" || fail "the participant image's checkpoint does not load"
+# the slim agent image: onav-agent and only the libraries it loads; a policy loads and describes
+start=$SECONDS
+docker build -q -f "$src/docker/agent-slim.Dockerfile" --build-arg BASE=onav-base:bookworm -t onav-agent-slim "$src" >/dev/null
+described="$(docker run --rm -v "$src/agent/checkpoints:/c:ro" --entrypoint onav-agent onav-agent-slim describe --checkpoint /c/onav-starter.ckpt)"
+grep -q "weights_sha256" <<<"$described" || fail "the slim agent image cannot load a checkpoint"
+log "onav-agent-slim built in $((SECONDS - start)) s ($(docker image inspect -f '{{.Size}}' onav-agent-slim | awk '{printf "%.0f MB", $1 / 1e6}'), onav-agent $(docker image inspect -f '{{.Size}}' onav-agent | awk '{printf "%.0f MB", $1 / 1e6}'))"
 log "images checked"
