@@ -36,6 +36,7 @@ for team in team-a team-b; do each_episode_once "$clone/runs/$team" 6; done
 [ "$(jq -r .identity.entry "$clone/runs/team-a/results.json")" = team-a/agent:v1 ] || fail "team-a's run is not named by its image"
 jq -e '.finished_at | test("^[0-9]{4}-[0-9]{2}-[0-9]{2}T")' "$clone/runs/team-a/results.json" >/dev/null ||
   fail "results.json has no finished_at"
+grep -q "^wrote /out/objectnav/ test$" "$work/readme.log" || fail "onav-dataset split did not say it wrote only test"
 for f in leaderboard.md index.html leaderboard.json; do [ -s "$clone/site/$f" ] || fail "no site/$f"; done
 grep -q "team-a/agent:v1" "$clone/site/leaderboard.md" || fail "the leaderboard does not name team-a's image"
 grep -q "Success per goal category" "$clone/site/leaderboard.md" || fail "no per-category table"
