@@ -72,6 +72,17 @@ def test_local_evaluation_plays_the_configs_split(submission, tmp_path):
     assert abs(metrics["spl"] - np.mean([r["metrics"]["spl"] for r in records])) < 1e-6
 
 
+def test_local_evaluation_joins_the_server_onav_domain_names(submission, server_factory):
+    folder, env = submission
+    server = server_factory("gt")
+    done = run_submission(folder, env, "local", ONAV_DOMAIN=str(server.domain), ONAV_AGENT_NAME="team-local")
+    assert done.returncode == 0, done.stderr
+    assert f"joining the onav-server on DDS domain {server.domain}" in done.stderr
+    assert server.wait(60) == 0, server.output()
+    records = journal(server.run_dir)
+    assert len(records) == 4 and {r["agent"] for r in records} == {"team-local"}
+
+
 class Bridge:
     def __init__(self, server, tmp_path, extra=()):
         self.port = free_port()
