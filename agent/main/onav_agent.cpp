@@ -118,7 +118,7 @@ int play(PlayArgs args, char** argv) {
     // agent can play, and exit 3, which no retry would change
     std::fprintf(stderr, "onav-agent %s: cannot play this server: %s\n", name.c_str(), e.what());
     try {
-      env.refuse(e.what());
+      env.refuse(std::string("cannot play this run: ") + e.what());
     } catch (const Error& g) {
       std::fprintf(stderr, "onav-agent %s: the refusal was not delivered: %s\n", name.c_str(), g.what());
     }

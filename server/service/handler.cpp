@@ -443,7 +443,7 @@ void RequestHandler::goodbye(Session* s, const objectnav_Request& request, objec
   const std::string refusal(msg::get(request.refusal));
   if (!refusal.empty()) {
     ++counters_.refusals;
-    last_refusal_ = "agent " + s->agent + " cannot play this run: " + printable(refusal);
+    last_refusal_ = "agent " + s->agent + ": " + printable(refusal);
     log_->warning(last_refusal_);
   }
   close(id, "agent_left",

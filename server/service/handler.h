@@ -132,7 +132,7 @@ class RequestHandler {
   const task::TaskConfig& config() const { return config_; }
   const std::string& dataset_hash() const { return run_->dataset_hash(); }
   Run& run() { return *run_; }
-  // The latest refusal ("agent NAME cannot play this run: WHY"), empty when none: with
+  // The latest refusal ("agent NAME: WHY", the goodbye's refusal), empty when none: with
   // --stop-on-refusal and no episode started, the server ends the run with it (server.cpp),
   // since an image that cannot play the server's mode would only be restarted to refuse again.
   const std::string& last_refusal() const { return last_refusal_; }

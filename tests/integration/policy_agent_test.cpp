@@ -168,7 +168,7 @@ TEST_F(PolicyAgentTest, ASessionThePolicyCannotPlayIsRefusedBeforeItCostsAnEpiso
   EXPECT_EQ(d->wait(120), 0) << d->output();
   EXPECT_EQ(s->wait(30), 0) << s->output();
   EXPECT_EQ(records(run).size(), static_cast<size_t>(kEpisodes));
-  EXPECT_NE(s->output().find("agent policy cannot play this run: "), std::string::npos) << s->output();
+  EXPECT_NE(s->output().find("agent policy: cannot play this run: "), std::string::npos) << s->output();
 }
 
 TEST_F(PolicyAgentTest, WithStopOnRefusalTheServerEndsARunItsAgentCannotPlayWithTheReason) {
@@ -178,7 +178,7 @@ TEST_F(PolicyAgentTest, WithStopOnRefusalTheServerEndsARunItsAgentCannotPlayWith
   Process* a = agent("semantics", {"--checkpoint", four, "--name", "gt-only"});
   EXPECT_EQ(a->wait(60), 3) << a->output();
   EXPECT_EQ(s->wait(30), 4) << s->output();
-  EXPECT_NE(s->output().find("agent gt-only cannot play this run: the server's session sends no semantics"),
+  EXPECT_NE(s->output().find("agent gt-only: cannot play this run: the server's session sends no semantics"),
             std::string::npos)
       << s->output();
   EXPECT_FALSE(fs::exists(run / "episodes.jsonl") && fs::file_size(run / "episodes.jsonl") > 0);
