@@ -40,5 +40,7 @@ expect_exit_zero env 300
 expect_exit_zero participant 60
 each_episode_once "$work/run" 5
 [ "$(jq -r .identity.entry "$work/run/results.json")" = team-h/objectnav:v1 ] || fail "the run is not named by the image"
-compose logs --no-color participant 2>&1 | grep -q "spl: " || { compose logs --tail 30 >&2; fail "the participant printed no metrics"; }
+# (grep reads a variable: `cmd | grep -q` under pipefail fails when grep exits before cmd ends)
+participant_log="$(compose logs --no-color participant 2>&1)"
+grep -q "spl: " <<<"$participant_log" || { compose logs --tail 30 >&2; fail "the participant printed no metrics"; }
 log "a challenge submission through docker/habitat/compose.yaml: 5 episodes in $((SECONDS - start)) s"

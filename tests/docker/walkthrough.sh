@@ -44,7 +44,8 @@ grep -q "<svg" "$clone/site/index.html" || fail "no per-category chart"
 grep -q "PASS: not significantly worse" "$work/readme.log" || fail "docker/ci/evaluate gave no PASS verdict"
 grep -q "docker/ci/evaluate: server: .*/200 episodes" "$work/readme.log" || fail "docker/ci/evaluate showed no progress"
 # the CI's table and verdict (the log's last leaderboard) name no path of this machine
-if tac "$work/readme.log" | sed -n '1,/^# Leaderboard/p' | grep -q "$src\|$build"; then
+ci_table="$(tac "$work/readme.log" | sed -n '1,/^# Leaderboard/p')"
+if grep -q "$src\|$build" <<<"$ci_table"; then
   fail "the CI table names this machine's paths"
 fi
 
@@ -68,7 +69,10 @@ trap cleanup EXIT
 compose up -d >/dev/null 2>&1 || { compose up -d; fail "compose up"; }
 code="$(wait_exit server 180)"
 [ "$code" = 4 ] || { compose logs --tail 40 >&2; fail "the server exited $code, not 4, for an agent that cannot play its mode"; }
-compose logs --no-color server 2>&1 | grep -q "cannot play this run: .*sends no semantics" ||
+# (grep reads a variable: `cmd | grep -q` under pipefail fails when grep exits before cmd ends)
+server_log="$(compose logs --no-color server 2>&1)"
+grep -q "cannot play this run: .*sends no semantics" <<<"$server_log" ||
   { compose logs --tail 40 >&2; fail "the server's log does not say why"; }
-compose logs --no-color agent 2>&1 | grep -q "cannot play this server" || fail "the agent's log does not say why"
+agent_log="$(compose logs --no-color agent 2>&1)"
+grep -q "cannot play this server" <<<"$agent_log" || { echo "$agent_log" | tail -20 >&2; fail "the agent's log does not say why"; }
 log "the walkthrough, the CI's failing case and the refused mode in $((SECONDS - start)) s"
