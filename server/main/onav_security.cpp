@@ -25,6 +25,7 @@
 #include <vector>
 
 #include "common/check.h"
+#include "common/duration.h"
 #include "common/file.h"
 #include "idl/security.h"
 
@@ -86,12 +87,7 @@ std::string iso_from_openssl(const std::string& t) {
 }
 
 std::string openssl_time(std::chrono::system_clock::time_point t) {
-  const std::time_t s = std::chrono::system_clock::to_time_t(t);
-  std::tm tm{};
-  gmtime_r(&s, &tm);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y%m%d%H%M%SZ", &tm);
-  return buf;
+  return onav::format_utc(std::chrono::system_clock::to_time_t(t), "%Y%m%d%H%M%SZ");
 }
 
 struct Validity {

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "common/check.h"
+#include "common/duration.h"
 #include "server/service/journal.h"
 
 namespace onav::service {
@@ -64,11 +65,7 @@ double incomplete_beta(double a, double b, double x) {
 std::string utc_date(const fs::path& file) {
   struct stat st{};
   if (::stat(file.c_str(), &st) != 0) return "?";
-  std::tm tm{};
-  gmtime_r(&st.st_mtime, &tm);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%d %H:%M UTC", &tm);
-  return buf;
+  return format_utc(st.st_mtime, "%Y-%m-%d %H:%M UTC");
 }
 
 std::string fixed(double v, int digits = 3) {

@@ -218,15 +218,6 @@ Summary summarise(const std::vector<EpisodeRecord>& records) {
 
 namespace {
 
-std::string utc_now() {
-  const std::time_t now = std::time(nullptr);
-  std::tm tm{};
-  gmtime_r(&now, &tm);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
-  return buf;
-}
-
 // When the run at `path` was finished: an earlier results.json's "finished_at" when that one
 // was complete too (a server restarted on a finished run rewrites the file, not the date), now
 // otherwise.
@@ -238,7 +229,7 @@ std::string finished_at(const fs::path& path) {
         earlier["finished_at"].is_string())
       return earlier["finished_at"].get<std::string>();
   }
-  return utc_now();
+  return format_utc(std::time(nullptr), "%Y-%m-%dT%H:%M:%SZ");
 }
 
 // results.json from its identity object and the records (write_results, merge_shards)

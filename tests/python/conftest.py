@@ -37,15 +37,13 @@ def split(tmp_path_factory):
     return out
 
 
-class Server:
-    def __init__(self, split, run_dir, domain, mode="challenge", extra=()):
-        self.run_dir = pathlib.Path(run_dir)
-        self.log_path = self.run_dir.parent / (self.run_dir.name + ".server.log")
+class LoggedProcess:
+    """A process of the test, its stdout and stderr in `log_path`; killed by stop()."""
+
+    def __init__(self, command, log_path, env=None):
+        self.log_path = pathlib.Path(log_path)
         self.log = open(self.log_path, "wb")
-        self.process = subprocess.Popen(
-            [str(BIN / "onav-server"), "--split", str(split / "objectnav/val/val.json.gz"), "--scenes",
-             str(split / "scenes"), "--mode", mode, "--domain", str(domain), "--out", str(run_dir), *extra],
-            stdout=self.log, stderr=subprocess.STDOUT)
+        self.process = subprocess.Popen(command, stdout=self.log, stderr=subprocess.STDOUT, env=env)
 
     def output(self):
         return self.log_path.read_text(errors="replace")
@@ -56,8 +54,17 @@ class Server:
     def stop(self):
         if self.process.poll() is None:
             self.process.kill()
-            self.process.wait()
+        self.process.wait()
         self.log.close()
+
+
+class Server(LoggedProcess):
+    def __init__(self, split, run_dir, domain, mode="challenge", extra=()):
+        self.run_dir = pathlib.Path(run_dir)
+        super().__init__(
+            [str(BIN / "onav-server"), "--split", str(split / "objectnav/val/val.json.gz"), "--scenes",
+             str(split / "scenes"), "--mode", mode, "--domain", str(domain), "--out", str(run_dir), *extra],
+            self.run_dir.parent / (self.run_dir.name + ".server.log"))
 
 
 @pytest.fixture

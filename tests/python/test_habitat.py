@@ -15,7 +15,7 @@ import pytest
 
 import evaluation_pb2
 import evaluation_pb2_grpc
-from conftest import BIN, BUILD, SUBMISSION, free_port, journal, wait_for
+from conftest import BIN, BUILD, SUBMISSION, LoggedProcess, free_port, journal, wait_for
 
 BRIDGE = BUILD / "python" / "onav_habitat_bridge.py"
 
@@ -83,27 +83,15 @@ def test_local_evaluation_joins_the_server_onav_domain_names(submission, server_
     assert len(records) == 4 and {r["agent"] for r in records} == {"team-local"}
 
 
-class Bridge:
+class Bridge(LoggedProcess):
     def __init__(self, server, tmp_path, extra=()):
-        self.port = free_port()
-        self.address = f"127.0.0.1:{self.port}"
-        self.log_path = tmp_path / f"bridge-{self.port}.log"
-        self.log = open(self.log_path, "wb")
-        env = dict(os.environ, PYTHONPATH=str(BUILD / "python"))
-        self.process = subprocess.Popen([sys.executable, str(BRIDGE), "--address", self.address, "--domain",
-                                         str(server.domain), *extra], stdout=self.log, stderr=subprocess.STDOUT, env=env)
+        port = free_port()
+        self.address = f"127.0.0.1:{port}"
+        super().__init__([sys.executable, str(BRIDGE), "--address", self.address, "--domain", str(server.domain), *extra],
+                         tmp_path / f"bridge-{port}.log", env=dict(os.environ, PYTHONPATH=str(BUILD / "python")))
         channel = grpc.insecure_channel(self.address)
         grpc.channel_ready_future(channel).result(timeout=30)
         channel.close()
-
-    def output(self):
-        return self.log_path.read_text(errors="replace")
-
-    def stop(self):
-        if self.process.poll() is None:
-            self.process.kill()
-        self.process.wait()
-        self.log.close()
 
 
 @pytest.fixture
