@@ -25,9 +25,16 @@ namespace py = pybind11;
 namespace onav::python {
 namespace {
 
-// An action from Python: an int (numpy integers convert through __index__) or a name
-// ("MOVE_FORWARD", numpy.str_ too); anything else is refused with its repr.
+// An action as habitat's agents return it: an int (numpy integers convert through __index__),
+// a name ("MOVE_FORWARD", numpy.str_ too), or {"action": either, "action_args": ...}; anything
+// else is refused with its repr.
 Action action_of(const py::handle& value, int num_actions) {
+  if (py::isinstance<py::dict>(value)) {
+    const py::dict d = py::reinterpret_borrow<py::dict>(value);
+    if (!d.contains("action"))
+      throw Error("action " + py::cast<std::string>(py::repr(value)) + ": a dict action needs the key 'action'");
+    return action_of(d["action"], num_actions);
+  }
   if (py::isinstance<py::str>(value)) {
     const std::string name = py::cast<std::string>(value);
     const std::optional<Action> a = action_from_name(name);
@@ -209,6 +216,11 @@ PYBIND11_MODULE(_onav, m) {
       error(e.what());
     }
   });
+  m.def(
+      "action_id",
+      [](const py::handle& action, int num_actions) { return static_cast<int>(onav::python::action_of(action, num_actions)); },
+      py::arg("action"), py::arg("num_actions") = 6,
+      "an action as habitat's agents return it (an id, a name, numpy's too, or {\"action\": ...}) as its id");
   m.attr("ACTIONS") = py::make_tuple("STOP", "MOVE_FORWARD", "TURN_LEFT", "TURN_RIGHT", "LOOK_UP", "LOOK_DOWN");
   py::class_<PyEnvClient>(m, "EnvClient")
       .def(py::init<double, const std::string&>(), py::arg("call_timeout") = 60.0, py::arg("security") = "",

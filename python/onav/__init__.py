@@ -15,27 +15,6 @@
 next reset() or step() overwrites them, so copy (numpy.array(x)) what you keep. Errors are
 onav.Error, with the C++ library's message.
 """
-from ._onav import ACTIONS, EnvClient, Error
+from ._onav import ACTIONS, EnvClient, Error, action_id
 
 __all__ = ["ACTIONS", "EnvClient", "Error", "action_id"]
-
-
-def action_id(action, num_actions=6):
-    """An action as habitat's agents return it, as an id: an int or a name (numpy's too), or a
-    dict {"action": ..., "action_args": ...}. Anything else raises onav.Error naming it."""
-    if isinstance(action, dict):
-        if "action" not in action:
-            raise Error(f"action {action!r}: a dict action needs the key 'action'")
-        action = action["action"]
-    if isinstance(action, bool):
-        raise Error(f"action {action!r} is neither an action id nor an action name")
-    if isinstance(action, str):  # numpy.str_ is a str
-        if action not in ACTIONS[:num_actions]:
-            raise Error(f"action {action!r} is not one of {', '.join(ACTIONS[:num_actions])}")
-        return ACTIONS.index(action)
-    if hasattr(action, "__index__"):  # int, numpy integers
-        i = action.__index__()
-        if not 0 <= i < num_actions:
-            raise Error(f"action {i} is outside the action space 0..{num_actions - 1}")
-        return i
-    raise Error(f"action {action!r} is neither an action id nor an action name")

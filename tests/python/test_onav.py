@@ -51,9 +51,15 @@ def test_actions_by_id_name_and_numpy_value_and_bad_ones_named(server_factory):
                       (True, "True is neither an action id nor an action name")):
         with pytest.raises(onav.Error, match=text):
             env.step(bad)
+    assert env.step({"action": "MOVE_FORWARD", "action_args": None}) is False
+    assert onav.action_id({"action": np.int64(2)}) == 2 and onav.action_id(np.str_("LOOK_UP")) == 4
+    with pytest.raises(onav.Error, match="needs the key 'action'"):
+        onav.action_id({"move": 1})
+    with pytest.raises(onav.Error, match="outside this session's action space"):
+        onav.action_id("LOOK_UP", 4)
     assert env.step("STOP") is True
     m = env.metrics()
-    assert m["steps"] == 7 and m["called_stop"] is True
+    assert m["steps"] == 8 and m["called_stop"] is True
     assert set(m) >= {"distance_to_goal", "success", "spl", "softspl"}
     env.goodbye()
 

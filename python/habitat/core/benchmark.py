@@ -109,7 +109,6 @@ class Benchmark:
         except onav.Error:
             server.check()
             raise
-        actions = client.session["num_actions"]
         available = client.num_episodes()
         if num_episodes is None:
             num_episodes = available
@@ -125,7 +124,7 @@ class Benchmark:
             done = False
             while not done:
                 action = agent.act(observations)
-                done = client.step(onav.action_id(action, actions))
+                done = client.step(action)  # ids, names, numpy values and {"action": ...}
                 observations = _observations(client)
             metrics = client.metrics()
             for k in METRICS:
